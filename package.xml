@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>transrad_ros</name>
+  <version>0.1.0</version>
+  <description>
+    Transition radiation in a railway track: an infinite Euler-Bernoulli beam on a locally
+    inhomogeneous, elasto-plastic Winkler foundation under a moving load, solved by the
+    sequential Laplace transform method, served as a ROS 2 node.
+  </description>
+  <maintainer email="dev@transrad.invalid">transrad_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,33 @@
+"""ament_python package definition; also a plain pip-installable package."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'transrad_ros'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['tests']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['numpy', 'scipy', 'pyyaml', 'matplotlib'],
+    extras_require={
+        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap',
+                'mcap-ros2-support', 'rerun-sdk'],
+    },
+    zip_safe=True,
+    maintainer='transrad_ros developers',
+    maintainer_email='dev@transrad.invalid',
+    description='Sequential Laplace solver for railway transition zones, as a ROS 2 node',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'transrad-simulate = transrad_ros.cli.simulate:main',
+            'transrad-fig7 = transrad_ros.cli.fig7:main',
+        ],
+    },
+)
