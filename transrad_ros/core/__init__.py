@@ -1,0 +1,1 @@
+"""Numerical core: numpy and scipy only; no ROS, no file formats, no printing."""

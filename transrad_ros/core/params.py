@@ -1,0 +1,291 @@
+"""Parameters of a case: SI inputs, Table 1 of the paper as defaults, validation, scaling.
+
+Every field is SI and unscaled. :func:`scaled` is the one place where quantities are divided
+by the bending stiffness EI, as the paper's equations (1)-(3) assume.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Mapping
+
+DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
+DAMPING_MODELS = ('ratio', 'constant')
+SPEED_UNITS = ('c_min', 'm/s')
+SWITCH_RULES = ('elastic_limit', 'peak')
+
+
+class ParameterError(ValueError):
+    """A parameter is outside its allowed range; the message names it."""
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParameterError(f'{name} must be a finite number > 0, got {value!r}')
+
+
+def _non_negative(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ParameterError(f'{name} must be a finite number >= 0, got {value!r}')
+
+
+def _choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ParameterError(f'{name} must be one of {allowed}, got {value!r}')
+
+
+@dataclass(frozen=True)
+class Beam:
+    """Euler-Bernoulli rail: bending stiffness EI [N m^2] and mass per length rho [kg/m]."""
+
+    EI: float = 6.42e6
+    rho: float = 268.33
+
+    def validate(self) -> None:
+        _positive('beam.EI', self.EI)
+        _positive('beam.rho', self.rho)
+
+
+@dataclass(frozen=True)
+class Foundation:
+    """Piecewise-linear Winkler foundation of the soft side (Table 1, Sect. 3).
+
+    k_A..k_D are the branch stiffnesses [N/m^2] of the soft side; the stiff side has p times
+    these. q = w_el / w^e_max sets the elastic limit. Damping is either a ratio zeta of
+    branch A (Eq. 74) or, with ``damping='constant'``, the soft side's c everywhere
+    (Sect. 4.4). c_S [N s/m^2] is the damping left in separation (Eq. 72); the paper gives
+    no value. ``plastic=False`` keeps every node on branch A (the linear limit of Sect. 4.1).
+    ``switch`` picks the C->D switch force: 'elastic_limit' (R_CD = k_A u_el, default) or
+    'peak' (R_CD = R_m, no C branch).
+    """
+
+    k_A: float = 83.33e6
+    k_B: float = 158.33e6
+    k_C: float = 233.33e6
+    k_D: float = 83.33e6
+    q: float = 1.1
+    zeta: float = 0.05
+    damping: str = 'ratio'
+    c_S: float = 0.0
+    plastic: bool = True
+    switch: str = 'elastic_limit'
+
+    def validate(self) -> None:
+        for name in ('k_A', 'k_B', 'k_C', 'k_D'):
+            _positive(f'foundation.{name}', getattr(self, name))
+        if not (math.isfinite(self.q) and self.q > 1.0):
+            raise ParameterError(f'foundation.q must be a finite number > 1, got {self.q!r}')
+        if not (math.isfinite(self.zeta) and 0.0 < self.zeta < 1.0):
+            raise ParameterError(f'foundation.zeta must lie in (0, 1), got {self.zeta!r}')
+        _choice('foundation.damping', self.damping, DAMPING_MODELS)
+        _non_negative('foundation.c_S', self.c_S)
+        if not isinstance(self.plastic, bool):
+            raise ParameterError(f'foundation.plastic must be true or false, got {self.plastic!r}')
+        _choice('foundation.switch', self.switch, SWITCH_RULES)
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Sine-squared transition (Eq. 73): stiffness ratio p over length l_t centred at x_tc."""
+
+    p: float = 5.0
+    l_t: float = 0.1
+    x_tc: float = 35.0
+    direction: str = 'soft_to_stiff'
+
+    def validate(self) -> None:
+        if not (math.isfinite(self.p) and self.p >= 1.0):
+            raise ParameterError(f'transition.p must be a finite number >= 1, got {self.p!r}')
+        _non_negative('transition.l_t', self.l_t)
+        _positive('transition.x_tc', self.x_tc)
+        _choice('transition.direction', self.direction, DIRECTIONS)
+
+
+@dataclass(frozen=True)
+class Load:
+    """Moving constant load F0 [N]; speed in m/s or as a fraction of the soft c_min."""
+
+    F0: float = 80e3
+    speed: float = 0.95
+    speed_unit: str = 'c_min'
+
+    def validate(self) -> None:
+        _positive('load.F0', self.F0)
+        _positive('load.speed', self.speed)
+        _choice('load.speed_unit', self.speed_unit, SPEED_UNITS)
+
+
+@dataclass(frozen=True)
+class Domain:
+    """Computational domain [0, L] with node spacing dx [m]."""
+
+    L: float = 50.0
+    dx: float = 0.05
+
+    def validate(self) -> None:
+        _positive('domain.L', self.L)
+        _positive('domain.dx', self.dx)
+        n = self.L / self.dx
+        if abs(n - round(n)) > 1e-6 * n:
+            raise ParameterError(f'domain.L / domain.dx must be an integer, got {n!r}')
+        if round(n) < 16:
+            raise ParameterError(f'domain.L / domain.dx must be >= 16 cells, got {round(n)}')
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Frequency grid of the Laplace inversion (Sect. 2.2).
+
+    f_max [Hz] is the maximum frequency of integration. The grid spans a time window of
+    ``window`` times the simulated duration (df = 1 / (window * duration) unless df > 0 is
+    given), and sigma = ``sigma_window`` / (window * duration) unless sigma > 0 is given:
+    the wrap-around of the trapezoidal rule is damped by exp(-sigma_window).
+    f_A [Hz] is where the high-frequency correction (Eqs. 30-33) starts; t_end [s] the end
+    of the run (0: the load has crossed the domain and ``tail`` more metres).
+    """
+
+    f_max: float = 1000.0
+    df: float = 0.0
+    sigma: float = 0.0
+    window: float = 4.0
+    sigma_window: float = 10.0
+    f_A: float = 50.0
+    t_end: float = 0.0
+    tail: float = 10.0
+
+    def validate(self) -> None:
+        _positive('numerics.f_max', self.f_max)
+        _non_negative('numerics.df', self.df)
+        _non_negative('numerics.sigma', self.sigma)
+        if not (math.isfinite(self.window) and self.window >= 2.0):
+            raise ParameterError(f'numerics.window must be >= 2, got {self.window!r}')
+        _positive('numerics.sigma_window', self.sigma_window)
+        _positive('numerics.f_A', self.f_A)
+        if self.f_A >= self.f_max:
+            raise ParameterError(
+                f'numerics.f_A must be below numerics.f_max ({self.f_max}), got {self.f_A!r}')
+        _non_negative('numerics.t_end', self.t_end)
+        _non_negative('numerics.tail', self.tail)
+
+
+@dataclass(frozen=True)
+class Params:
+    """One case: beam, foundation, transition, load, domain and numerics."""
+
+    beam: Beam = field(default_factory=Beam)
+    foundation: Foundation = field(default_factory=Foundation)
+    transition: Transition = field(default_factory=Transition)
+    load: Load = field(default_factory=Load)
+    domain: Domain = field(default_factory=Domain)
+    numerics: Numerics = field(default_factory=Numerics)
+
+    def validate(self) -> 'Params':
+        for part in (self.beam, self.foundation, self.transition, self.load, self.domain,
+                     self.numerics):
+            part.validate()
+        if self.transition.x_tc >= self.domain.L:
+            raise ParameterError(
+                f'transition.x_tc must lie inside (0, domain.L={self.domain.L}), '
+                f'got {self.transition.x_tc!r}')
+        return self
+
+    # --- derived quantities ------------------------------------------------------------
+    def soft_c_min(self) -> float:
+        """Minimum phase velocity of the soft side, (4 k_A EI / rho^2)^(1/4) [m/s]."""
+        return (4.0 * self.foundation.k_A * self.beam.EI / self.beam.rho ** 2) ** 0.25
+
+    def velocity(self) -> float:
+        """Load velocity [m/s]."""
+        if self.load.speed_unit == 'm/s':
+            return float(self.load.speed)
+        return float(self.load.speed) * self.soft_c_min()
+
+    def duration(self) -> float:
+        """Simulated time [s]: t_end, or until the load is ``tail`` metres past x = L."""
+        if self.numerics.t_end > 0:
+            return self.numerics.t_end
+        return (self.domain.L + self.numerics.tail) / self.velocity()
+
+    def nodes(self) -> int:
+        return int(round(self.domain.L / self.domain.dx)) + 1
+
+
+# --- flat name=value access (CLI overrides, ROS parameters) ------------------------------
+def to_flat(params: Params) -> dict[str, Any]:
+    """``{'beam.EI': 6.42e6, ...}``: the dotted names used by YAML, --set and ROS."""
+    flat = {}
+    for group in fields(params):
+        part = getattr(params, group.name)
+        for f in fields(part):
+            flat[f'{group.name}.{f.name}'] = getattr(part, f.name)
+    return flat
+
+
+def _coerce(name: str, value: Any, like: Any) -> Any:
+    if isinstance(like, bool):
+        if isinstance(value, str) and value.lower() in ('true', 'false'):
+            return value.lower() == 'true'
+        if isinstance(value, bool):
+            return value
+        raise ParameterError(f'{name} must be true or false, got {value!r}')
+    if isinstance(like, float):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f'{name} must be a number, got {value!r}') from None
+    return str(value)
+
+
+def from_flat(values: Mapping[str, Any], base: Params | None = None) -> Params:
+    """Build validated :class:`Params` from dotted names, refusing unknown names."""
+    base = base or Params()
+    groups = {g.name: dataclasses.asdict(getattr(base, g.name)) for g in fields(base)}
+    known = to_flat(base)
+    for name, value in values.items():
+        if name not in known:
+            raise ParameterError(f'unknown parameter {name!r}; known: {sorted(known)}')
+        group, key = name.split('.', 1)
+        groups[group][key] = _coerce(name, value, known[name])
+    parts = {g.name: type(getattr(base, g.name))(**groups[g.name]) for g in fields(base)}
+    return Params(**parts).validate()
+
+
+def from_nested(tree: Mapping[str, Any], base: Params | None = None) -> Params:
+    """Build :class:`Params` from ``{'beam': {'EI': ...}, ...}`` (YAML form)."""
+    flat = {}
+    for group, sub in tree.items():
+        if not isinstance(sub, Mapping):
+            raise ParameterError(f'parameter group {group!r} must be a mapping, got {sub!r}')
+        for key, value in sub.items():
+            flat[f'{group}.{key}'] = value
+    return from_flat(flat, base)
+
+
+def with_overrides(params: Params, **groups: Mapping[str, Any]) -> Params:
+    """Copy with some fields replaced, e.g. ``with_overrides(p, load={'speed': 1.0})``."""
+    parts = {name: replace(getattr(params, name), **vals) for name, vals in groups.items()}
+    return replace(params, **parts).validate()
+
+
+# --- scaling by EI: the one place ---------------------------------------------------------
+@dataclass(frozen=True)
+class Scaled:
+    """Quantities divided by EI, as in Eqs. (1)-(3): rho, F0 and the soft-side stiffnesses."""
+
+    rho: float
+    F0: float
+    k_soft: dict
+    c_soft: float
+    c_S: float
+    v: float
+
+
+def scaled(params: Params) -> Scaled:
+    EI = params.beam.EI
+    fnd = params.foundation
+    k_soft = {h: getattr(fnd, f'k_{h}') / EI for h in 'ABCD'}
+    rho = params.beam.rho / EI
+    c_soft = 2.0 * fnd.zeta * math.sqrt(rho * k_soft['A'])
+    return Scaled(rho=rho, F0=params.load.F0 / EI, k_soft=k_soft, c_soft=c_soft,
+                  c_S=fnd.c_S / EI, v=params.velocity())
