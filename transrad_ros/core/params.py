@@ -141,8 +141,7 @@ class Numerics:
     ``window`` times the simulated duration (df = 1 / (window * duration) unless df > 0 is
     given), and sigma = ``sigma_window`` / (window * duration) unless sigma > 0 is given:
     the wrap-around of the trapezoidal rule is damped by exp(-sigma_window).
-    f_A [Hz] is where the high-frequency correction (Eqs. 30-33) starts; t_end [s] the end
-    of the run (0: the load has crossed the domain and ``tail`` more metres).
+    t_end [s] is the end of the run (0: until the load is ``tail`` metres past x = L).
     """
 
     f_max: float = 1000.0
@@ -150,7 +149,6 @@ class Numerics:
     sigma: float = 0.0
     window: float = 4.0
     sigma_window: float = 10.0
-    f_A: float = 50.0
     t_end: float = 0.0
     tail: float = 10.0
 
@@ -161,10 +159,6 @@ class Numerics:
         if not (math.isfinite(self.window) and self.window >= 2.0):
             raise ParameterError(f'numerics.window must be >= 2, got {self.window!r}')
         _positive('numerics.sigma_window', self.sigma_window)
-        _positive('numerics.f_A', self.f_A)
-        if self.f_A >= self.f_max:
-            raise ParameterError(
-                f'numerics.f_A must be below numerics.f_max ({self.f_max}), got {self.f_A!r}')
         _non_negative('numerics.t_end', self.t_end)
         _non_negative('numerics.tail', self.tail)
 

@@ -1,0 +1,124 @@
+"""Non-reflective boundaries: the two linear, homogeneous semi-infinite domains (Sect. 2.3.2).
+
+Each domain is written in its own outward coordinate y >= 0 (y = -x on the left,
+y = x - L on the right). Its displacement is a reference eigenfield (exact, with the moving
+load wherever it is) plus a free field that satisfies the homogeneous equation. At a
+restart at global time T the interface forces of interval n are
+
+    [w'''; w''] = K(s) [w; w'] + r(s),
+    r = (E - K w^e_b)(s) + (W_p - K w_p)(s),
+
+where E and w^e_b are the reference eigenfield's [w'''; w''] and [w; w'] at the end,
+transformed over local time (the eigenfield carries the moving load into the right domain,
+which replaces Eqs. 50-51 and Appendix C), and w_p is the particular solution of the
+free-field state at T (Eqs. 48, 52-55, corrected Green's function), built from projections
+of that state onto the outgoing waves. The free-field state follows from the boundary
+history through its Laplace transform over global time (Eqs. 56-67, corrected C, D).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .eigenfield import Eigenfield
+from .laplace import FrequencyGrid
+from .operator import dynamic_stiffness
+
+
+def wavenumber(s: np.ndarray, rho: float, c: float, k: float) -> np.ndarray:
+    """k = (-rho s^2 - c s - k)^(1/4) on the branch Re k > 0, Im k < 0 (Eq. 40)."""
+    z = -rho * s ** 2 - c * s - k
+    theta = np.angle(z)
+    return np.abs(z) ** 0.25 * np.exp(1j * (theta / 4 - 0.5 * np.pi * (theta >= 0)))
+
+
+class SemiInfinite:
+    """One semi-infinite domain: dynamic stiffness and the restart forcing r(s)."""
+
+    def __init__(self, side: str, x_end: float, rho: float, c: float, k: float,
+                 grid: FrequencyGrid, reference: Eigenfield, continuation_rate: float):
+        self.side, self.x_end, self.rho, self.c = side, x_end, rho, c
+        self.grid = grid
+        self.reference = reference
+        self.sgn = -1.0 if side == 'left' else 1.0      # dx = sgn dy
+        self.k = wavenumber(grid.s, rho, c, k)
+        self.K = dynamic_stiffness(self.k, side)
+        # full frequency line for the history integrals (Omega from -max to max)
+        n = grid.n
+        omega = grid.domega * np.arange(-(n - 1), n)
+        self.S = grid.sigma + 1j * omega
+        self.kS = wavenumber(self.S, rho, c, k)
+        w = np.ones(2 * n - 1)
+        w[[0, -1]] = 0.5
+        self.wS = w * grid.domega / (2 * np.pi)
+        kn = self.k[None, :]
+        # projections int_0^inf exp(-kappa y) exp(-i k_S y) dy = 1/(kappa + i k_S), etc.
+        self.proj = {(a, b): 1.0 / (ka + kb[:, None])
+                     for a, ka in (('i', 1j * kn), ('r', kn))
+                     for b, kb in (('i', 1j * self.kS), ('r', self.kS))}
+        self.lam = continuation_rate
+
+    # -- forcing from the reference eigenfield ---------------------------------------------
+    def eigen_forcing(self, x_load: float) -> np.ndarray:
+        """E - K w^e_b over local time, the load at x_load at t' = 0 (n, 2)."""
+        xi0 = self.x_end - x_load
+        s = self.grid.s
+        L = [self.reference.laplace_at(xi0, s, m) for m in range(4)]
+        E = np.stack([L[3], L[2]], axis=-1)
+        wb = np.stack([L[0], L[1]], axis=-1)
+        return E - (self.K @ wb[..., None])[..., 0]
+
+    def reference_trace(self, t: np.ndarray, x_load: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Reference eigenfield w, dw/dx at the end for load positions x_load at times t."""
+        xi = self.x_end - np.asarray(x_load)
+        return self.reference(xi, 0), self.reference(xi, 1)
+
+    # -- forcing from the free-field state at the restart -----------------------------------
+    def history_forcing(self, T: float, t: np.ndarray, f: np.ndarray, fx: np.ndarray,
+                        f_T: float, fx_T: float, df_T: float, dfx_T: float) -> np.ndarray:
+        """W_p - K w_p from the free-field boundary history f(t), f'(t) on 0 <= t < T.
+
+        t must be increasing, start at 0 and end below T; (f_T, fx_T) are the values at T and
+        (df_T, dfx_T) their rates, used for the smooth continuation past T that keeps the
+        transform free of the truncation's high frequencies.
+        """
+        s_pos = self.grid.s
+        fy, fy_T, dfy_T = self.sgn * fx, self.sgn * fx_T, self.sgn * dfx_T
+        F, Fy = self._transform(T, t, f, fy, f_T, fy_T, df_T, dfy_T, s_pos)
+        # the free field's transform on the full line: real history -> conjugate symmetry
+        F = np.concatenate([np.conj(F[:0:-1]), F])
+        Fy = np.concatenate([np.conj(Fy[:0:-1]), Fy])
+        kS = self.kS
+        C = (1 + 1j) * (kS * F + Fy) / (2 * kS)
+        D = F - C
+        eST = np.exp(self.S * T) * self.wS
+        out = {}
+        for kind, fac in (('w', eST), ('v', eST * self.S)):
+            for a in ('i', 'r'):
+                out[kind, a] = (fac * C) @ self.proj[a, 'i'] + (fac * D) @ self.proj[a, 'r']
+        s = s_pos
+        kn = self.k
+        P1 = (self.rho * s + self.c) * out['w', 'i'] + self.rho * out['v', 'i']
+        P2 = (self.rho * s + self.c) * out['w', 'r'] + self.rho * out['v', 'r']
+        sg = 1.0 if self.side == 'left' else -1.0
+        wp = [-(sg ** m) / (4 * kn ** 3) * (1j * (-1j * kn) ** m * P1 + (-kn) ** m * P2)
+              for m in range(4)]
+        Wp = np.stack([wp[3], wp[2]], axis=-1)
+        wpb = np.stack([wp[0], wp[1]], axis=-1)
+        return Wp - (self.K @ wpb[..., None])[..., 0]
+
+    def _transform(self, T, t, f, fy, f_T, fy_T, df_T, dfy_T, s):
+        """Laplace transform over global time of the history and its continuation."""
+        tt = np.append(t, T)
+        dt = np.diff(tt)
+        wt = np.zeros(len(tt))
+        wt[:-1] += 0.5 * dt
+        wt[1:] += 0.5 * dt
+        kern = np.exp(-np.outer(s, tt)) * wt
+        lam = self.lam
+        tail = np.exp(-s * T)
+        out = []
+        for g, gT, dgT in ((f, f_T, df_T), (fy, fy_T, dfy_T)):
+            vals = np.append(g, gT)
+            cont = tail * (gT / (s + lam) + (dgT + lam * gT) / (s + lam) ** 2)
+            out.append(kern @ vals + cont)
+        return out

@@ -1,0 +1,85 @@
+"""Eigenfield: the steady state of a constant load moving over a homogeneous track (Eq. 34).
+
+w^e(xi) with xi = x - x_load(t) is a sum of two exponentials behind the load and two ahead,
+with the wavenumbers of Eq. (88). The amplitudes are those of Appendix B with the sign of
+the two behind the load corrected (../shared/notes/physics.md): as printed, the field jumps
+at the load.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class Eigenfield:
+    """Steady state of a load F0 at velocity v on a beam with scaled rho, c, k (all / EI).
+
+    The field is w(xi) = sum_j a_j exp(-i k_j xi), taken over the roots behind (Im k > 0)
+    for xi < 0 and ahead (Im k < 0) for xi >= 0.
+    """
+
+    def __init__(self, rho: float, c: float, k: float, F0: float, v: float):
+        self.rho, self.c, self.k, self.F0, self.v = rho, c, k, F0, v
+        roots = np.roots([1.0, 0.0, -rho * v * v, 1j * c * v, k])     # Eq. (88)
+        if np.any(np.abs(roots.imag) < 1e-12 * np.abs(roots).max()):
+            raise ValueError('eigenfield undefined: a wavenumber is real (no damping at a '
+                             'critical speed)')
+        self.behind = roots[roots.imag > 0]
+        self.ahead = roots[roots.imag < 0]
+        if len(self.behind) != 2 or len(self.ahead) != 2:
+            raise ValueError(f'eigenfield roots do not split 2 + 2: {roots}')
+
+        def amp(kj, sign):                                             # Eqs. (84)-(87)
+            others = roots[roots != kj]
+            return sign * 1j * F0 / np.prod(kj - others)
+        self.a_behind = np.array([amp(kj, -1.0) for kj in self.behind])
+        self.a_ahead = np.array([amp(kj, +1.0) for kj in self.ahead])
+
+    def __call__(self, xi, deriv: int = 0) -> np.ndarray:
+        """d^n w^e / dx^n at xi = x - x_load (real)."""
+        xi = np.asarray(xi, dtype=float)
+        out = np.zeros(xi.shape)
+        behind = xi < 0
+        for roots, amps, mask in ((self.behind, self.a_behind, behind),
+                                  (self.ahead, self.a_ahead, ~behind)):
+            z = xi[mask][..., None]
+            out[mask] = np.real(np.sum(amps * (-1j * roots) ** deriv
+                                       * np.exp(-1j * roots * z), axis=-1))
+        return out
+
+    def velocity(self, xi) -> np.ndarray:
+        """dw^e/dt = -v dw^e/dx."""
+        return -self.v * self(xi, 1)
+
+    def peak(self) -> tuple[float, float]:
+        """(xi, w) of the largest downward displacement."""
+        from scipy.optimize import minimize_scalar
+        lam = 2 * np.pi / np.abs(np.concatenate([self.behind, self.ahead]).real).max()
+        xi = np.linspace(-2 * lam, 2 * lam, 4001)
+        i = int(np.argmin(self(xi)))
+        res = minimize_scalar(lambda z: float(self(np.array([z]))[0]),
+                              bracket=(xi[i - 1], xi[i], xi[i + 1]))
+        return float(res.x), float(res.fun)
+
+    def laplace_at(self, xi0: float, s: np.ndarray, deriv: int = 0) -> np.ndarray:
+        """Laplace transform over local time t' of d^n w^e/dx^n at a fixed point.
+
+        xi0 is the point's position relative to the load at t' = 0; xi(t') = xi0 - v t'.
+        While xi > 0 the point is ahead of the load, afterwards behind it.
+        """
+        s = np.asarray(s, dtype=complex)[..., None]
+        t_c = max(xi0, 0.0) / self.v                    # time the load passes the point
+        total = np.zeros(s.shape[:-1], dtype=complex)
+        for roots, amps, t1, t2 in ((self.ahead, self.a_ahead, 0.0, t_c),
+                                    (self.behind, self.a_behind, t_c, np.inf)):
+            if t2 <= t1:
+                continue
+            lam = 1j * roots * self.v - s               # exponent rate in t'
+            coef = amps * (-1j * roots) ** deriv * np.exp(-1j * roots * xi0)
+            upper = 0.0 if np.isinf(t2) else np.exp(lam * t2)
+            total += np.sum(coef * (upper - np.exp(lam * t1)) / lam, axis=-1)
+        return total
+
+
+def c_min(rho: float, k: float) -> float:
+    """Minimum phase velocity (4 k / rho^2)^(1/4) of a beam on a Winkler foundation."""
+    return (4.0 * k / rho ** 2) ** 0.25

@@ -1,0 +1,94 @@
+"""One linear interval of the sequential Laplace method (Eqs. 17-27).
+
+From the state (w, w_dot) at its start T, the load position there and the foundation
+coefficients of the interval, the Laplace-domain displacement of every node is solved at
+every frequency (Eq. 24); the interval then evaluates its own time-domain solution anywhere
+in local time t' = t - T through the inverse transform with the high-frequency correction
+(Eqs. 30-33).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .stencil import CENTRAL_D4
+from .track import Track
+
+
+@dataclass
+class Coefficients:
+    """Affine foundation law of an interval per node: force k w - R_h, damping c (scaled)."""
+
+    k: np.ndarray
+    c: np.ndarray
+    R_h: np.ndarray
+
+
+@dataclass
+class Interval:
+    T: float
+    x_load: float
+    w0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    W: np.ndarray           # displacement spectrum (n, M)
+    V: np.ndarray           # velocity spectrum (n, M)
+
+    def state_at(self, track: Track, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(w, w_dot) at global times t (K,) -> two (K, M) arrays."""
+        tl = np.atleast_1d(np.asarray(t, dtype=float)) - self.T
+        g = track.grid
+        Ia, Ib = g.correction(tl)
+        w = g.inverse_at(self.W, tl) + np.outer(Ia, self.w0) + np.outer(Ib, self.v0)
+        v = g.inverse_at(self.V, tl) + np.outer(Ia, self.v0) + np.outer(Ib, self.a0)
+        return self._initial(tl, w, v)
+
+    def _initial(self, tl, w, v):
+        """At t' = 0 the inverse transform gives the mean of the jump; the state is known."""
+        at0 = np.abs(tl) < 1e-12
+        w[at0], v[at0] = self.w0, self.v0
+        return w, v
+
+    def sample(self, track: Track, k0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """(w, w_dot) on the global grid t = (k0 + k) dt, k < count (FFT)."""
+        g = track.grid
+        delta = k0 * g.dt - self.T
+        tl = delta + g.dt * np.arange(count)
+        Ia, Ib = g.correction(tl)
+        w = g.inverse_uniform(self.W, delta, count) + np.outer(Ia, self.w0) \
+            + np.outer(Ib, self.v0)
+        v = g.inverse_uniform(self.V, delta, count) + np.outer(Ia, self.v0) \
+            + np.outer(Ib, self.a0)
+        return self._initial(tl, w, v)
+
+
+def moving_load(track: Track, x_load: float, v: float) -> np.ndarray:
+    """Laplace-domain moving load at the nodes ahead of it (Eq. 25), (n, M)."""
+    d = track.x - x_load
+    ahead = np.where(d > 0, 1.0, np.where(d == 0, 0.5, 0.0))
+    s = track.grid.s[:, None]
+    return -(track.F0 / v) * np.exp(-s * np.maximum(d, 0.0) / v) * ahead
+
+
+def initial_acceleration(track: Track, w0, v0, coef: Coefficients) -> np.ndarray:
+    """w_ddot at the start from the equation of motion (interior stencil, no load)."""
+    d4 = np.convolve(w0, CENTRAL_D4[::-1], mode='same') / track.dx ** 4
+    d4[:4] = d4[4]
+    d4[-4:] = d4[-5]
+    return (-d4 - coef.c * v0 - coef.k * w0 + coef.R_h) / track.rho
+
+
+def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, x_load: float,
+                   v: float, coef: Coefficients, r_left: np.ndarray,
+                   r_right: np.ndarray) -> Interval:
+    """Solve Eq. (24) at every frequency and keep the spectra."""
+    g = track.grid
+    s = g.s[:, None]
+    rho = track.rho
+    F = (rho * (s * w0 + v0) + coef.c * w0 + coef.R_h / s
+         + moving_load(track, x_load, v) + track.op.boundary_rhs(r_left, r_right))
+    W = track.op.solve(track.op.band(coef.c, coef.k, rho), F)
+    V = s * W - w0
+    a0 = initial_acceleration(track, w0, v0, coef)
+    return Interval(T=T, x_load=x_load, w0=w0, v0=v0, a0=a0, W=W, V=V)

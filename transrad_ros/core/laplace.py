@@ -1,0 +1,71 @@
+"""Frequency grid, numerical inverse Laplace transform and high-frequency correction.
+
+The inverse transform (Sect. 2.2) is the trapezoidal rule along s = sigma + i omega,
+omega in [0, omega_max]:  w(t) = exp(sigma t)/pi * int Re(w_hat exp(i omega t)) d omega.
+On a uniform time grid it is an FFT. The rule sees the time signal periodised with period
+P = 2 pi / d omega; sigma damps the wrap-around by exp(-sigma P).
+
+Spectra dominated by initial conditions decay as 1/omega (Eqs. 28, 29), so the part of
+the asymptotic terms w0/s + w0_dot/s^2 beyond the last frequency is added analytically
+(Eqs. 30-33): I_a(t) = Im E1(-s_A t)/pi and I_b(t) = Im(exp(s_A t)/s_A + t E1(-s_A t))/pi
+with the lower limit s_A = sigma + i omega_max. The paper starts the analytic part at an
+omega_A below omega_max and inverts the rest of the spectrum numerically; integrating the
+asymptotic terms on [omega_A, omega_max] exactly while the spectrum there is integrated by
+the trapezoidal rule leaves an end error of order d omega^2 t exp(sigma t) at omega_A
+(1.2e-4 m late in a homogeneous-track run, 6 % of the peak). Using the same rule for both on
+[omega_A, omega_max] cancels the subtraction there, which is what this module does.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import exp1
+
+
+class FrequencyGrid:
+    """omega_j = j d omega, j = 0..N, with trapezoidal weights and the correction mask."""
+
+    def __init__(self, f_max: float, df: float, sigma: float):
+        self.domega = 2 * np.pi * df
+        self.n = int(np.ceil(f_max / df)) + 1
+        self.omega = self.domega * np.arange(self.n)
+        self.sigma = sigma
+        self.s = sigma + 1j * self.omega
+        self.weights = np.ones(self.n)
+        self.weights[[0, -1]] = 0.5
+        self.s_A = self.s[-1]
+        self.n_fft = 1 << int(np.ceil(np.log2(4 * self.n)))
+        self.dt = 2 * np.pi / (self.n_fft * self.domega)
+        self.period = 2 * np.pi / self.domega
+
+    # -- inversion -----------------------------------------------------------------------
+    def inverse_uniform(self, F: np.ndarray, delta: float, count: int) -> np.ndarray:
+        """Time samples at t = delta + k dt, k < count, of spectra F (n, ...) -> (count, ...)."""
+        if count <= 0:
+            return np.zeros((0,) + F.shape[1:])
+        shape = (self.n,) + (1,) * (F.ndim - 1)
+        G = F * (self.weights * np.exp(1j * self.omega * delta)).reshape(shape)
+        out = np.fft.ifft(G, n=self.n_fft, axis=0)[:count] * self.n_fft
+        t = delta + self.dt * np.arange(count)
+        return np.real(out) * (self.domega / np.pi
+                               * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
+
+    def inverse_at(self, F: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Samples at arbitrary times t of spectra F (n, ...) -> (len(t), ...)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        kern = np.exp(np.outer(t, self.s)) * self.weights * (self.domega / np.pi)
+        return np.real(np.tensordot(kern, F, axes=(1, 0)))
+
+    def correction(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(I_a, I_b)(t): exact inverses of 1/s and 1/s^2 beyond omega_max (Eqs. 32, 33)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        sA = self.s_A
+        Ia = np.empty_like(t)
+        Ib = np.empty_like(t)
+        zero = t <= 0
+        tz = t[~zero]
+        e1 = exp1(-sA * tz)
+        Ia[~zero] = np.imag(e1) / np.pi
+        Ib[~zero] = np.imag(np.exp(sA * tz) / sA + tz * e1) / np.pi
+        Ia[zero] = (0.5 * np.pi - np.arctan(self.omega[-1] / self.sigma)) / np.pi
+        Ib[zero] = np.imag(1.0 / sA) / np.pi
+        return Ia, Ib

@@ -1,0 +1,133 @@
+"""The assembled finite-difference beam operator with its ghost nodes eliminated.
+
+Nodes 1..M sit at x = 0, dx, ..., L. The fourth-derivative stencils (Appendix A) reach two
+ghost nodes beyond each end. At each end the two boundary conditions
+
+    [w'''; w''] = K(s) [w; w'] + r(s)        (Eqs. 70, 71)
+
+with the dynamic stiffness K of the semi-infinite domain and a known forcing r, discretised
+with w', w'', w''' on the same nine points, give the ghosts as g = G(s) w + A(s)^-1 r. The
+operator of interval n is then banded (6 sub- and super-diagonals) and depends on s only
+through the 4 x 4 ... 7 x 7 corner blocks.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_banded
+
+from .stencil import CENTRAL_D4, END_DERIVS, HYBRID_D4_NODE1, HYBRID_D4_NODE2
+
+BAND = 6            # sub/super-diagonals after ghost elimination
+NEAR = 7            # interior nodes reached by the end stencils
+
+
+def d4_extended(M: int, dx: float) -> np.ndarray:
+    """(M, M + 4) fourth-derivative matrix on [g_-1, g_0, w_1..w_M, g_M+1, g_M+2]."""
+    E = np.zeros((M, M + 4))
+    for i in range(2, M - 2):
+        E[i, i - 2:i + 7] = CENTRAL_D4                  # node i+1 is extended index i+2
+    E[0, :9] = HYBRID_D4_NODE1                           # Eq. (80)
+    E[1, :9] = HYBRID_D4_NODE2                           # Eq. (81)
+    E[M - 1, -9:] = HYBRID_D4_NODE1[::-1]                # Eq. (83)
+    E[M - 2, -9:] = HYBRID_D4_NODE2[::-1]                # Eq. (82)
+    return E / dx ** 4
+
+
+def dynamic_stiffness(k: np.ndarray, side: str) -> np.ndarray:
+    """K(s) of a semi-infinite beam: [w'''; w''] = K [w; w'] at its end (..., 2, 2)."""
+    K = np.empty(k.shape + (2, 2), dtype=complex)
+    sgn = 1.0 if side == 'left' else -1.0
+    K[..., 0, 0] = sgn * (1 - 1j) * k ** 3
+    K[..., 0, 1] = 1j * k ** 2
+    K[..., 1, 0] = -1j * k ** 2
+    K[..., 1, 1] = sgn * (1 + 1j) * k
+    return K
+
+
+class End:
+    """Ghost-node elimination at one end for all frequencies of the grid.
+
+    The nine stencil points are ordered from the outside in: the far ghost, the near ghost,
+    then seven nodes counted from the end inward; the right end is the mirror image.
+    """
+
+    def __init__(self, k: np.ndarray, dx: float, side: str):
+        self.side = side
+        sgn = 1.0 if side == 'left' else -1.0
+        phi = {m: sgn ** m * END_DERIVS[m] / dx ** m for m in (1, 2, 3)}
+        K = dynamic_stiffness(k, side)
+        # rows: shear (w''') and moment (w'') conditions; columns: g, then w (end inward)
+        A = np.empty(k.shape + (2, 2), dtype=complex)
+        B = np.empty(k.shape + (2, NEAR), dtype=complex)
+        for row, m in ((0, 3), (1, 2)):
+            A[..., row, :] = phi[m][:2] - K[..., row, 1, None] * phi[1][:2]
+            B[..., row, :] = phi[m][2:] - K[..., row, 1, None] * phi[1][2:]
+            B[..., row, 0] -= K[..., row, 0]
+        self.K = K
+        self.Ainv = np.linalg.inv(A)
+        self.G = -self.Ainv @ B                      # ghosts = G w_near + Ainv r
+        self.phi1 = phi[1]
+
+    def ghosts(self, w_near: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Ghost values (..., 2) from the near-end nodes (..., 7) and the forcing r (..., 2)."""
+        return (self.G @ w_near[..., None])[..., 0] + (self.Ainv @ r[..., None])[..., 0]
+
+    def slope(self, w_near: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """dw/dx at the end node."""
+        g = self.ghosts(w_near, r)
+        return g @ self.phi1[:2] + w_near @ self.phi1[2:]
+
+
+class BeamOperator:
+    """Z(s) = D4(s) + diag(rho s^2 + c s + k) for every frequency of a grid, banded.
+
+    Ghost columns of the extended D4 are folded into the banded matrix through
+    :class:`End`; ``solve`` returns the nodal Laplace-domain displacement.
+    """
+
+    def __init__(self, M: int, dx: float, s: np.ndarray, k_left: np.ndarray,
+                 k_right: np.ndarray):
+        self.M, self.dx, self.s = M, dx, s
+        E = d4_extended(M, dx)
+        self.left = End(k_left, dx, 'left')
+        self.right = End(k_right, dx, 'right')
+        # ghost columns: left ghost j couples rows 0..3; right ghosts rows M-4..M-1
+        self.EgL = E[:4, :2]                          # (4, 2)
+        self.EgR = E[M - 4:, -2:][:, ::-1]            # (4, 2), ghost order: far, near
+        Eint = E[:, 2:-2]
+        nf = len(s)
+        ab = np.zeros((nf, 2 * BAND + 1, M), dtype=complex)
+        for i in range(M):                            # static part of the band
+            lo, hi = max(0, i - BAND), min(M, i + BAND + 1)
+            for j in range(lo, hi):
+                ab[:, BAND + i - j, j] = Eint[i, j]
+        # left ghosts: rows 0..3 receive EgL @ G_L over columns 0..6
+        cornerL = np.einsum('rg,fgn->frn', self.EgL, self.left.G)
+        cornerR = np.einsum('rg,fgn->frn', self.EgR, self.right.G)
+        for r in range(4):
+            for n in range(NEAR):
+                ab[:, BAND + r - n, n] += cornerL[:, r, n]
+                i, j = M - 4 + r, M - 1 - n
+                ab[:, BAND + i - j, j] += cornerR[:, r, n]
+        self._ab_static = ab
+
+    def band(self, c: np.ndarray, k: np.ndarray, rho: float) -> np.ndarray:
+        """Banded Z(s) for nodal damping c and stiffness k."""
+        ab = self._ab_static.copy()
+        ab[:, BAND, :] += rho * self.s[:, None] ** 2 + self.s[:, None] * c + k
+        return ab
+
+    def boundary_rhs(self, rL: np.ndarray, rR: np.ndarray) -> np.ndarray:
+        """Right-hand side from the known boundary forcing (nf, 2) at each end."""
+        f = np.zeros((len(self.s), self.M), dtype=complex)
+        f[:, :4] -= np.einsum('rg,fg->fr', self.EgL,
+                              (self.left.Ainv @ rL[..., None])[..., 0])
+        f[:, -4:] -= np.einsum('rg,fg->fr', self.EgR,
+                               (self.right.Ainv @ rR[..., None])[..., 0])
+        return f
+
+    def solve(self, ab: np.ndarray, f: np.ndarray) -> np.ndarray:
+        out = np.empty_like(f)
+        for j in range(len(self.s)):
+            out[j] = solve_banded((BAND, BAND), ab[j], f[j], check_finite=False)
+        return out

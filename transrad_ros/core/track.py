@@ -1,0 +1,68 @@
+"""The discretised track of one case: grid, profiles, frequency grid, operator, boundaries.
+
+Everything here is fixed for a case and shared by all linear intervals: the frequency grid
+is the same for every interval, so the banded operator and the boundary projections are
+built once.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import profile
+from .boundary import SemiInfinite
+from .eigenfield import Eigenfield
+from .laplace import FrequencyGrid
+from .operator import BeamOperator
+from .params import Params, scaled
+from .stencil import fornberg
+
+SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
+
+
+class Track:
+    """Static data of a case, scaled by EI."""
+
+    def __init__(self, params: Params):
+        params.validate()
+        self.params = params
+        sc = scaled(params)
+        self.sc = sc
+        self.rho, self.F0, self.v = sc.rho, sc.F0, sc.v
+        dom, tr, fnd = params.domain, params.transition, params.foundation
+        self.M = params.nodes()
+        self.dx = dom.dx
+        self.L = dom.dx * (self.M - 1)
+        self.x = np.arange(self.M) * self.dx
+        shape = profile.shape_cells(self.x, self.dx, params)
+        self.k = {h: profile.stiffness(shape, sc.k_soft[h], tr.p) for h in 'ABCD'}
+        self.c = profile.damping(self.k['A'], sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
+        # semi-infinite domains: the profile's end values, homogeneous beyond
+        end_shape = profile.shape_point(np.array([-1.0, self.L + 1.0]), params)
+        kA_ends = profile.stiffness(end_shape, sc.k_soft['A'], tr.p)
+        c_ends = profile.damping(kA_ends, sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
+        self.duration = params.duration()
+        num = params.numerics
+        window = num.window * self.duration
+        df = num.df if num.df > 0 else 1.0 / window
+        sigma = num.sigma if num.sigma > 0 else num.sigma_window / window
+        self.grid = FrequencyGrid(num.f_max, df, sigma)
+        if self.grid.period < 2.0 * self.duration:
+            raise ValueError(
+                f'numerics.df = {df} Hz cannot resolve a run of {self.duration:.3f} s: '
+                f'need df <= {0.5 / self.duration:.4g} Hz')
+        self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
+        rate = 0.05 * self.grid.omega[-1]
+        self.ends = [SemiInfinite(side, x_end, sc.rho, c_ends[i], kA_ends[i], self.grid,
+                                  self.eigen[i], rate)
+                     for i, (side, x_end) in enumerate((('left', 0.0), ('right', self.L)))]
+        self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k)
+
+    def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
+        """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
+        xi = self.x - x_load
+        return self.eigen[0](xi), self.eigen[0].velocity(xi)
+
+    def end_slopes(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """dw/dx at x = 0 and x = L from the nodal field (..., M), one-sided O(dx^6)."""
+        return (w[..., :7] @ SLOPE_STENCIL / self.dx,
+                -(w[..., ::-1][..., :7] @ SLOPE_STENCIL) / self.dx)

@@ -1,0 +1,389 @@
+"""MCAP recorder that writes what ``ros2 bag record`` (storage plugin mcap, Jazzy) writes.
+
+The track node records its own inputs and outputs without rosbag2 (not installable from the
+registries we use), so the file must carry everything rosbag2's readers, ``ros2 bag play``,
+rosbags, Foxglove and Rerun expect: profile ``ros2``, ``ros2msg`` schemas in rosbag2's layout,
+``cdr`` channels with ``offered_qos_profiles`` and ``topic_type_hash``, chunk, message and
+metadata indexes, and a ``rosbag2`` metadata record.
+"""
+import contextlib
+import importlib.util
+import json
+import os
+from pathlib import Path
+import re
+import sys
+import threading
+
+from mcap.writer import CompressionType, IndexType, LIBRARY_IDENTIFIER, Writer
+import yaml
+
+from transrad_ros import __version__
+
+DELIMITER = '=' * 80
+# rosbag2 (LocalMessageDefinitionSource) finds dependencies with this pattern and these
+# primitives; the same rules give the same dependency set, hence the same schema text.
+_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_PRIMITIVES = frozenset((
+    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',
+    'uint32', 'int64', 'uint64', 'string'))
+_INFINITE = {'sec': 9223372036, 'nsec': 854775807}  # RMW_DURATION_INFINITE
+# What Fast DDS resolves SYSTEM_DEFAULT to for a publisher, as discovery then reports it.
+_SYSTEM_DEFAULT = {'reliability': 'reliable', 'durability': 'volatile',
+                   'liveliness': 'automatic'}
+CHUNK_SIZE = 768 * 1024  # libmcap's default, which rosbag2 keeps
+
+
+def split_type_name(type_name):
+    """Split ``pkg/msg/Type`` or ``pkg/Type`` into (package, interface, type).
+
+    Parameters
+    ----------
+    type_name : str
+        A ROS interface name; both spellings occur in .msg files and topic metadata.
+
+    Returns
+    -------
+    tuple of str
+    """
+    parts = type_name.split('/')
+    if len(parts) == 2:
+        parts.insert(1, 'msg')
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f'not a ROS message type name: {type_name!r}')
+    return tuple(parts)
+
+
+def interface_file(type_name, suffix):
+    """Find an installed interface file, as rosbag2 does through the ament index.
+
+    The prefixes are ``AMENT_PREFIX_PATH`` (``sys.prefix`` when unset, as in a venv with the
+    PyPI wheels), then the prefix the package's Python module is installed under, so a sourced
+    workspace and a bare venv both work.
+
+    Parameters
+    ----------
+    type_name : str
+        ``pkg/msg/Type``.
+    suffix : str
+        ``.msg`` or ``.json``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    package, interface, name = split_type_name(type_name)
+    prefixes = [Path(p) for p in os.environ.get('AMENT_PREFIX_PATH', sys.prefix).split(os.pathsep)
+                if p]
+    spec = importlib.util.find_spec(package)
+    if spec is not None and spec.origin is not None:
+        prefixes.extend(Path(spec.origin).parents)
+    for prefix in prefixes:
+        candidate = prefix / 'share' / package / interface / (name + suffix)
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f'no {name}{suffix} of {package} under {[str(p) for p in prefixes]}')
+
+
+def _dependencies(text, package):
+    names = set()
+    for match in _FIELD_TYPE.finditer(text):
+        name = match.group(1)
+        if name not in _PRIMITIVES:
+            names.add(name if '/' in name else f'{package}/{name}')
+    return names
+
+
+def message_definition(type_name):
+    """Return the ``ros2msg`` schema text rosbag2 stores for a type.
+
+    The type's .msg text, then each dependency (sorted, depth-first, each once) after a line
+    of 80 ``=`` and a line ``MSG: pkg/Type``: byte for byte what rosbag2 writes, so tools that
+    key on schema data see one schema.
+
+    Parameters
+    ----------
+    type_name : str
+        ``pkg/msg/Type``.
+
+    Returns
+    -------
+    str
+    """
+    seen = set()
+
+    def append(name):
+        text = interface_file(name, '.msg').read_bytes().decode('utf-8')
+        parts = [text]
+        for dependency in sorted(_dependencies(text, split_type_name(name)[0])):
+            if dependency not in seen:
+                seen.add(dependency)
+                parts.append(f'\n{DELIMITER}\nMSG: {dependency}\n{append(dependency)}')
+        return ''.join(parts)
+
+    return append(type_name)
+
+
+def type_hash(type_name):
+    """Return the RIHS01 type hash that a publisher of the type advertises.
+
+    Parameters
+    ----------
+    type_name : str
+        ``pkg/msg/Type``.
+
+    Returns
+    -------
+    str
+    """
+    full_name = '/'.join(split_type_name(type_name))
+    hashes = json.loads(interface_file(type_name, '.json').read_text())['type_hashes']
+    return next(h['hash_string'] for h in hashes if h['type_name'] == full_name)
+
+
+def _duration(value):
+    nanoseconds = value.nanoseconds
+    if nanoseconds == 0:  # unspecified: DDS discovery reports it as infinite
+        return dict(_INFINITE)
+    return {'sec': nanoseconds // 10**9, 'nsec': nanoseconds % 10**9}
+
+
+def offered_qos(profile=None):
+    """Describe a publisher's offer as ``ros2 bag record`` stores it (metadata version 9).
+
+    rosbag2 stores the offers that DDS discovery reports, which carry no history or depth
+    (``unknown``, 0), give unspecified durations as infinite and resolve system defaults.
+
+    Parameters
+    ----------
+    profile : rclpy.qos.QoSProfile, optional
+        The publisher's profile; None is a default publisher (reliable, volatile).
+
+    Returns
+    -------
+    dict
+    """
+    offer = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable',
+             'durability': 'volatile', 'deadline': dict(_INFINITE),
+             'lifespan': dict(_INFINITE), 'liveliness': 'automatic',
+             'liveliness_lease_duration': dict(_INFINITE),
+             'avoid_ros_namespace_conventions': False}
+    if profile is None:
+        return offer
+    for policy in ('reliability', 'durability', 'liveliness'):
+        name = getattr(profile, policy).name.lower()
+        offer[policy] = _SYSTEM_DEFAULT[policy] if name == 'system_default' else name
+    for duration in ('deadline', 'lifespan', 'liveliness_lease_duration'):
+        offer[duration] = _duration(getattr(profile, duration))
+    offer['avoid_ros_namespace_conventions'] = bool(profile.avoid_ros_namespace_conventions)
+    return offer
+
+
+class _Dumper(yaml.SafeDumper):
+    """Indent block sequences inside mappings, as yaml-cpp (rosbag2's emitter) does."""
+
+    def increase_indent(self, flow=False, indentless=False):
+        return super().increase_indent(flow, False)
+
+
+def _dump(data):
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+
+
+def _ros_type_name(message):
+    package, interface = type(message).__module__.split('.')[:2]
+    return f'{package}/{interface}/{type(message).__name__}'
+
+
+class McapRecorder:
+    """Write ROS 2 messages to an MCAP file laid out as rosbag2 lays it out.
+
+    Thread-safe; a signal handler may call `close` in the middle of a write, and the file is
+    then closed as soon as that write completes, so it is always valid after `close`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The .mcap file to create (overwritten if it exists).
+
+    Examples
+    --------
+    >>> with McapRecorder('run.mcap') as bag:  # doctest: +SKIP
+    ...     bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+    ...     bag.write_message('track/displacement', message, time_ns)
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        self._stream = open(self.path, 'wb')
+        self._writer = Writer(
+            self._stream, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE,
+            index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA)
+        self._writer.start(profile='ros2',
+                           library=f'transrad_ros {__version__}; {LIBRARY_IDENTIFIER}')
+        self._schemas = {}
+        self._topics = {}
+        self._start_ns = None
+        self._end_ns = None
+        self._lock = threading.RLock()
+        self._busy = False
+        self._close_pending = False
+        self._closed = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
+
+    @property
+    def closed(self):
+        """bool: whether the file is complete and closed."""
+        return self._closed
+
+    @contextlib.contextmanager
+    def _exclusive(self):
+        with self._lock:
+            if self._closed:
+                raise ValueError(f'{self.path}: recorder is closed')
+            self._busy = True
+            try:
+                yield
+            finally:
+                self._busy = False
+                if self._close_pending:
+                    self._finish()
+
+    def _topic(self, topic):
+        name = topic if topic.startswith('/') else '/' + topic
+        try:
+            return self._topics[name]
+        except KeyError:
+            raise KeyError(f'topic {name!r} was not added; add_topic() it first') from None
+
+    def add_topic(self, name, type_name, qos_profile=None):
+        """Register a topic, writing its schema (once per type) and channel.
+
+        Parameters
+        ----------
+        name : str
+            The topic; a relative name is taken in the root namespace, as rosbag2 records
+            fully qualified names (pass ``publisher.topic_name`` from a namespaced node).
+        type_name : str
+            ``pkg/msg/Type``, e.g. ``std_msgs/msg/Float64MultiArray``.
+        qos_profile : rclpy.qos.QoSProfile, optional
+            The publisher's profile, stored as its offer (see `offered_qos`).
+        """
+        full_type = '/'.join(split_type_name(type_name))
+        topic = name if name.startswith('/') else '/' + name
+        with self._exclusive():
+            if topic in self._topics:
+                raise ValueError(f'topic {topic!r} was already added')
+            if full_type not in self._schemas:
+                self._schemas[full_type] = self._writer.register_schema(
+                    full_type, 'ros2msg', message_definition(full_type).encode('utf-8'))
+            entry = {'type': full_type, 'qos': offered_qos(qos_profile),
+                     'hash': type_hash(full_type), 'count': 0}
+            metadata = {'offered_qos_profiles': _dump([entry['qos']]),
+                        'topic_type_hash': entry['hash']}
+            entry['channel'] = self._writer.register_channel(
+                topic, 'cdr', self._schemas[full_type], metadata)
+            self._topics[topic] = entry
+
+    def write(self, topic, cdr_bytes, log_time_ns, publish_time_ns=None):
+        """Write one CDR-serialised message.
+
+        Parameters
+        ----------
+        topic : str
+            An added topic.
+        cdr_bytes : bytes
+            The message as ``serialize_message`` or a raw subscription gives it.
+        log_time_ns : int
+            Receive time [ns]; readers order and index by it.
+        publish_time_ns : int, optional
+            Send time [ns]; defaults to the log time.
+        """
+        log_time_ns = int(log_time_ns)
+        publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
+        with self._exclusive():
+            entry = self._topic(topic)
+            entry['count'] += 1
+            self._writer.add_message(entry['channel'], log_time_ns, bytes(cdr_bytes),
+                                     publish_time_ns, sequence=entry['count'])
+            self._start_ns = log_time_ns if self._start_ns is None else min(
+                self._start_ns, log_time_ns)
+            self._end_ns = log_time_ns if self._end_ns is None else max(
+                self._end_ns, log_time_ns)
+
+    def write_message(self, topic, ros_msg, time_ns):
+        """Serialise a ROS message with rclpy and write it.
+
+        Parameters
+        ----------
+        topic : str
+            An added topic of the message's type.
+        ros_msg : object
+            A rosidl-generated message instance.
+        time_ns : int
+            Log and publish time [ns].
+        """
+        from rclpy.serialization import serialize_message
+
+        expected = self._topic(topic)['type']
+        if _ros_type_name(ros_msg) != expected:
+            raise TypeError(f'{topic!r} carries {expected}, got {_ros_type_name(ros_msg)}')
+        self.write(topic, serialize_message(ros_msg), time_ns)
+
+    def _bag_metadata(self):
+        start = self._start_ns or 0
+        duration = 0 if self._start_ns is None else self._end_ns - self._start_ns
+        count = sum(entry['count'] for entry in self._topics.values())
+        return {
+            'version': 9,
+            'storage_identifier': 'mcap',
+            'duration': {'nanoseconds': duration},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': count,
+            'topics_with_message_count': [
+                {'topic_metadata': {'name': topic, 'type': entry['type'],
+                                    'serialization_format': 'cdr',
+                                    'offered_qos_profiles': [entry['qos']],
+                                    'type_description_hash': entry['hash']},
+                 'message_count': entry['count']}
+                for topic, entry in self._topics.items()],
+            'compression_format': '',
+            'compression_mode': '',
+            'relative_file_paths': [self.path.name],
+            'files': [{'path': self.path.name,
+                       'starting_time': {'nanoseconds_since_epoch': start},
+                       'duration': {'nanoseconds': duration},
+                       'message_count': count}],
+            'custom_data': None,
+            'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
+        }
+
+    def _finish(self):
+        self._closed = True
+        self._close_pending = False
+        self._writer.add_metadata('rosbag2', {'serialized_metadata': _dump(self._bag_metadata())})
+        self._writer.finish()
+        self._stream.flush()
+        os.fsync(self._stream.fileno())
+        self._stream.close()
+
+    def close(self):
+        """Write the metadata record, summary and indexes, and close the file; idempotent.
+
+        Safe to call from a signal handler that interrupted a write: the close then happens
+        when that write returns.
+        """
+        with self._lock:
+            if self._busy:
+                self._close_pending = True
+            elif not self._closed:
+                self._busy = True
+                try:
+                    self._finish()
+                finally:
+                    self._busy = False
