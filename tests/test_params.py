@@ -1,0 +1,35 @@
+"""Parameters: Table 1 defaults, derived speeds, refusals that name the field."""
+import pytest
+
+from transrad_ros.core.params import ParameterError, Params, from_flat, from_nested, to_flat
+
+
+def test_defaults_are_table_1_and_c_min():
+    p = Params()
+    assert (p.beam.EI, p.beam.rho, p.load.F0) == (6.42e6, 268.33, 80e3)
+    assert (p.foundation.k_A, p.foundation.k_B, p.foundation.k_C, p.foundation.k_D) == (
+        83.33e6, 158.33e6, 233.33e6, 83.33e6)
+    assert (p.transition.p, p.foundation.q) == (5.0, 1.1)
+    assert p.soft_c_min() == pytest.approx(415.207, abs=1e-3)      # physics.md
+    assert p.velocity() == pytest.approx(0.95 * 415.207, abs=1e-3)
+
+
+@pytest.mark.parametrize('name, value, fragment', [
+    ('load.speed', -1.0, 'load.speed'),
+    ('foundation.zeta', 1.5, 'foundation.zeta'),
+    ('foundation.q', 0.9, 'foundation.q'),
+    ('domain.dx', 0.0, 'domain.dx'),
+    ('transition.direction', 'up', 'transition.direction'),
+    ('numerics.f_max', float('nan'), 'numerics.f_max'),
+    ('beam.EI', 'abc', 'beam.EI'),
+    ('nonsense.x', 1.0, 'nonsense.x'),
+])
+def test_invalid_values_are_refused_by_name(name, value, fragment):
+    with pytest.raises(ParameterError, match=fragment.replace('.', r'\.')):
+        from_flat({name: value})
+
+
+def test_flat_and_nested_round_trip():
+    p = from_nested({'load': {'speed': 1.0}, 'transition': {'l_t': 2.0}})
+    assert p.load.speed == 1.0 and p.transition.l_t == 2.0
+    assert from_flat(to_flat(p)) == p
