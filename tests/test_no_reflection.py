@@ -1,0 +1,48 @@
+"""Non-reflective boundaries and restarts on a homogeneous track.
+
+On a homogeneous linear track the exact response is the eigenfield, so any reflection from
+the boundaries, any error in the moving load's passage into the right domain, and any
+discontinuity at a restart show up as a difference from it.
+"""
+import numpy as np
+import pytest
+
+from transrad_ros.core.solver import Simulation
+
+PEAK = 1.8586e-3                     # |w^e_max| at 0.95 c_min, zeta = 0.05 (physics.md)
+
+
+def run(case, restarts=()):
+    sim = Simulation(case)
+    res = sim.run(restarts=restarts)
+    exact = sim.track.eigen[0](res.x[None, :] - res.x_load[:, None])
+    return sim, res, np.abs(res.w - exact).max(axis=1)
+
+
+def test_load_crosses_and_leaves_without_reflection(homogeneous_case):
+    sim, res, err = run(homogeneous_case)
+    assert res.x_load[-1] > sim.track.L + 9.0          # the load has left the domain
+    assert err[1:].max() < 5e-3 * PEAK
+    late = res.x_load > sim.track.L
+    assert err[late].max() < 3e-3 * PEAK               # nothing comes back from x = L
+
+
+def test_restarts_keep_the_eigenfield(homogeneous_case):
+    times = np.linspace(0.0, 0.07, 8)[1:] + 1.234e-5  # off the output grid
+    sim, res, err = run(homogeneous_case, times)
+    assert len(res.restarts) == len(times)
+    assert err[1:].max() < 1.5e-2 * PEAK
+
+
+def test_restart_is_continuous(homogeneous_case):
+    sim = Simulation(homogeneous_case)
+    sim.run(t_end=0.03)
+    old = sim.interval
+    T = 0.0301234
+    sim.restart(T)
+    new = sim.interval
+    for dt in (0.0, 2e-4, 1e-3):
+        w_old, v_old = old.state_at(sim.track, np.array([T + dt]))
+        w_new, v_new = new.state_at(sim.track, np.array([T + dt]))
+        assert np.abs(w_new - w_old).max() < 1e-2 * PEAK
+        assert np.abs(v_new - v_old).max() < 2e-2 * np.abs(v_old).max()
