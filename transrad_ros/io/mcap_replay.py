@@ -9,6 +9,8 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
+from transrad_ros.io.mcap_sink import fully_qualified
+
 
 def read_run(path):
     """Decode every message of an MCAP file, per topic, in log-time order.
@@ -49,7 +51,7 @@ def displacement_series(path, topic='track/displacement'):
     w : numpy.ndarray
         Displacements [m], shape (time, node).
     """
-    name = topic if topic.startswith('/') else '/' + topic
+    name = fully_qualified(topic)
     run = read_run(path)
     if name not in run:
         raise KeyError(f'{path}: no messages on {name!r}; topics: {sorted(run)}')

@@ -6,11 +6,12 @@ rosbags, Foxglove and Rerun expect: profile ``ros2``, ``ros2msg`` schemas in ros
 ``cdr`` channels with ``offered_qos_profiles`` and ``topic_type_hash``, chunk, message and
 metadata indexes, and a ``rosbag2`` metadata record.
 """
-import contextlib
+import atexit
 import importlib.util
 import json
 import os
 from pathlib import Path
+import queue
 import re
 import sys
 import threading
@@ -52,6 +53,20 @@ def split_type_name(type_name):
     if len(parts) != 3 or not all(parts):
         raise ValueError(f'not a ROS message type name: {type_name!r}')
     return tuple(parts)
+
+
+def fully_qualified(topic):
+    """Return a topic name as rosbag2 records it: relative names in the root namespace.
+
+    Parameters
+    ----------
+    topic : str
+
+    Returns
+    -------
+    str
+    """
+    return topic if topic.startswith('/') else '/' + topic
 
 
 def interface_file(type_name, suffix):
@@ -198,8 +213,9 @@ def _ros_type_name(message):
 class McapRecorder:
     """Write ROS 2 messages to an MCAP file laid out as rosbag2 lays it out.
 
-    Thread-safe; a signal handler may call `close` in the middle of a write, and the file is
-    then closed as soon as that write completes, so it is always valid after `close`.
+    Only a writer thread touches the file: callers enqueue messages, which a signal, a
+    `KeyboardInterrupt` or ``sys.exit`` cannot cut in two, so `close` (from any thread, or a
+    signal handler) always leaves a valid file. Messages are on disk after `close`.
 
     Parameters
     ----------
@@ -216,19 +232,18 @@ class McapRecorder:
     def __init__(self, path):
         self.path = Path(path)
         self._stream = open(self.path, 'wb')
-        self._writer = Writer(
-            self._stream, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE,
-            index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA)
-        self._writer.start(profile='ros2',
-                           library=f'transrad_ros {__version__}; {LIBRARY_IDENTIFIER}')
+        self._writer = None
         self._schemas = {}
         self._topics = {}
         self._start_ns = None
         self._end_ns = None
-        self._lock = threading.RLock()
-        self._busy = False
-        self._close_pending = False
+        self._queue = queue.SimpleQueue()  # put() is reentrant: safe in a signal handler
+        self._error = None
         self._closed = False
+        self._thread = threading.Thread(target=self._drain, name=f'mcap:{self.path.name}',
+                                        daemon=True)
+        self._thread.start()
+        atexit.register(self.close)  # a run that ends without close() still gets a valid file
 
     def __enter__(self):
         return self
@@ -238,31 +253,24 @@ class McapRecorder:
 
     @property
     def closed(self):
-        """bool: whether the file is complete and closed."""
+        """bool: whether `close` was called; later writes are refused."""
         return self._closed
 
-    @contextlib.contextmanager
-    def _exclusive(self):
-        with self._lock:
-            if self._closed:
-                raise ValueError(f'{self.path}: recorder is closed')
-            self._busy = True
-            try:
-                yield
-            finally:
-                self._busy = False
-                if self._close_pending:
-                    self._finish()
+    def _check(self):
+        if self._error is not None:
+            raise RuntimeError(f'{self.path}: recording failed') from self._error
+        if self._closed:
+            raise ValueError(f'{self.path}: recorder is closed')
 
     def _topic(self, topic):
-        name = topic if topic.startswith('/') else '/' + topic
+        name = fully_qualified(topic)
         try:
             return self._topics[name]
         except KeyError:
             raise KeyError(f'topic {name!r} was not added; add_topic() it first') from None
 
     def add_topic(self, name, type_name, qos_profile=None):
-        """Register a topic, writing its schema (once per type) and channel.
+        """Register a topic; its schema and channel are written with its first message.
 
         Parameters
         ----------
@@ -274,24 +282,18 @@ class McapRecorder:
         qos_profile : rclpy.qos.QoSProfile, optional
             The publisher's profile, stored as its offer (see `offered_qos`).
         """
+        self._check()
         full_type = '/'.join(split_type_name(type_name))
-        topic = name if name.startswith('/') else '/' + name
-        with self._exclusive():
-            if topic in self._topics:
-                raise ValueError(f'topic {topic!r} was already added')
-            if full_type not in self._schemas:
-                self._schemas[full_type] = self._writer.register_schema(
-                    full_type, 'ros2msg', message_definition(full_type).encode('utf-8'))
-            entry = {'type': full_type, 'qos': offered_qos(qos_profile),
-                     'hash': type_hash(full_type), 'count': 0}
-            metadata = {'offered_qos_profiles': _dump([entry['qos']]),
-                        'topic_type_hash': entry['hash']}
-            entry['channel'] = self._writer.register_channel(
-                topic, 'cdr', self._schemas[full_type], metadata)
-            self._topics[topic] = entry
+        topic = fully_qualified(name)
+        if topic in self._topics:
+            raise ValueError(f'topic {topic!r} was already added')
+        self._topics[topic] = {'topic': topic, 'type': full_type, 'channel': None,
+                               'definition': message_definition(full_type),
+                               'qos': offered_qos(qos_profile), 'hash': type_hash(full_type),
+                               'count': 0}
 
     def write(self, topic, cdr_bytes, log_time_ns, publish_time_ns=None):
-        """Write one CDR-serialised message.
+        """Queue one CDR-serialised message for writing.
 
         Parameters
         ----------
@@ -304,20 +306,14 @@ class McapRecorder:
         publish_time_ns : int, optional
             Send time [ns]; defaults to the log time.
         """
+        self._check()
+        entry = self._topic(topic)
         log_time_ns = int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        with self._exclusive():
-            entry = self._topic(topic)
-            entry['count'] += 1
-            self._writer.add_message(entry['channel'], log_time_ns, bytes(cdr_bytes),
-                                     publish_time_ns, sequence=entry['count'])
-            self._start_ns = log_time_ns if self._start_ns is None else min(
-                self._start_ns, log_time_ns)
-            self._end_ns = log_time_ns if self._end_ns is None else max(
-                self._end_ns, log_time_ns)
+        self._queue.put((entry, bytes(cdr_bytes), log_time_ns, publish_time_ns))
 
     def write_message(self, topic, ros_msg, time_ns):
-        """Serialise a ROS message with rclpy and write it.
+        """Serialise a ROS message with rclpy and queue it.
 
         Parameters
         ----------
@@ -334,6 +330,69 @@ class McapRecorder:
         if _ros_type_name(ros_msg) != expected:
             raise TypeError(f'{topic!r} carries {expected}, got {_ros_type_name(ros_msg)}')
         self.write(topic, serialize_message(ros_msg), time_ns)
+
+    def close(self):
+        """Write the queued messages, metadata record, summary and indexes; idempotent.
+
+        Raises
+        ------
+        RuntimeError
+            Once, if writing failed (the error is its cause).
+        """
+        if not self._closed:
+            self._closed = True
+            self._queue.put(None)
+            atexit.unregister(self.close)
+        self._thread.join()
+        error, self._error = self._error, None
+        if error is not None:
+            raise RuntimeError(f'{self.path}: recording failed') from error
+
+    def _drain(self):
+        # The writer thread: the only code that touches the mcap writer and the file. Errors
+        # are reported to the caller by write() and close(); after one, the file is finished
+        # with what it holds.
+        try:
+            for item in iter(self._queue.get, None):
+                self._record(*item)
+        except Exception as error:
+            self._error = error
+        try:
+            self._finish()
+        except Exception as error:
+            self._error = self._error or error
+
+    def _mcap(self, messages=True):
+        # Started at the first message or at close, so that a run without messages gets no
+        # empty chunk-index, schema or channel groups, which MCAP checkers reject.
+        if self._writer is None:
+            self._writer = Writer(
+                self._stream, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE,
+                index_types=(IndexType.CHUNK | IndexType.MESSAGE if messages else IndexType.NONE)
+                | IndexType.METADATA, repeat_schemas=messages, repeat_channels=messages)
+            self._writer.start(profile='ros2',
+                               library=f'transrad_ros {__version__}; {LIBRARY_IDENTIFIER}')
+        return self._writer
+
+    def _record(self, entry, data, log_time_ns, publish_time_ns):
+        writer = self._mcap()
+        if entry['channel'] is None:
+            # Schema and channel go into the chunk of the topic's first message, as libmcap
+            # (so rosbag2) writes them: a topic without messages leaves no dangling channel.
+            if entry['type'] not in self._schemas:
+                self._schemas[entry['type']] = writer.register_schema(
+                    entry['type'], 'ros2msg', entry['definition'].encode('utf-8'))
+            metadata = {'offered_qos_profiles': _dump([entry['qos']]),
+                        'topic_type_hash': entry['hash']}
+            entry['channel'] = writer.register_channel(
+                entry['topic'], 'cdr', self._schemas[entry['type']], metadata)
+        entry['count'] += 1
+        writer.add_message(entry['channel'], log_time_ns, data, publish_time_ns,
+                           sequence=entry['count'])
+        if self._start_ns is None:
+            self._start_ns = self._end_ns = log_time_ns
+        self._start_ns = min(self._start_ns, log_time_ns)
+        self._end_ns = max(self._end_ns, log_time_ns)
 
     def _bag_metadata(self):
         start = self._start_ns or 0
@@ -364,26 +423,12 @@ class McapRecorder:
         }
 
     def _finish(self):
-        self._closed = True
-        self._close_pending = False
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': _dump(self._bag_metadata())})
-        self._writer.finish()
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
-        self._stream.close()
-
-    def close(self):
-        """Write the metadata record, summary and indexes, and close the file; idempotent.
-
-        Safe to call from a signal handler that interrupted a write: the close then happens
-        when that write returns.
-        """
-        with self._lock:
-            if self._busy:
-                self._close_pending = True
-            elif not self._closed:
-                self._busy = True
-                try:
-                    self._finish()
-                finally:
-                    self._busy = False
+        try:
+            writer = self._mcap(messages=False)
+            writer.add_metadata('rosbag2',
+                                {'serialized_metadata': _dump(self._bag_metadata())})
+            writer.finish()
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+        finally:
+            self._stream.close()

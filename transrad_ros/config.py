@@ -1,0 +1,32 @@
+"""Reading cases from YAML: plain groups, or a ROS 2 parameters file (``ros__parameters``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from .core.params import ParameterError, Params, from_flat, from_nested
+
+
+def load_tree(path: str | Path) -> dict:
+    """Parameter groups from a YAML file; a ``node: {ros__parameters: ...}`` file is unwrapped."""
+    with open(path) as fh:
+        tree = yaml.safe_load(fh) or {}
+    if not isinstance(tree, dict):
+        raise ParameterError(f'{path}: expected a mapping of parameter groups')
+    for value in tree.values():
+        if isinstance(value, dict) and 'ros__parameters' in value:
+            return value['ros__parameters']
+    return tree
+
+
+def load_params(path: str | Path | None = None, overrides: list[str] = ()) -> Params:
+    """Params from an optional YAML file plus ``name=value`` overrides (validated)."""
+    params = from_nested(load_tree(path)) if path else Params().validate()
+    flat = {}
+    for item in overrides:
+        if '=' not in item:
+            raise ParameterError(f'override {item!r} must read name=value')
+        name, value = item.split('=', 1)
+        flat[name.strip()] = yaml.safe_load(value)
+    return from_flat(flat, params) if flat else params
