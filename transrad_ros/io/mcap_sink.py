@@ -61,6 +61,7 @@ def fully_qualified(topic):
     Parameters
     ----------
     topic : str
+        A topic name, absolute or relative.
 
     Returns
     -------

@@ -114,6 +114,7 @@ class RerunSink:
         t : float
             Simulation time [s].
         value : float
+            The sample, in the series' own unit (say so in `name`).
         """
         self._at(t)
         self._rec.log(f'series/{name}', rr.Scalars(float(value)))
@@ -126,6 +127,7 @@ class RerunSink:
         t : float
             Simulation time [s].
         text : str
+            What happened, for the viewer's text log.
         """
         self._at(t)
         self._rec.log('events', rr.TextLog(text, level='INFO'))

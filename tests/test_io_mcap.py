@@ -1,0 +1,325 @@
+"""The MCAP recorder writes what rosbag2 writes, and independent readers and checkers agree."""
+import errno
+import json
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+mcap_reader = pytest.importorskip('mcap.reader')
+pytest.importorskip('mcap_ros2')
+anyreader = pytest.importorskip('rosbags.highlevel')
+yaml = pytest.importorskip('yaml')
+
+from transrad_ros.io.mcap_replay import displacement_series, read_run  # noqa: E402
+from transrad_ros.io.mcap_sink import (  # noqa: E402
+    DELIMITER, interface_file, McapRecorder, message_definition, type_hash)
+
+NODES = 7
+FRAMES = 25
+T0_NS = 1_700_000_000_000_000_000
+DT_NS = 2_000_000
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture(autouse=True)
+def ros_log_dir(tmp_path, monkeypatch):
+    """Keep ROS logs out of the home directory."""
+    monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'ros_log'))
+
+
+def cli(name):
+    """Find a command-line tool of the venv running the tests, else on PATH."""
+    path = Path(sys.executable).parent / name
+    found = str(path) if path.exists() else shutil.which(name)
+    if found is None:
+        pytest.skip(f'{name} is not installed')
+    return found
+
+
+def displacement(k):
+    """Frame k of a made-up displacement field [m]."""
+    return 1e-3 * np.sin(np.arange(NODES) + 0.1 * k)
+
+
+def displacement_msg(k):
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='x', size=NODES, stride=NODES)]
+    msg.data = displacement(k).tolist()
+    return msg
+
+
+def odometry_msg(k):
+    msg = Odometry()
+    msg.header.frame_id = 'track'
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * DT_NS, 10**9)
+    msg.pose.pose.position.x = 0.5 * k
+    msg.twist.twist.linear.x = 30.0 + k
+    return msg
+
+
+@pytest.fixture(scope='module')
+def recording(tmp_path_factory):
+    """A run with displacement, odometry, a latched grid (written raw) and an idle topic."""
+    path = tmp_path_factory.mktemp('mcap') / 'run.mcap'
+    with McapRecorder(path) as bag:
+        bag.add_topic('track/plastic', 'std_msgs/msg/Float64MultiArray')
+        bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+        bag.add_topic('/train/odometry', 'nav_msgs/Odometry')
+        bag.add_topic('track/grid', 'std_msgs/msg/Float64MultiArray', qos_profile=LATCHED)
+        grid = Float64MultiArray(data=np.linspace(0.0, 6.0, NODES).tolist())
+        bag.write('track/grid', serialize_message(grid), T0_NS, publish_time_ns=T0_NS - 5)
+        for k in range(FRAMES):
+            bag.write_message('train/odometry', odometry_msg(k), T0_NS + k * DT_NS)
+            bag.write_message('track/displacement', displacement_msg(k), T0_NS + k * DT_NS)
+    return path
+
+
+def test_schema_is_rosbag2_layout():
+    """Dependencies follow, depth-first and sorted, each after the 80 '=' delimiter."""
+    def msg(name):
+        return interface_file(name, '.msg').read_text()
+
+    expected = (msg('std_msgs/msg/Float64MultiArray')
+                + f'\n{DELIMITER}\nMSG: std_msgs/MultiArrayLayout\n'
+                + msg('std_msgs/msg/MultiArrayLayout')
+                + f'\n{DELIMITER}\nMSG: std_msgs/MultiArrayDimension\n'
+                + msg('std_msgs/msg/MultiArrayDimension'))
+    assert message_definition('std_msgs/msg/Float64MultiArray') == expected
+    headers = [line for line in message_definition('nav_msgs/msg/Odometry').splitlines()
+               if line.startswith('MSG: ')]
+    assert headers == ['MSG: ' + name for name in (
+        'geometry_msgs/PoseWithCovariance', 'geometry_msgs/Pose', 'geometry_msgs/Point',
+        'geometry_msgs/Quaternion', 'geometry_msgs/TwistWithCovariance', 'geometry_msgs/Twist',
+        'geometry_msgs/Vector3', 'std_msgs/Header', 'builtin_interfaces/Time')]
+
+
+def test_share_dirs_found_without_ament_prefix_path(monkeypatch):
+    monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
+    assert interface_file('nav_msgs/msg/Odometry', '.msg').is_file()
+    monkeypatch.setenv('AMENT_PREFIX_PATH', '/nonexistent')
+    assert type_hash('nav_msgs/msg/Odometry').startswith('RIHS01_')
+
+
+def test_rosbags_reads_every_message(recording):
+    with anyreader.AnyReader([recording]) as reader:
+        connections = {c.topic: c for c in reader.connections}
+        assert set(connections) == {'/track/displacement', '/train/odometry', '/track/grid'}
+        assert connections['/train/odometry'].msgtype == 'nav_msgs/msg/Odometry'
+        assert reader.message_count == 2 * FRAMES + 1
+        seen = {topic: [] for topic in connections}
+        for connection, t_ns, raw in reader.messages():
+            seen[connection.topic].append((t_ns, reader.deserialize(raw, connection.msgtype)))
+        qos = connections['/track/grid'].ext.offered_qos_profiles[0]
+        assert qos.durability.name == 'TRANSIENT_LOCAL'
+    assert {topic: len(messages) for topic, messages in seen.items()} == {
+        '/track/displacement': FRAMES, '/train/odometry': FRAMES, '/track/grid': 1}
+    for k, (t_ns, msg) in enumerate(seen['/track/displacement']):
+        assert t_ns == T0_NS + k * DT_NS
+        assert msg.layout.dim[0].label == 'x' and msg.layout.dim[0].size == NODES
+        np.testing.assert_array_equal(msg.data, displacement(k))
+    for k, (t_ns, msg) in enumerate(seen['/train/odometry']):
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == t_ns
+        assert msg.header.frame_id == 'track'
+        assert (msg.pose.pose.position.x, msg.twist.twist.linear.x) == (0.5 * k, 30.0 + k)
+    np.testing.assert_array_equal(seen['/track/grid'][0][1].data, np.linspace(0, 6, NODES))
+
+
+def test_records_as_rosbag2_writes_them(recording):
+    with open(recording, 'rb') as stream:
+        reader = mcap_reader.make_reader(stream)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) == {'std_msgs/msg/Float64MultiArray', 'nav_msgs/msg/Odometry'}
+        assert {s.encoding for s in schemas.values()} == {'ros2msg'}
+        odometry = schemas['nav_msgs/msg/Odometry'].data.decode()
+        assert odometry == message_definition('nav_msgs/msg/Odometry')
+        channels = {c.topic: c for c in summary.channels.values()}
+        for topic, channel in channels.items():
+            assert channel.message_encoding == 'cdr'
+            schema = summary.schemas[channel.schema_id].name
+            digest = json.loads(interface_file(schema, '.json').read_text())['type_hashes'][0]
+            assert channel.metadata['topic_type_hash'] == digest['hash_string']
+            (offer,) = yaml.safe_load(channel.metadata['offered_qos_profiles'])
+            assert offer['reliability'] == 'reliable'
+            assert offer['durability'] == (
+                'transient_local' if topic == '/track/grid' else 'volatile')
+            assert offer['deadline'] == {'sec': 9223372036, 'nsec': 854775807}
+        assert summary.chunk_indexes and summary.statistics.message_count == 2 * FRAMES + 1
+        (metadata,) = list(reader.iter_metadata())
+    assert metadata.name == 'rosbag2'
+    bag = yaml.safe_load(metadata.metadata['serialized_metadata'])
+    assert (bag['version'], bag['storage_identifier']) == (9, 'mcap')
+    assert bag['message_count'] == 2 * FRAMES + 1
+    assert bag['starting_time']['nanoseconds_since_epoch'] == T0_NS
+    assert bag['duration']['nanoseconds'] == (FRAMES - 1) * DT_NS
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in bag['topics_with_message_count']}
+    assert counts == {'/track/displacement': FRAMES, '/train/odometry': FRAMES, '/track/grid': 1,
+                      '/track/plastic': 0}
+
+
+def doctor(path):
+    """Run pymcap-cli doctor; return its JSON summary line."""
+    result = subprocess.run([cli('pymcap-cli'), 'doctor', '--format', 'jsonl', str(path)],
+                            capture_output=True, text=True, timeout=120)
+    lines = [json.loads(line) for line in result.stdout.splitlines() if line.startswith('{')]
+    findings = [line for line in lines if line['type'] == 'finding']
+    summary = next(line for line in lines if line['type'] == 'summary')
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert [f for f in findings if f['severity'] != 'info'] == [], findings
+    return summary
+
+
+def test_doctor_is_clean(recording):
+    summary = doctor(recording)
+    assert (summary['errors'], summary['warnings'], summary['complete']) == (0, 0, True)
+    assert summary['messages'] == 2 * FRAMES + 1
+
+
+def test_rerun_mcap_check(recording):
+    result = subprocess.run([cli('rerun'), 'mcap', 'check', str(recording)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    rows = [row for row in map(str.split, result.stdout.splitlines())
+            if len(row) > 3 and row[1].isdigit()]
+    assert sorted(row[-2] for row in rows) == [
+        '/track/displacement', '/track/grid', '/train/odometry']
+    assert {row[0] for row in rows} == {'ok'}
+
+
+def test_replay(recording):
+    run = read_run(recording)
+    assert {topic: len(messages) for topic, messages in run.items()} == {
+        '/track/displacement': FRAMES, '/train/odometry': FRAMES, '/track/grid': 1}
+    assert run['/train/odometry'][3][1].twist.twist.linear.x == 33.0
+    t, w = displacement_series(recording)
+    np.testing.assert_allclose(t, (T0_NS + DT_NS * np.arange(FRAMES)) * 1e-9)
+    np.testing.assert_array_equal(w, [displacement(k) for k in range(FRAMES)])
+    with pytest.raises(KeyError, match='track/plastic'):
+        displacement_series(recording, 'track/plastic')
+
+
+def test_misuse_is_refused(tmp_path):
+    bag = McapRecorder(tmp_path / 'misuse.mcap')
+    bag.add_topic('a', 'std_msgs/msg/Float64MultiArray')
+    with pytest.raises(KeyError, match='/b'):
+        bag.write('b', b'', 0)
+    with pytest.raises(TypeError, match='Float64MultiArray'):
+        bag.write_message('a', Odometry(), 0)
+    with pytest.raises(ValueError, match='already'):
+        bag.add_topic('/a', 'std_msgs/msg/Float64MultiArray')
+    bag.close()
+    bag.close()
+    assert bag.closed
+    with pytest.raises(ValueError, match='closed'):
+        bag.write_message('a', Float64MultiArray(), 0)
+    assert doctor(tmp_path / 'misuse.mcap')['messages'] == 0
+
+
+RECORD_UNTIL_SIGNAL = textwrap.dedent("""
+    import signal
+    import sys
+
+    from std_msgs.msg import Float64MultiArray
+
+    from transrad_ros.io.mcap_sink import McapRecorder
+
+
+    def close_and_return(signum, frame):
+        bag.close()
+
+
+    def close_and_exit(signum, frame):
+        bag.close()
+        sys.exit(0)
+
+
+    bag = McapRecorder(sys.argv[1])
+    bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+    if sys.argv[2] != 'keyboard_interrupt':
+        signal.signal(signal.SIGTERM, globals()[sys.argv[2]])
+    msg = Float64MultiArray()
+    k = 0
+    try:
+        while not bag.closed:
+            msg.data = [float(k)] * 1000
+            bag.write_message('track/displacement', msg, k)
+            k += 1
+            if k == 2000:
+                print('recording', flush=True)
+    except ValueError:  # the handler closed the bag between two writes
+        if not bag.closed:
+            raise
+    except KeyboardInterrupt:  # SIGINT anywhere, as in a node's spin loop
+        pass
+    finally:
+        bag.close()
+""")
+
+
+@pytest.mark.parametrize('handler', ['close_and_return', 'close_and_exit', 'keyboard_interrupt'])
+def test_signal_leaves_a_valid_file(tmp_path, handler):
+    """SIGTERM to a handler that calls close, or SIGINT then close, during writes."""
+    path = tmp_path / 'killed.mcap'
+    script = tmp_path / 'record.py'
+    script.write_text(RECORD_UNTIL_SIGNAL)
+    process = subprocess.Popen([sys.executable, str(script), str(path), handler],
+                               stdout=subprocess.PIPE, text=True, env=os.environ.copy())
+    try:
+        assert process.stdout.readline().strip() == 'recording'
+        process.send_signal(signal.SIGINT if handler == 'keyboard_interrupt' else signal.SIGTERM)
+        assert process.wait(timeout=60) == 0
+    finally:
+        process.kill()
+        process.stdout.close()
+    count = doctor(path)['messages']
+    assert count >= 2000
+    with anyreader.AnyReader([path]) as reader:
+        values = [reader.deserialize(raw, c.msgtype).data[0] for c, _, raw in reader.messages()]
+    assert values == list(range(count))
+
+
+def test_forgotten_close_still_leaves_a_valid_file(tmp_path):
+    path = tmp_path / 'forgotten.mcap'
+    script = textwrap.dedent("""
+        import sys
+
+        from std_msgs.msg import Float64MultiArray
+
+        from transrad_ros.io.mcap_sink import McapRecorder
+
+        bag = McapRecorder(sys.argv[1])
+        bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+        for k in range(10):
+            bag.write_message('track/displacement', Float64MultiArray(data=[float(k)]), k)
+    """)
+    subprocess.run([sys.executable, '-c', script, str(path)], check=True, timeout=60)
+    assert doctor(path)['messages'] == 10
+
+
+@pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full')
+def test_write_failure_is_reported():
+    bag = McapRecorder('/dev/full')
+    bag.add_topic('a', 'std_msgs/msg/Float64MultiArray')
+    for k in range(100):
+        try:
+            bag.write('a', bytes(100_000), k)
+        except RuntimeError:
+            break
+    with pytest.raises(RuntimeError, match='recording failed') as failure:
+        bag.close()
+    assert failure.value.__cause__.errno == errno.ENOSPC
+    bag.close()

@@ -1,0 +1,114 @@
+"""The Rerun sink writes recordings that Rerun verifies and that hold what was logged."""
+from collections import Counter
+from pathlib import Path
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+rr_chunk = pytest.importorskip('rerun.chunk')
+
+from transrad_ros.io.rerun_sink import RerunSink  # noqa: E402
+
+X = np.linspace(0.0, 60.0, 121)
+FRAMES = 30
+
+
+def cli(name):
+    """Find a command-line tool of the venv running the tests, else on PATH."""
+    path = Path(sys.executable).parent / name
+    found = str(path) if path.exists() else shutil.which(name)
+    if found is None:
+        pytest.skip(f'{name} is not installed')
+    return found
+
+
+def pulse(k):
+    """Frame k of a made-up displacement wave [m]."""
+    return 1e-3 * np.exp(-((X - 10.0 - k) / 3.0) ** 2)
+
+
+def log_run(sink):
+    for k in range(FRAMES):
+        t = 0.01 * k
+        w = pulse(k)
+        sink.log_frame(t, w, 10.0 + k, w_pl=0.1 * w, branch=np.arange(X.size) % 5)
+        sink.log_scalar('w_load', t, w.max())
+        sink.log_scalar('power', t, 2.0 * k)
+        if k % 10 == 0:
+            sink.log_event(t, f'passage step {k}')
+
+
+def verify(path):
+    result = subprocess.run([cli('rerun'), 'rrd', 'verify', str(path)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'verified without error' in result.stdout + result.stderr
+
+
+def test_recording_verifies_and_holds_the_frames(tmp_path):
+    path = tmp_path / 'run.rrd'
+    with RerunSink(path, X) as sink:
+        log_run(sink)
+    verify(path)
+    rows = Counter()
+    strips = {}
+    for chunk in rr_chunk.RrdReader(path).stream():
+        if chunk.is_static:
+            continue
+        assert 'sim_time' in chunk.timeline_names
+        rows[chunk.entity_path] += chunk.num_rows
+        if chunk.entity_path == '/beam/deflection':
+            batch = chunk.to_record_batch()
+            times = batch.column('sim_time').to_pylist()
+            for t, strip in zip(times, batch.column('LineStrips2D:strips').to_pylist()):
+                strips[t] = np.array(strip[0])
+    assert rows == {'/beam/deflection': FRAMES, '/beam/load': FRAMES, '/beam/plastic': FRAMES,
+                    '/beam/branch': FRAMES, '/series/w_load': FRAMES, '/series/power': FRAMES,
+                    '/events': 3}
+    last = strips[max(strips)]
+    np.testing.assert_allclose(last[:, 0], X, rtol=1e-6)
+    np.testing.assert_allclose(last[:, 1], 1e3 * pulse(FRAMES - 1), rtol=1e-6, atol=1e-9)
+
+
+def free_port():
+    with socket.socket() as probe:
+        probe.bind(('127.0.0.1', 0))
+        return probe.getsockname()[1]
+
+
+def listening(port):
+    with socket.socket() as probe:
+        return probe.connect_ex(('127.0.0.1', port)) == 0
+
+
+def test_streams_to_a_viewer_address_while_saving(tmp_path):
+    port = free_port()
+    server = subprocess.Popen([cli('rerun'), '--serve-grpc', '--bind', '127.0.0.1',
+                               '--port', str(port)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while not listening(port):
+            assert time.monotonic() < deadline and server.poll() is None, 'no gRPC server'
+            time.sleep(0.1)
+        path = tmp_path / 'streamed.rrd'
+        sink = RerunSink(path, X, url=f'rerun+http://127.0.0.1:{port}/proxy')
+        log_run(sink)
+        sink.close()  # raises if the server was not reached
+        sink.close()
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    verify(path)
+
+
+def test_misuse_is_refused(tmp_path):
+    with pytest.raises(ValueError, match='path, a url'):
+        RerunSink(None, X)
+    with RerunSink(tmp_path / 'bad.rrd', X) as sink, pytest.raises(ValueError, match='shape'):
+        sink.log_frame(0.0, np.zeros(3), 1.0)
