@@ -5,6 +5,11 @@ coefficients of the interval, the Laplace-domain displacement of every node is s
 every frequency (Eq. 24); the interval then evaluates its own time-domain solution anywhere
 in local time t' = t - T through the inverse transform with the high-frequency correction
 (Eqs. 30-33).
+
+The w0_ddot of Eq. (29) is the previous interval's band-limited acceleration. Taken from
+the equation of motion with the stencil instead, it carries grid-scale modes (stiffness-
+dominated far above omega_max, where the 1/s^2 asymptote is wrong) and amplified them at
+every restart until 100 events at 500 Hz diverged.
 """
 from __future__ import annotations
 
@@ -12,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stencil import CENTRAL_D4
 from .track import Track
 
 
@@ -71,16 +75,8 @@ def moving_load(track: Track, x_load: float, v: float) -> np.ndarray:
     return -(track.F0 / v) * np.exp(-s * np.maximum(d, 0.0) / v) * ahead
 
 
-def initial_acceleration(track: Track, w0, v0, coef: Coefficients) -> np.ndarray:
-    """w_ddot at the start from the equation of motion (interior stencil, no load)."""
-    d4 = np.convolve(w0, CENTRAL_D4[::-1], mode='same') / track.dx ** 4
-    d4[:4] = d4[4]
-    d4[-4:] = d4[-5]
-    return (-d4 - coef.c * v0 - coef.k * w0 + coef.R_h) / track.rho
-
-
-def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, x_load: float,
-                   v: float, coef: Coefficients, r_left: np.ndarray,
+def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
+                   x_load: float, v: float, coef: Coefficients, r_left: np.ndarray,
                    r_right: np.ndarray) -> Interval:
     """Solve Eq. (24) at every frequency and keep the spectra."""
     g = track.grid
@@ -90,5 +86,4 @@ def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, x_loa
          + moving_load(track, x_load, v) + track.op.boundary_rhs(r_left, r_right))
     W = track.op.solve(track.op.band(coef.c, coef.k, rho), F)
     V = s * W - w0
-    a0 = initial_acceleration(track, w0, v0, coef)
     return Interval(T=T, x_load=x_load, w0=w0, v0=v0, a0=a0, W=W, V=V)

@@ -50,6 +50,7 @@ class Simulation:
         self.x0 = 0.0                       # load at x = 0 at t = 0 (entry)
         self.T = 0.0
         self.w, self.w_dot = tr.initial_state(self.x0)
+        self.w_ddot = np.zeros(tr.M)         # only shapes the spectrum's decay (Eq. 29)
         self.coef = Coefficients(k=tr.k['A'].copy(), c=tr.c.copy(), R_h=np.zeros(tr.M))
         self.history = [EndHistory(), EndHistory()]
         self.k_next = 0                     # next global grid index to output
@@ -70,7 +71,8 @@ class Simulation:
             if self.T > 0:
                 ri = ri + self._history_forcing(i, end)
             r.append(ri)
-        return solve_interval(tr, self.T, self.w, self.w_dot, xT, self.v, self.coef, *r)
+        return solve_interval(tr, self.T, self.w, self.w_dot, self.w_ddot, xT, self.v,
+                              self.coef, *r)
 
     def _end_values(self, i, w, v, t):
         """Free field and its rate at end i from nodal (w, w_dot) at times t."""
@@ -136,8 +138,10 @@ class Simulation:
         """End the current interval near t (see :meth:`restart_time`) and start a new one."""
         t = self.restart_time(t)
         self._emit(t)
-        w, v = self.interval.state_at(self.track, np.array([t]))
-        self.w, self.w_dot = w[0], v[0]
+        h = 0.25 / self.track.params.numerics.f_max
+        w, v = self.interval.state_at(self.track, np.array([t - h, t]))
+        self.w, self.w_dot = w[1], v[1]
+        self.w_ddot = (v[1] - v[0]) / h
         self.T = t
         self.restarts.append(t)
         self.interval = self._solve()
