@@ -18,6 +18,7 @@ setup(
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap',
                 'mcap-ros2-support', 'rerun-sdk'],
+        'dev': ['pytest', 'rosbags', 'pymcap-cli'],
     },
     zip_safe=True,
     maintainer='transrad_ros developers',

@@ -1,0 +1,36 @@
+"""Fig. 7: the linear limit against the semi-analytical benchmark (Sect. 4.1, Eq. 75).
+
+A coarser grid than the paper's (dx = 0.1 m, f_max up to 500 Hz) keeps the test fast; the
+full study is `transrad-fig7` and its numbers are in the README.
+"""
+import pytest
+
+from transrad_ros.cli.fig7 import DEFAULT_CASE, study
+from transrad_ros.config import load_params
+
+
+@pytest.fixture(scope='module')
+def rows():
+    params = load_params(DEFAULT_CASE, ['domain.dx=0.1'])
+    out = {}
+    for n in (10, 100):
+        table, _ = study(params, [250.0, 500.0], events=n, f_resolved=4000.0)
+        out.update({(r['f_max_hz'], r['events']): r for r in table})
+    return out
+
+
+def test_error_falls_as_the_maximum_frequency_rises(rows):
+    for n in (0, 10):
+        assert rows[500.0, n]['max_e_resolved'] < 0.25 * rows[250.0, n]['max_e_resolved']
+        assert rows[500.0, n]['max_e_cut'] < 0.5 * rows[250.0, n]['max_e_cut']
+    assert rows[500.0, 0]['max_e_resolved'] < 3e-2
+
+
+def test_ten_artificial_events_cost_little_accuracy(rows):
+    assert rows[500.0, 10]['max_e_cut'] < 1.5 * rows[500.0, 0]['max_e_cut']
+
+
+@pytest.mark.xfail(strict=True, reason='restart error accumulates over short intervals: '
+                   '100 events at 500 Hz give max e = 0.24 against 0.022 without (open issue)')
+def test_hundred_artificial_events_cost_little_accuracy(rows):
+    assert rows[500.0, 100]['max_e_cut'] < 2.0 * rows[500.0, 0]['max_e_cut']
