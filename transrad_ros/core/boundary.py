@@ -67,11 +67,6 @@ class SemiInfinite:
         wb = np.stack([L[0], L[1]], axis=-1)
         return E - (self.K @ wb[..., None])[..., 0]
 
-    def reference_trace(self, t: np.ndarray, x_load: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Reference eigenfield w, dw/dx at the end for load positions x_load at times t."""
-        xi = self.x_end - np.asarray(x_load)
-        return self.reference(xi, 0), self.reference(xi, 1)
-
     # -- forcing from the free-field state at the restart -----------------------------------
     def history_forcing(self, T: float, t: np.ndarray, f: np.ndarray, fx: np.ndarray,
                         f_T: float, fx_T: float, df_T: float, dfx_T: float) -> np.ndarray:
