@@ -3,7 +3,6 @@ import errno
 import json
 import os
 from pathlib import Path
-import shutil
 import signal
 import subprocess
 import sys
@@ -21,6 +20,7 @@ pytest.importorskip('mcap_ros2')
 anyreader = pytest.importorskip('rosbags.highlevel')
 yaml = pytest.importorskip('yaml')
 
+from tools import cli  # noqa: E402
 from transrad_ros.io.mcap_replay import displacement_series, read_run  # noqa: E402
 from transrad_ros.io.mcap_sink import (  # noqa: E402
     DELIMITER, interface_file, McapRecorder, message_definition, type_hash)
@@ -37,15 +37,6 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 def ros_log_dir(tmp_path, monkeypatch):
     """Keep ROS logs out of the home directory."""
     monkeypatch.setenv('ROS_LOG_DIR', str(tmp_path / 'ros_log'))
-
-
-def cli(name):
-    """Find a command-line tool of the venv running the tests, else on PATH."""
-    path = Path(sys.executable).parent / name
-    found = str(path) if path.exists() else shutil.which(name)
-    if found is None:
-        pytest.skip(f'{name} is not installed')
-    return found
 
 
 def displacement(k):

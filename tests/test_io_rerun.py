@@ -1,10 +1,7 @@
 """The Rerun sink writes recordings that Rerun verifies and that hold what was logged."""
 from collections import Counter
-from pathlib import Path
-import shutil
 import socket
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -12,19 +9,11 @@ import pytest
 
 rr_chunk = pytest.importorskip('rerun.chunk')
 
+from tools import cli  # noqa: E402
 from transrad_ros.io.rerun_sink import RerunSink  # noqa: E402
 
 X = np.linspace(0.0, 60.0, 121)
 FRAMES = 30
-
-
-def cli(name):
-    """Find a command-line tool of the venv running the tests, else on PATH."""
-    path = Path(sys.executable).parent / name
-    found = str(path) if path.exists() else shutil.which(name)
-    if found is None:
-        pytest.skip(f'{name} is not installed')
-    return found
 
 
 def pulse(k):

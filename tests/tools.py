@@ -1,0 +1,15 @@
+"""Helpers shared by tests that call command-line tools."""
+from pathlib import Path
+import shutil
+import sys
+
+import pytest
+
+
+def cli(name):
+    """Find a command-line tool of the venv running the tests, else on PATH."""
+    path = Path(sys.executable).parent / name
+    found = str(path) if path.exists() else shutil.which(name)
+    if found is None:
+        pytest.skip(f'{name} is not installed')
+    return found
