@@ -29,6 +29,16 @@ class EndHistory:
 
 
 @dataclass
+class Frames:
+    """New output samples: t [s] (K,), w and w_dot [m, m/s] (K, M), load position [m] (K,)."""
+
+    t: np.ndarray
+    w: np.ndarray
+    w_dot: np.ndarray
+    x_load: np.ndarray
+
+
+@dataclass
 class Result:
     """Output of a run on the uniform grid t = k dt: x [m], t [s], w [m] (time x node)."""
 
@@ -56,6 +66,7 @@ class Simulation:
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
         self._frames_t, self._frames_w, self._frames_v = [], [], []
+        self._returned = 0                  # chunks already handed out by advance()
         self.interval = self._solve()
 
     def load_position(self, t):
@@ -145,6 +156,23 @@ class Simulation:
         self.T = t
         self.restarts.append(t)
         self.interval = self._solve()
+
+    @property
+    def done(self) -> bool:
+        """The passage is over: the load is numerics.tail metres past x = L."""
+        return self.k_next * self.track.grid.dt > self.track.duration
+
+    def advance(self, t: float) -> Frames:
+        """Solve up to time t (capped at the passage's end) and return the new samples."""
+        self._emit(min(t, self.track.duration) + 1e-12)
+        chunks = slice(self._returned, len(self._frames_t))
+        self._returned = len(self._frames_t)
+        if chunks.start == chunks.stop:
+            M = self.track.M
+            return Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))
+        t_new = np.concatenate(self._frames_t[chunks])
+        return Frames(t_new, np.concatenate(self._frames_w[chunks]),
+                      np.concatenate(self._frames_v[chunks]), self.load_position(t_new))
 
     def run(self, t_end: float | None = None, restarts=()) -> Result:
         """Advance to t_end (default: the case's duration) with restarts at given times."""
