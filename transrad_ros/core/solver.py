@@ -65,6 +65,9 @@ class Simulation:
         self.history = [EndHistory(), EndHistory()]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
+        self.events: list = []               # nonlinear events (none on a linear track)
+        self.w_pl = np.zeros(tr.M)           # plastic deformation [m] (<= 0)
+        self.branch = np.zeros(tr.M, dtype=np.int8)   # foundation branch per node, 0 = A
         self._frames_t, self._frames_w, self._frames_v = [], [], []
         self._returned = 0                  # chunks already handed out by advance()
         self.interval = self._solve()
