@@ -69,10 +69,14 @@ class Interval:
 
 def moving_load(track: Track, x_load: float, v: float) -> np.ndarray:
     """Laplace-domain moving load at the nodes ahead of it (Eq. 25), (n, M)."""
-    d = track.x - x_load
-    ahead = np.where(d > 0, 1.0, np.where(d == 0, 0.5, 0.0))
-    s = track.grid.s[:, None]
-    return -(track.F0 / v) * np.exp(-s * np.maximum(d, 0.0) / v) * ahead
+    t_arrival = (track.x - x_load) / v
+    # a node under the load (to round-off) takes half its impulse: the other half is in the
+    # band-limited state the interval starts from. Deciding this by the sign of a round-off
+    # residue quadrupled the error of a restart (1.9e-5 against 4.5e-6 m).
+    at = np.abs(t_arrival) < 1e-9 * track.dx / v
+    ahead = np.where(at, 0.5, (t_arrival > 0).astype(float))
+    s = track.grid.s
+    return -(track.F0 / v) * np.exp(-np.outer(s, np.maximum(t_arrival, 0.0))) * ahead
 
 
 def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
