@@ -30,7 +30,5 @@ def test_ten_artificial_events_cost_little_accuracy(rows):
     assert rows[500.0, 10]['max_e_cut'] < 1.5 * rows[500.0, 0]['max_e_cut']
 
 
-@pytest.mark.xfail(strict=True, reason='restart error accumulates over short intervals: '
-                   '100 events at 500 Hz give max e = 0.24 against 0.022 without (open issue)')
 def test_hundred_artificial_events_cost_little_accuracy(rows):
     assert rows[500.0, 100]['max_e_cut'] < 2.0 * rows[500.0, 0]['max_e_cut']
