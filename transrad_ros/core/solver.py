@@ -1,9 +1,13 @@
 """The sequential solver: linear intervals joined at restarts (Sect. 2.2, Fig. 4).
 
-A :class:`Simulation` holds the track and the state of the run. ``advance`` solves linear
-intervals up to a time; each restart (an artificial event here; nonlinear events and
-velocity changes later) takes the state (w, w_dot) as the next interval's initial condition
-and rebuilds the boundary forcing from the free-field history at both ends.
+A :class:`Simulation` holds the track, the foundation state and the state of the run.
+``advance`` solves linear intervals up to a time. Within an interval the time-domain
+solution is scanned for nonlinear events (a node's settlement crossing a threshold of its
+branch, or the peak of a node on B); the first one is located between samples, the
+interval ends there, the foundation switches branch and a new interval starts from the
+state (w, w_dot) (Eqs. 17-27). Forced restarts ("artificial events", Sect. 4.1) work the
+same way without switching. Each restart rebuilds the boundary forcing from the free-field
+history at both ends.
 """
 from __future__ import annotations
 
@@ -11,9 +15,32 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from scipy.optimize import brentq
+
+from . import law
 from .interval import Coefficients, Interval, solve_interval
 from .params import Params
 from .track import Track
+
+EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
+
+
+class PlasticAtBoundary(RuntimeError):
+    """The foundation yielded next to a boundary, where it is assumed linear."""
+
+
+@dataclass
+class Event:
+    """A nonlinear event: at time t [s] the nodes switched branch (from -> to, 'A'..'S')."""
+
+    t: float
+    nodes: list
+    changes: list
+
+    def __str__(self):
+        moves = ', '.join(f'{n}:{law.NAMES[a]}->{law.NAMES[b]}' for n, a, b in self.changes)
+        return f't={self.t:.6f} s {moves}'
+
 
 
 @dataclass
@@ -61,16 +88,32 @@ class Simulation:
         self.T = 0.0
         self.w, self.w_dot = tr.initial_state(self.x0)
         self.w_ddot = np.zeros(tr.M)         # only shapes the spectrum's decay (Eq. 29)
-        self.coef = Coefficients(k=tr.k['A'].copy(), c=tr.c.copy(), R_h=np.zeros(tr.M))
+        fnd = params.foundation
+        self.foundation = law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
+                                         switch=fnd.switch)
+        self.plastic = fnd.plastic
+        self.coef = self._coefficients()
         self.history = [EndHistory(), EndHistory()]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
-        self.events: list = []               # nonlinear events (none on a linear track)
-        self.w_pl = np.zeros(tr.M)           # plastic deformation [m] (<= 0)
-        self.branch = np.zeros(tr.M, dtype=np.int8)   # foundation branch per node, 0 = A
+        self.events: list[Event] = []
         self._frames_t, self._frames_w, self._frames_v = [], [], []
         self._returned = 0                  # chunks already handed out by advance()
         self.interval = self._solve()
+
+    @property
+    def w_pl(self) -> np.ndarray:
+        """Plastic deformation [m] (<= 0)."""
+        return self.foundation.w_pl
+
+    @property
+    def branch(self) -> np.ndarray:
+        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
+        return self.foundation.branch
+
+    def _coefficients(self) -> Coefficients:
+        k, c, R_h = self.foundation.coefficients()
+        return Coefficients(k=k, c=c, R_h=R_h)
 
     def load_position(self, t):
         return self.x0 + self.v * np.asarray(t)
@@ -113,52 +156,141 @@ class Simulation:
 
     # -- stepping ------------------------------------------------------------------------
     def _emit(self, stop: float) -> None:
-        """Sample the current interval on the global grid in [T, stop) and record it."""
+        """Advance through [T, stop): sample on the global grid, restarting at events."""
         g = self.track.grid
-        k_end = int(np.ceil(stop / g.dt - 1e-9))
-        count = k_end - self.k_next
-        if count <= 0:
-            return
-        w, v = self.interval.sample(self.track, self.k_next, count)
-        t = (self.k_next + np.arange(count)) * g.dt
-        self._frames_t.append(t)
-        self._frames_w.append(w)
-        self._frames_v.append(v)
-        for i in (0, 1):
-            f, fx, _, _ = self._end_values(i, w, v, t)
-            h = self.history[i]
-            h.t.append(t)
-            h.f.append(f)
-            h.fx.append(fx)
+        while True:
+            k_end = int(np.ceil(stop / g.dt - 1e-9))
+            count = k_end - self.k_next
+            if count <= 0:
+                return
+            w, v = self.interval.sample(self.track, self.k_next, count)
+            t = (self.k_next + np.arange(count)) * g.dt
+            event = self._first_event(t, w, v) if self.plastic else None
+            if event is None:
+                self._commit(t, w, v, k_end)
+                return
+            t_e, u_peak = event
+            t_r = self.restart_time(t_e, after=True)
+            keep = t < t_r
+            self._commit(t[keep], w[keep], v[keep], self.k_next + int(keep.sum()))
+            self._restart_here(t_r, u_peak)
+
+    def _commit(self, t, w, v, k_end) -> None:
+        if t.size:
+            self._frames_t.append(t)
+            self._frames_w.append(w)
+            self._frames_v.append(v)
+            for i in (0, 1):
+                f, fx, _, _ = self._end_values(i, w, v, t)
+                h = self.history[i]
+                h.t.append(t)
+                h.f.append(f)
+                h.fx.append(fx)
         self.k_next = k_end
 
-    def restart_time(self, t: float) -> float:
-        """The restart time nearest t at which the load is on a node or midway between two.
+    # -- nonlinear events ------------------------------------------------------------------
+    def _first_event(self, t, w, v):
+        """Earliest branch change within the samples, located between them, or None.
 
-        The point load acts on each node as an impulse when it passes (Eq. 25). A restart
-        cuts the band-limited response to the impulses next to it; at these load positions
-        the cut parts cancel in pairs, elsewhere the error near the load grows 2.5-fold
-        (homogeneous track, 6 restarts: 7.1e-6 m against 1.9e-5 m). The shift is at most
-        dx / (4 v), 32 us at 0.95 c_min and dx = 0.05 m.
+        Returns (t_event, u_peak) with u_peak the located peak settlement of nodes on B.
         """
-        half = 0.5 * self.track.dx
-        x = float(self.load_position(t))
-        if not 0.0 <= x <= self.track.L:
-            return t
-        t_snap = (round(x / half) * half - self.x0) / self.v
-        return t_snap if t_snap > self.T else t_snap + half / self.v
+        fnd = self.foundation
+        u, u_dot = -w, -v
+        lower, upper = fnd.bounds()
+        # samples from the interval's start: the state at T itself is already switched
+        prev_ud = np.vstack([-self.w_dot[None], u_dot[:-1]])
+        on_b = fnd.branch == law.B
+        crossed = (u > upper) | (u < lower) | (on_b & (u_dot < 0) & (prev_ud >= 0))
+        rows = np.flatnonzero(crossed.any(axis=1))
+        if rows.size == 0:
+            return None
+        k = rows[0]
+        t0 = t[k - 1] if k > 0 else self.T
+        nodes = np.flatnonzero(crossed[k])
+        times = []
+        peaks = np.full(fnd.branch.size, np.nan)
+        for n in nodes:
+            if on_b[n] and u_dot[k, n] < 0 and prev_ud[k, n] >= 0:
+                f = self._node_fn(n, 'v')                     # peak: u_dot = 0
+            else:
+                bound = upper[n] if u[k, n] > upper[n] else lower[n]
+                f = self._node_fn(n, 'w', offset=bound)       # u = bound
+            lo, hi = t0, t[k]
+            try:
+                te = brentq(f, lo, hi, xtol=1e-9) if lo < hi else hi
+            except ValueError:           # no sign change between the samples: take the sample
+                te = hi
+            times.append(te)
+            if on_b[n]:
+                peaks[n] = -self.interval.state_at(self.track, np.array([te]))[0][0, n]
+        return min(times), peaks
 
-    def restart(self, t: float) -> None:
-        """End the current interval near t (see :meth:`restart_time`) and start a new one."""
-        t = self.restart_time(t)
-        self._emit(t)
+    def _node_fn(self, n, kind, offset=0.0):
+        """Settlement (kind 'w') minus offset, or settlement rate ('v'), of node n at time t."""
+        iv, tr = self.interval, self.track
+        spectrum = iv.W[:, [n]] if kind == 'w' else iv.V[:, [n]]
+        a0, a1 = (iv.w0[n], iv.v0[n]) if kind == 'w' else (iv.v0[n], iv.a0[n])
+
+        def fn(t):
+            tl = np.array([t - iv.T])
+            Ia, Ib = tr.grid.correction(tl)
+            value = tr.grid.inverse_at(spectrum, tl)[0, 0] + Ia[0] * a0 + Ib[0] * a1
+            return -value - offset
+        return fn
+
+    def _restart_here(self, t: float, u_peak=None) -> None:
+        """Restart at t: state from the current interval, switch branches, solve anew."""
         h = 0.25 / self.track.params.numerics.f_max
         w, v = self.interval.state_at(self.track, np.array([t - h, t]))
         self.w, self.w_dot = w[1], v[1]
         self.w_ddot = (v[1] - v[0]) / h
         self.T = t
         self.restarts.append(t)
+        if self.plastic:
+            peaks = None if u_peak is None else np.where(np.isnan(u_peak), -self.w, u_peak)
+            changes = self.foundation.switch_branches(-self.w, -self.w_dot, peaks)
+            if changes:
+                self.events.append(Event(t=t, nodes=sorted({c[0] for c in changes}),
+                                         changes=changes))
+                self._check_edges()
+            self.coef = self._coefficients()
         self.interval = self._solve()
+
+    def _check_edges(self) -> None:
+        b = self.foundation.branch
+        edge = np.r_[b[:EDGE_NODES], b[-EDGE_NODES:]]
+        if np.any(edge != law.A):
+            bad = np.flatnonzero(b != law.A)
+            raise PlasticAtBoundary(
+                f'the foundation yielded at x = {self.track.x[bad].min():.2f}..'
+                f'{self.track.x[bad].max():.2f} m, within {EDGE_NODES} nodes of a boundary '
+                f'of [0, {self.track.L:g}] m, where the non-reflective boundaries assume a '
+                'linear foundation: lengthen domain.L or move transition.x_tc')
+
+    def restart_time(self, t: float, after: bool = False) -> float:
+        """The restart time nearest t at which the load is on a node or midway between two.
+
+        The point load acts on each node as an impulse when it passes (Eq. 25). A restart
+        cuts the band-limited response to the impulses next to it; at these load positions
+        the cut parts cancel in pairs, elsewhere the error near the load grows 2.5-fold
+        (homogeneous track, 6 restarts: 7.1e-6 m against 1.9e-5 m). The shift is at most
+        dx / (4 v), 32 us at 0.95 c_min and dx = 0.05 m; ``after`` takes the next such time
+        instead (for events: the switch must not precede the crossing), at most dx / (2 v).
+        """
+        half = 0.5 * self.track.dx
+        x = float(self.load_position(t))
+        if not 0.0 <= x <= self.track.L:
+            return t
+        steps = np.ceil(x / half - 1e-9) if after else round(x / half)
+        t_snap = (steps * half - self.x0) / self.v
+        return t_snap if t_snap > self.T else t_snap + half / self.v
+
+    def restart(self, t: float) -> None:
+        """End the current interval near t (see :meth:`restart_time`) and start a new one."""
+        t = self.restart_time(t)
+        self._emit(t)
+        if t > self.T:                       # an event may have restarted past t already
+            self._restart_here(t)
 
     @property
     def done(self) -> bool:

@@ -51,6 +51,9 @@ class Track:
                 f'numerics.df = {df} Hz cannot resolve a run of {self.duration:.3f} s: '
                 f'need df <= {0.5 / self.duration:.4g} Hz')
         self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
+        soft = 0 if tr.direction == 'soft_to_stiff' else 1
+        # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
+        self.u_el = fnd.q * abs(self.eigen[soft].peak()[1])
         rate = 0.05 * self.grid.omega[-1]
         self.ends = [SemiInfinite(side, x_end, sc.rho, c_ends[i], kA_ends[i], self.grid,
                                   self.eigen[i], rate)
