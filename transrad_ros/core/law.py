@@ -31,7 +31,7 @@ class Foundation:
     c: np.ndarray               # (M,) damping in contact
     c_S: float                  # damping in separation
     u_el: float                 # elastic limit (settlement), one number for the track
-    switch: str = 'elastic_limit'
+    switch_ratio: float = 1.0     # R_CD = switch_ratio k_A u_el
 
     def __post_init__(self):
         M = self.c.size
@@ -42,10 +42,8 @@ class Foundation:
     # -- derived per-node quantities -----------------------------------------------------
     @property
     def R_CD(self) -> np.ndarray:
-        """Reaction at which unloading switches from C to D."""
-        if self.switch == 'peak':
-            return self.R_m
-        return np.minimum(self.k['A'] * self.u_el, self.R_m)
+        """Reaction at which unloading switches from C to D (<= R_m, as loading left A there)."""
+        return np.minimum(self.switch_ratio * self.k['A'] * self.u_el, self.R_m)
 
     @property
     def u_CD(self) -> np.ndarray:

@@ -13,7 +13,6 @@ from typing import Any, Mapping
 DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
 DAMPING_MODELS = ('ratio', 'constant')
 SPEED_UNITS = ('c_min', 'm/s')
-SWITCH_RULES = ('elastic_limit', 'peak')
 
 
 class ParameterError(ValueError):
@@ -56,8 +55,8 @@ class Foundation:
     branch A (Eq. 74) or, with ``damping='constant'``, the soft side's c everywhere
     (Sect. 4.4). c_S [N s/m^2] is the damping left in separation (Eq. 72); the paper gives
     no value. ``plastic=False`` keeps every node on branch A (the linear limit of Sect. 4.1).
-    ``switch`` picks the C->D switch force: 'elastic_limit' (R_CD = k_A u_el, default) or
-    'peak' (R_CD = R_m, no C branch).
+    ``switch_ratio`` sets the C->D switch force R_CD = switch_ratio k_A u_el (default 1: the
+    force at which loading left branch A, an inference from the text, not a quote).
     """
 
     k_A: float = 83.33e6
@@ -69,7 +68,7 @@ class Foundation:
     damping: str = 'ratio'
     c_S: float = 0.0
     plastic: bool = True
-    switch: str = 'elastic_limit'
+    switch_ratio: float = 1.0
 
     def validate(self) -> None:
         for name in ('k_A', 'k_B', 'k_C', 'k_D'):
@@ -82,7 +81,9 @@ class Foundation:
         _non_negative('foundation.c_S', self.c_S)
         if not isinstance(self.plastic, bool):
             raise ParameterError(f'foundation.plastic must be true or false, got {self.plastic!r}')
-        _choice('foundation.switch', self.switch, SWITCH_RULES)
+        if not (math.isfinite(self.switch_ratio) and 0.0 < self.switch_ratio <= 1.0):
+            raise ParameterError(
+                f'foundation.switch_ratio must lie in (0, 1], got {self.switch_ratio!r}')
 
 
 @dataclass(frozen=True)

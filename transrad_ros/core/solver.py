@@ -90,7 +90,7 @@ class Simulation:
         self.w_ddot = np.zeros(tr.M)         # only shapes the spectrum's decay (Eq. 29)
         fnd = params.foundation
         self.foundation = law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
-                                         switch=fnd.switch)
+                                         switch_ratio=fnd.switch_ratio)
         self.plastic = fnd.plastic
         self.coef = self._coefficients()
         self.history = [EndHistory(), EndHistory()]

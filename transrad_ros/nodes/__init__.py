@@ -1,0 +1,98 @@
+"""ROS 2 nodes: the track's response to a train, and a train simulator that feeds it.
+
+Both nodes read the case from the same parameters: the core's dataclass fields under their
+dotted names (``beam.EI``, ``load.speed``, ...), so one ``/**`` section of a parameters file
+gives the train and the track the same c_min, domain and speed.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
+
+#: Odometry in: reliable and deep, so that a 1 kHz burst reaches the recorder whole.
+ODOMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+#: State a late subscriber needs at once (grid, parameters, plastic deformation).
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Parameters that rclpy declares on every node.
+_BUILTIN = ('use_sim_time', 'start_type_description_service')
+
+
+def _coerce(name, value, default):
+    """Return a node setting as the type of its default; a parameters file may write 1 for 1.0."""
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    else:
+        ok = isinstance(value, str)
+    if not ok:
+        raise ParameterError(f'{name} must be of type {type(default).__name__}, got {value!r}')
+    return type(default)(value)
+
+
+def read_parameters(node, settings):
+    """Declare the case and the node's settings, and check both.
+
+    The node must be created with ``automatically_declare_parameters_from_overrides=True``:
+    every name of the parameters file is then declared, so that a misspelt one is refused
+    here instead of being silently ignored.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, straight after construction.
+    settings : dict
+        The node's own parameters and their defaults (their types are enforced).
+
+    Returns
+    -------
+    params : Params
+        The validated case.
+    values : dict
+        The node's settings, coerced to the defaults' types.
+
+    Raises
+    ------
+    ParameterError
+        Naming the first unknown or invalid parameter.
+    """
+    defaults = {**to_flat(Params()), **settings}
+    for name, default in defaults.items():
+        if not node.has_parameter(name):
+            node.declare_parameter(name, default)
+    declared = node.list_parameters([], 0).names
+    unknown = sorted(name for name in declared if name not in defaults
+                     and name not in _BUILTIN and not name.startswith('qos_overrides.'))
+    if unknown:
+        raise ParameterError(f'unknown parameter {unknown[0]!r}; known: {sorted(defaults)}')
+    core = {name: node.get_parameter(name).value for name in to_flat(Params())}
+    values = {name: _coerce(name, node.get_parameter(name).value, default)
+              for name, default in settings.items()}
+    return from_flat(core), values
+
+
+def refuse_changes(node):
+    """Refuse ``ros2 param set`` after start-up: the case and settings are read once."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    def callback(parameters):
+        names = ', '.join(p.name for p in parameters)
+        return SetParametersResult(
+            successful=False, reason=f'{names}: parameters are read at start-up; restart')
+
+    node.add_on_set_parameters_callback(callback)
+
+
+def stamp_seconds(stamp):
+    """Return a builtin_interfaces/Time as seconds (float)."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def set_stamp(stamp, seconds):
+    """Write seconds >= 0 into a builtin_interfaces/Time, to the nanosecond."""
+    stamp.sec, stamp.nanosec = divmod(round(seconds * 1e9), 10**9)
