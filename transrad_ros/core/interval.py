@@ -88,6 +88,6 @@ def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, a0: n
     rho = track.rho
     F = (rho * (s * w0 + v0) + coef.c * w0 + coef.R_h / s
          + moving_load(track, x_load, v) + track.op.boundary_rhs(r_left, r_right))
-    W = track.op.solve(track.op.band(coef.c, coef.k, rho), F)
+    W = track.factors.solve(F, coef.c, coef.k)
     V = s * W - w0
     return Interval(T=T, x_load=x_load, w0=w0, v0=v0, a0=a0, W=W, V=V)

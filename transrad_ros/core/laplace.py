@@ -42,7 +42,7 @@ class FrequencyGrid:
         """Time samples at t = delta + k dt, k < count, of spectra F (n, ...) -> (count, ...)."""
         if count <= 0:
             return np.zeros((0,) + F.shape[1:])
-        if count * self.n < 4 * self.n_fft * np.log2(self.n_fft):
+        if count * self.n < self.n_fft * np.log2(self.n_fft):
             return self.inverse_at(F, delta + self.dt * np.arange(count))   # cheaper direct
         shape = (self.n,) + (1,) * (F.ndim - 1)
         G = F * (self.weights * np.exp(1j * self.omega * delta)).reshape(shape)

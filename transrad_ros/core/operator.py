@@ -13,7 +13,7 @@ through the 4 x 4 ... 7 x 7 corner blocks.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg import lapack
 
 from .stencil import CENTRAL_D4, END_DERIVS, HYBRID_D4_NODE1, HYBRID_D4_NODE2
 
@@ -126,8 +126,66 @@ class BeamOperator:
                                (self.right.Ainv @ rR[..., None])[..., 0])
         return f
 
-    def solve(self, ab: np.ndarray, f: np.ndarray) -> np.ndarray:
-        out = np.empty_like(f)
+
+
+class Factorised:
+    """LU factors of the reference operator Z_ref(s) at every frequency, kept for the run.
+
+    An interval's operator differs from Z_ref only on the diagonal of the nodes whose
+    branch left A: Z = Z_ref + U D U^T with U the unit columns of those P nodes. Woodbury
+    gives Z^-1 f = y - G (I + D G_PP)^-1 D y_P with y = Z_ref^-1 f and G = Z_ref^-1 U; the
+    columns G are solved once per node and kept (n M complex numbers each), so an event
+    costs one back-substitution per frequency instead of a factorisation.
+    """
+
+    def __init__(self, ab: np.ndarray, s: np.ndarray, c_ref: np.ndarray, k_ref: np.ndarray):
+        n, _, M = ab.shape
+        self.s, self.c_ref, self.k_ref = s, c_ref, k_ref
+        pad = np.zeros((BAND, M), dtype=complex)
+        self.lu = []
+        self.piv = []
+        for j in range(n):
+            lu, piv, info = lapack.zgbtrf(np.vstack([pad, ab[j]]), BAND, BAND)
+            if info != 0:
+                raise np.linalg.LinAlgError(f'singular beam operator at frequency {j}')
+            self.lu.append(lu)
+            self.piv.append(piv)
+        self._columns: dict[int, np.ndarray] = {}
+        self._active = np.zeros(0, dtype=int)      # nodes ever modified (the set only grows)
+        self._G = np.zeros((len(s), len(k_ref), 0), dtype=complex)
+
+    def _solve_ref(self, f: np.ndarray) -> np.ndarray:
+        """Z_ref^-1 f for f of shape (n, M) or (n, M, r)."""
+        out = np.empty(f.shape, dtype=complex)
         for j in range(len(self.s)):
-            out[j] = solve_banded((BAND, BAND), ab[j], f[j], check_finite=False)
+            b = f[j] if f.ndim == 3 else f[j][:, None]
+            x, _ = lapack.zgbtrs(self.lu[j], BAND, BAND, b, self.piv[j])
+            out[j] = x if f.ndim == 3 else x[:, 0]
         return out
+
+    def columns(self, nodes: np.ndarray) -> np.ndarray:
+        """G = Z_ref^-1 U for the given nodes, (n, M, P), solving only for new nodes."""
+        new = [i for i in nodes if i not in self._columns]
+        if new:
+            E = np.zeros((len(self.s), len(self.k_ref), len(new)), dtype=complex)
+            E[:, new, np.arange(len(new))] = 1.0
+            G = self._solve_ref(E)
+            for p, i in enumerate(new):
+                self._columns[i] = G[:, :, p]
+        return np.stack([self._columns[i] for i in nodes], axis=-1)
+
+    def solve(self, f: np.ndarray, c: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Z^-1 f for nodal damping c and stiffness k (differing from the reference)."""
+        y = self._solve_ref(f)
+        changed = np.flatnonzero((c != self.c_ref) | (k != self.k_ref))
+        if not np.isin(changed, self._active).all():
+            self._active = np.union1d(self._active, changed)
+            self._G = self.columns(self._active)
+        nodes, G = self._active, self._G
+        if nodes.size == 0:
+            return y
+        D = (k - self.k_ref)[nodes] + self.s[:, None] * (c - self.c_ref)[nodes]   # (n, P)
+        P = nodes.size
+        lhs = np.eye(P) + D[:, :, None] * G[:, nodes, :]
+        corr = np.linalg.solve(lhs, (D * y[:, nodes])[..., None])[..., 0]
+        return y - np.einsum('fmp,fp->fm', G, corr)

@@ -22,6 +22,7 @@ from .interval import Coefficients, Interval, solve_interval
 from .params import Params
 from .track import Track
 
+CHUNK = 64              # samples scanned for events at a time
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 
 
@@ -158,8 +159,10 @@ class Simulation:
     def _emit(self, stop: float) -> None:
         """Advance through [T, stop): sample on the global grid, restarting at events."""
         g = self.track.grid
+        k_stop = int(np.ceil(stop / g.dt - 1e-9))
         while True:
-            k_end = int(np.ceil(stop / g.dt - 1e-9))
+            # in chunks: an event ends the interval, and the samples after it are wasted
+            k_end = min(k_stop, self.k_next + CHUNK) if self.plastic else k_stop
             count = k_end - self.k_next
             if count <= 0:
                 return
@@ -168,7 +171,9 @@ class Simulation:
             event = self._first_event(t, w, v) if self.plastic else None
             if event is None:
                 self._commit(t, w, v, k_end)
-                return
+                if k_end == k_stop:
+                    return
+                continue
             t_e, u_peak = event
             t_r = self.restart_time(t_e, after=True)
             keep = t < t_r
@@ -222,7 +227,7 @@ class Simulation:
                 te = hi
             times.append(te)
             if on_b[n]:
-                peaks[n] = -self.interval.state_at(self.track, np.array([te]))[0][0, n]
+                peaks[n] = self._node_fn(n, 'w')(te)
         return min(times), peaks
 
     def _node_fn(self, n, kind, offset=0.0):

@@ -12,7 +12,7 @@ from . import profile
 from .boundary import SemiInfinite
 from .eigenfield import Eigenfield
 from .laplace import FrequencyGrid
-from .operator import BeamOperator
+from .operator import BeamOperator, Factorised
 from .params import Params, scaled
 from .stencil import fornberg
 
@@ -59,6 +59,8 @@ class Track:
                                   self.eigen[i], rate)
                      for i, (side, x_end) in enumerate((('left', 0.0), ('right', self.L)))]
         self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k)
+        self.factors = Factorised(self.op.band(self.c, self.k['A'], sc.rho), self.grid.s,
+                                  self.c, self.k['A'])
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
         """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""

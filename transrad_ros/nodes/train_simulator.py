@@ -1,0 +1,188 @@
+"""train_simulator: the odometry of one or more train passages, so a run needs nothing else.
+
+The train moves along the track from ``start_position`` (before the domain, x < 0) to
+``end_position`` at the case's speed (``load.speed`` in m/s or as a fraction of the soft
+side's c_min, from the same core parameters the track node reads), optionally accelerating
+or braking. Stamps come from a simulated clock that starts at 0, so they are the solver's
+time; they are published at ``time_scale`` simulated seconds per wall second, slow enough
+for the track node to keep up. The node exits when every passage is published and
+acknowledged.
+"""
+import math
+import sys
+import time
+
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from transrad_ros.core.params import ParameterError
+from transrad_ros.nodes import ODOMETRY_QOS, read_parameters, refuse_changes, set_stamp
+
+SETTINGS = {
+    'start_position': -10.0,     # [m], before the domain
+    'end_position': 0.0,         # [m]; 0 picks domain.L + numerics.tail + 1 m
+    'rate': 1000.0,              # [Hz] of simulated time
+    'passages': 1,
+    'pause': 0.1,                # [s] of simulated time between two passages
+    'acceleration': 0.0,         # [m/s^2]; negative brakes
+    'time_scale': 0.05,          # simulated seconds per wall second
+    'wait_for_subscriber': 30.0,  # [s] of wall time to wait for the track node; 0: no wait
+}
+_END_MARGIN = 1.0  # [m] past domain.L + numerics.tail, where the track node ends a passage
+
+
+def trajectory(v0, start, end, rate, passages, pause, acceleration):
+    """Yield (t [s], x [m], v [m/s]) of each message, passage after passage.
+
+    A passage ends at the first sample at or past `end`, or where a braking train stops.
+
+    Parameters
+    ----------
+    v0 : float
+        Speed at the start of each passage [m/s].
+    start, end : float
+        First and last position [m].
+    rate : float
+        Messages per simulated second.
+    passages : int
+        Number of passages.
+    pause : float
+        Simulated time between the last sample of a passage and the first of the next [s].
+    acceleration : float
+        [m/s^2], constant over each passage.
+
+    Yields
+    ------
+    tuple of float
+    """
+    t0 = 0.0
+    for _ in range(passages):
+        k = 0
+        while True:
+            tau = k / rate
+            v = v0 + acceleration * tau
+            if v <= 0.0:
+                break
+            x = start + v0 * tau + 0.5 * acceleration * tau ** 2
+            yield t0 + tau, x, v
+            if x >= end:
+                break
+            k += 1
+        t0 += tau + pause
+
+
+def stop_position(v0, start, acceleration):
+    """Where a braking train stops [m]; inf if it does not brake."""
+    return start + v0 ** 2 / (-2.0 * acceleration) if acceleration < 0 else math.inf
+
+
+class TrainSimulator(Node):
+    """Publishes ``train/odometry`` for the configured passages."""
+
+    def __init__(self):
+        super().__init__('train_simulator', automatically_declare_parameters_from_overrides=True)
+        self.params, s = read_parameters(self, SETTINGS)
+        refuse_changes(self)
+        self.v0 = self.params.velocity()
+        length = self.params.domain.L
+        self.end = s['end_position'] or length + self.params.numerics.tail + _END_MARGIN
+        for name in ('rate', 'time_scale'):
+            if not (math.isfinite(s[name]) and s[name] > 0):
+                raise ParameterError(f'{name} must be a finite number > 0, got {s[name]!r}')
+        if not s['start_position'] < 0.0:
+            raise ParameterError(
+                f'start_position must be before the domain (< 0), got {s["start_position"]!r}')
+        if not self.end > 0.0:
+            raise ParameterError(f'end_position must be > 0, got {s["end_position"]!r}')
+        if s['passages'] < 1 or not s['pause'] >= 0.0 or not math.isfinite(s['acceleration']):
+            raise ParameterError('passages must be >= 1, pause >= 0 and acceleration finite; '
+                                 f'got {s["passages"]!r}, {s["pause"]!r}, {s["acceleration"]!r}')
+        stop = stop_position(self.v0, s['start_position'], s['acceleration'])
+        if s['passages'] > 1 and stop < self.end:
+            raise ParameterError(
+                f'acceleration: the train stops at x = {stop:.2f} m, before end_position '
+                f'{self.end:.2f} m, and the next train would jump back; use passages: 1')
+        if self.end < length + self.params.numerics.tail:
+            self.get_logger().warning(
+                f'end_position {self.end:g} m is short of domain.L + numerics.tail: the track '
+                'node will not finish the passage')
+        self.settings = s
+        self.published = 0
+        self.finished = False
+        self._samples = trajectory(self.v0, s['start_position'], self.end, s['rate'],
+                                   s['passages'], s['pause'], s['acceleration'])
+        self._next = next(self._samples)
+        self._wall0 = None
+        self._msg = Odometry()
+        self._msg.header.frame_id = 'track'
+        self._msg.child_frame_id = 'train'
+        self._msg.pose.pose.orientation.w = 1.0
+        self.publisher = self.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+        self.get_logger().info(
+            f'{s["passages"]} passage(s) from {s["start_position"]:g} m to {self.end:g} m at '
+            f'{self.v0:.3f} m/s ({self.v0 / self.params.soft_c_min():.3f} c_min), '
+            f'{s["rate"]:g} Hz, {s["time_scale"]:g} x real time')
+
+    def wait_for_subscriber(self, executor):
+        """Spin until a subscriber matches or ``wait_for_subscriber`` seconds pass."""
+        deadline = time.monotonic() + self.settings['wait_for_subscriber']
+        while self.publisher.get_subscription_count() == 0:
+            if time.monotonic() >= deadline:
+                if self.settings['wait_for_subscriber'] > 0:
+                    self.get_logger().warning('no subscriber yet; publishing all the same')
+                return
+            executor.spin_once(timeout_sec=0.05)
+
+    def start(self):
+        """Start the simulated clock and the timer that publishes the samples due."""
+        s = self.settings
+        self._wall0 = time.monotonic()
+        self.create_timer(max(1e-3, 1.0 / (s['rate'] * s['time_scale'])), self._tick)
+
+    def _tick(self):
+        now = self.settings['time_scale'] * (time.monotonic() - self._wall0)
+        while self._next is not None and self._next[0] <= now:
+            t, x, v = self._next
+            set_stamp(self._msg.header.stamp, t)
+            self._msg.pose.pose.position.x = x
+            self._msg.twist.twist.linear.x = v
+            self.publisher.publish(self._msg)
+            self.published += 1
+            self._next = next(self._samples, None)
+        if self._next is None and not self.finished:
+            self.finished = True
+            acked = self.publisher.wait_for_all_acked(Duration(seconds=5.0))
+            self.get_logger().info(f'published {self.published} odometry messages'
+                                   + ('' if acked else ' (not all acknowledged)'))
+
+
+def main(args=None):
+    """Publish the passages and exit; exit status 1 on invalid parameters."""
+    rclpy.init(args=args)
+    try:
+        node = TrainSimulator()
+    except ParameterError as error:
+        rclpy.logging.get_logger('train_simulator').fatal(f'cannot start: {error}')
+        rclpy.try_shutdown()
+        return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        node.wait_for_subscriber(executor)
+        node.start()
+        while not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
