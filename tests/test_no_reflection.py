@@ -46,3 +46,12 @@ def test_restart_is_continuous(homogeneous_case):
         w_new, v_new = new.state_at(sim.track, np.array([T + dt]))
         assert np.abs(w_new - w_old).max() < 1e-2 * PEAK
         assert np.abs(v_new - v_old).max() < 2e-2 * np.abs(v_old).max()
+
+
+def test_steady_power_input(homogeneous_case):
+    """33.0 kW at 0.95 c_min, zeta = 0.05 (physics.md), from the computed field."""
+    from transrad_ros.core.energy import power_input, under_load
+    sim, res, _ = run(homogeneous_case)
+    mid = (res.x_load > 5.0) & (res.x_load < 15.0)
+    P = power_input(homogeneous_case.load.F0, under_load(res.x, res.w_dot, res.x_load))
+    assert np.nanmean(P[mid]) == pytest.approx(33.0e3, rel=1e-2)

@@ -11,8 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config import load_params
+from ..core import law
+from ..core.energy import power_input, under_load
 from ..core.params import ParameterError
-from ..core.solver import Simulation
+from ..core.solver import PlasticAtBoundary, Simulation
 
 
 def parse(argv=None):
@@ -26,13 +28,35 @@ def parse(argv=None):
     return ap.parse_args(argv)
 
 
-def run_case(params, artificial_events: int = 0):
-    """Run a case; returns (Result, seconds)."""
+def run_case(params, artificial_events: int = 0, simulation: bool = False):
+    """Run a case; returns (Result, seconds), or (Result, seconds, Simulation)."""
     t0 = time.perf_counter()
     sim = Simulation(params)
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
-    return res, time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    return (res, wall, sim) if simulation else (res, wall)
+
+
+def outputs(params, res, sim) -> tuple[dict, dict]:
+    """Arrays for result.npz and numbers for summary.json of a finished run."""
+    w_under = under_load(res.x, res.w, res.x_load)
+    v_under = under_load(res.x, res.w_dot, res.x_load)
+    power = power_input(params.load.F0, v_under)
+    ev = [(e.t, n, a, b) for e in sim.events for n, a, b in e.changes]
+    ev = np.array(ev, dtype=float).reshape(-1, 4)
+    arrays = dict(x=res.x, t=res.t, w=res.w, x_load=res.x_load, w_pl=sim.w_pl,
+                  branch=sim.branch, w_under_load=w_under, w_dot_under_load=v_under,
+                  power_input=power, event_t=ev[:, 0], event_node=ev[:, 1].astype(int),
+                  event_from=ev[:, 2].astype(int), event_to=ev[:, 3].astype(int))
+    numbers = {'A_pl_m2': float(np.trapezoid(sim.w_pl, res.x)),
+               'w_pl_min_m': float(sim.w_pl.min()), 'events': len(sim.events),
+               'branch_changes': int(len(ev)),
+               'branches_at_end': {law.NAMES[b]: int(np.sum(sim.branch == b))
+                                   for b in range(5)},
+               'max_power_input_W': float(np.nanmax(power)),
+               'min_w_under_load_m': float(np.nanmin(w_under))}
+    return arrays, numbers
 
 
 def main(argv=None) -> int:
@@ -42,16 +66,23 @@ def main(argv=None) -> int:
     except (ParameterError, OSError) as exc:
         print(f'transrad-simulate: {exc}', file=sys.stderr)
         return 2
-    res, wall = run_case(params, args.artificial_events)
+    try:
+        res, wall, sim = run_case(params, args.artificial_events, simulation=True)
+    except PlasticAtBoundary as exc:
+        print(f'transrad-simulate: {exc}', file=sys.stderr)
+        return 3
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / 'result.npz', x=res.x, t=res.t, w=res.w, x_load=res.x_load)
-    summary = {'params': dataclasses.asdict(params), 'intervals': len(res.restarts) + 1,
+    arrays, numbers = outputs(params, res, sim)
+    np.savez_compressed(out / 'result.npz', **arrays)
+    summary = {'params': dataclasses.asdict(params), **numbers,
+               'intervals': len(res.restarts) + 1,
                'restarts': res.restarts, 'wall_time_s': wall,
                'simulated_time_s': float(res.t[-1]), 'nodes': int(len(res.x)),
                'time_samples': int(len(res.t))}
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
-    print(f'{len(res.restarts) + 1} intervals, {wall:.2f} s wall, '
+    print(f"{len(res.restarts) + 1} intervals, {numbers['events']} events, "
+          f"A_pl = {numbers['A_pl_m2']:.3e} m^2, {wall:.2f} s wall, "
           f'{res.t[-1] / wall:.3f} x real time -> {out}')
     return 0
 

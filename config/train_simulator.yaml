@@ -1,0 +1,14 @@
+# Two passages of the soft-to-stiff case's train, with config/track_response.yaml for the
+# case (speed, c_min, domain):
+#   ros2 run transrad_ros train_simulator --ros-args --params-file config/track_response.yaml \
+#       --params-file config/train_simulator.yaml
+train_simulator:
+  ros__parameters:
+    start_position: -10.0     # [m], before the domain
+    end_position: 0.0         # [m]; 0: domain.L + numerics.tail + 1 m, where the passage ends
+    rate: 1000.0              # [Hz] of simulated time
+    passages: 2
+    pause: 0.1                # [s] of simulated time between passages
+    acceleration: 0.0         # [m/s^2]; the track node keeps the entry velocity
+    time_scale: 0.05          # simulated seconds per wall second
+    wait_for_subscriber: 30.0  # [s] of wall time to wait for the track node
