@@ -1,5 +1,5 @@
-# The paper's soft-to-stiff case (Table 1, Sect. 4), on a grid light enough for the node to
-# keep up: dx 0.1 m and f_max 500 Hz instead of 0.05 m and 1000 Hz.
+# The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml), on a grid light enough
+# for the node to keep up: dx 0.1 m and f_max 500 Hz instead of 0.05 m and 1000 Hz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
 # domain and the speed from it); the track_response section holds the node's own settings.
 # Pass this file to both nodes:
@@ -10,7 +10,7 @@
   ros__parameters:
     beam: {EI: 6.42e6, rho: 268.33}
     foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1,
-                 zeta: 0.05, damping: ratio, c_S: 0.0, plastic: true, switch: elastic_limit}
+                 zeta: 0.05, plastic: true}
     transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
     load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
     domain: {L: 50.0, dx: 0.1}
@@ -25,5 +25,5 @@ track_response:
     max_speed: 1000.0                 # [m/s] faster odometry is refused
     max_lag: 0.1                      # [s] behind the stamps: publish only the newest frames
     decimation: 1                     # publish every n-th solver frame (dt ~0.3 ms here)
-    rerun_decimation: 4               # log every n-th published frame to Rerun
+    rerun_decimation: 10              # log every n-th published frame to Rerun (~3 ms)
     status_period: 0.5                # [s] between track/status messages

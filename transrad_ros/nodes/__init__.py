@@ -4,6 +4,8 @@ Both nodes read the case from the same parameters: the core's dataclass fields u
 dotted names (``beam.EI``, ``load.speed``, ...), so one ``/**`` section of a parameters file
 gives the train and the track the same c_min, domain and speed.
 """
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
@@ -96,3 +98,51 @@ def stamp_seconds(stamp):
 def set_stamp(stamp, seconds):
     """Write seconds >= 0 into a builtin_interfaces/Time, to the nanosecond."""
     stamp.sec, stamp.nanosec = divmod(round(seconds * 1e9), 10**9)
+
+
+def run_node(name, make, body, args=None):
+    """Create a node and run it until `body` returns or SIGINT/SIGTERM shuts ROS down.
+
+    A signal may arrive at any point, construction included; the executor can then fail on
+    the dead context instead of raising ExternalShutdownException (ros2/rclpy#398), which is
+    a shutdown too.
+
+    Parameters
+    ----------
+    name : str
+        Logger name for a failed start.
+    make : callable
+        Returns the node; may raise ParameterError (or OSError: a file it cannot create).
+    body : callable
+        ``body(node, executor)`` spins; it cleans up after itself in ``finally``.
+    args : list of str, optional
+        Command line, default sys.argv.
+
+    Returns
+    -------
+    int
+        Exit status: 1 if the node could not start, else 0.
+    """
+    rclpy.init(args=args)
+    node = executor = None
+    try:
+        try:
+            node = make()
+        except (ParameterError, OSError) as error:
+            rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
+            return 1
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        body(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

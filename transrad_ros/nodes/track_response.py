@@ -13,8 +13,9 @@ starts on an undeformed foundation, because ``Simulation`` cannot yet take the p
 deformation a previous passage left (the node keeps it and publishes it until the next
 passage's first frame).
 
-MCAP log times are simulation time (the stamps' clock), so a run replays on the same
-timeline as its Rerun recording; publish times are the wall clock. A refused odometry
+MCAP log times are simulation time (the stamps' clock), not the wall clock ``ros2 bag
+record`` would use, so that a run replays on the same timeline as its Rerun recording and
+each frame's time is in the file (Float64MultiArray has no header). A refused odometry
 message is recorded at the newest accepted stamp.
 """
 from array import array
@@ -29,17 +30,16 @@ import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
+from transrad_ros.core.energy import power_input
 from transrad_ros.core.params import ParameterError, to_flat, with_overrides
 from transrad_ros.core.solver import Simulation
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
-    LATCHED_QOS, ODOMETRY_QOS, read_parameters, refuse_changes, stamp_seconds)
+    LATCHED_QOS, ODOMETRY_QOS, read_parameters, refuse_changes, run_node, stamp_seconds)
 
 #: The node's own parameters and their defaults (the case's are the core's fields).
 SETTINGS = {
@@ -51,7 +51,7 @@ SETTINGS = {
     'max_speed': 1000.0,          # [m/s] faster odometry is refused
     'max_lag': 0.1,               # [s] behind the stamps, only each slice's last frame goes out
     'decimation': 1,              # publish every n-th solver frame
-    'rerun_decimation': 4,        # log every n-th published frame to Rerun (~1 ms each)
+    'rerun_decimation': 10,       # log every n-th published frame to Rerun (1-3 ms each)
     'status_period': 0.5,         # [s] wall time between status messages
 }
 #: Simulated time per solver call: the worker checks for newer stamps and shutdown between.
@@ -126,12 +126,32 @@ def check_odometry(msg, previous, length, position_tolerance, max_speed):
     return sample, None
 
 
+def at_load(x, field, x_load):
+    """A nodal field (time, node) at the load's position: cubic through the 4 nearest nodes.
+
+    core.energy.under_load fits a spline per frame (~0.7 ms); this is ~1 us a frame and agrees
+    with it to 0.2 % in the energy input of a passage on a 0.1 m grid. NaN outside [0, L].
+    """
+    s = np.asarray(x_load, float) / (x[1] - x[0])
+    inside = (s >= 0) & (s <= x.size - 1)
+    j = np.clip(np.floor(np.nan_to_num(s)).astype(int) - 1, 0, x.size - 4)
+    u = s - j
+    weights = np.ones((s.size, 4))
+    for a in range(4):
+        for b in range(4):
+            if a != b:
+                weights[:, a] *= (u - b) / (a - b)
+    rows = np.arange(s.size)[:, None]
+    values = np.einsum('ka,ka->k', field[rows, j[:, None] + np.arange(4)], weights)
+    return np.where(inside, values, np.nan)
+
+
 @dataclass
 class Batch:
     """Frames to publish: stamp times t [s] (K,), w and w_dot (K, M), load positions (K,).
 
     ``index`` is the solver's sample index of each frame; None for the steady state before
-    the load's entry.
+    the load's entry. ``power`` [W] is the load's power input (NaN outside the domain).
     """
 
     t: np.ndarray
@@ -139,6 +159,7 @@ class Batch:
     w_dot: np.ndarray
     x_load: np.ndarray
     index: np.ndarray | None
+    power: np.ndarray
 
 
 class Follower:
@@ -164,8 +185,13 @@ class Follower:
         self.train = 0
         self.passages = 0          # passages entered
         self.completed = 0         # passages done
+        self.failed = 0            # passages abandoned after a solver error
+        self.t_end = None          # stamp time at which the last passage ended
         self.velocity = None       # [m/s] of the approaching or running passage
         self.t_entry = None        # stamp time at which the load is at x = 0
+        self.entry_velocity = None  # [m/s] of the last passage entered
+        self.energy = 0.0          # [J] put in by the load in the last passage entered
+        self._last_power = (np.nan, np.nan)   # (t, P) that the next batch integrates from
         self.reached = None        # stamp time up to which output exists
         self.w_pl = np.zeros(params.nodes())
         self.branch = np.zeros(params.nodes(), dtype=np.int8)
@@ -206,14 +232,17 @@ class Follower:
             if self.state == 'in_domain':   # the last train's samples stopped short
                 yield from self._advance(self.t_entry + self.sim.track.duration, slice_s)
             self.train, self.state = sample.train, 'idle'
-        if self.state == 'idle' or (self.state == 'approaching' and self.off_speed(sample.v)):
+        if self.state == 'idle':
             if sample.x > self.params.domain.L:
                 return                      # seen only after it left the domain
+            self._prepare(sample)
+        elif self.state == 'approaching' and self.off_speed(sample.v):
             self._prepare(sample)
         if sample.x < 0.0:
             w, w_dot = self.sim.track.initial_state(sample.x)
             self.reached = sample.t
-            yield Batch(np.array([sample.t]), w[None], w_dot[None], np.array([sample.x]), None)
+            yield Batch(np.array([sample.t]), w[None], w_dot[None], np.array([sample.x]), None,
+                        np.array([np.nan]))
             return
         if self.state == 'approaching':
             self._enter(sample)
@@ -231,14 +260,39 @@ class Follower:
                                        f'{spare.v:.3f} m/s'))
         self.state = 'approaching'
 
+    def abort(self, t, error):
+        """End the passage after a solver error at stamp time t; the next train starts afresh."""
+        if self.state in ('approaching', 'in_domain'):
+            self._events.append((t, f'train {self.train} abandoned: {error}'))
+            self.failed += 1
+            self.state = 'done'
+            self.sim = self.velocity = self._spare = None   # the next train builds afresh
+
     def _enter(self, sample):
         self.t_entry = sample.t - sample.x / self.velocity
+        self.t_end = None
+        self.entry_velocity = self.velocity
+        self.energy = 0.0
+        self._last_power = (np.nan, np.nan)
         self.reached = self.t_entry
         self.passages += 1
         self.state = 'in_domain'
         self._seen = 0
         self._events.append((self.t_entry, f'passage {self.passages}: load enters x = 0 '
                                            f'at {self.velocity:.3f} m/s'))
+
+    def _batch(self, sim, frames):
+        """Frames as a Batch, adding their power input to the passage's energy."""
+        t = self.t_entry + frames.t
+        power = power_input(self.params.load.F0, at_load(sim.track.x, frames.w_dot,
+                                                         frames.x_load))
+        t_all, p_all = np.append(self._last_power[0], t), np.append(self._last_power[1], power)
+        ok = np.isfinite(p_all)
+        self.energy += float(np.trapezoid(p_all[ok], t_all[ok]))
+        if ok[-1]:
+            self._last_power = (t[-1], power[-1])
+        index = np.rint(frames.t / sim.track.grid.dt).astype(np.int64)
+        return Batch(t, frames.w, frames.w_dot, frames.x_load, index, power)
 
     def _advance(self, t_stamp, slice_s):
         sim = self.sim
@@ -251,12 +305,11 @@ class Follower:
                 self._events.append((self.reached, str(event)))
             self._seen = len(sim.events)
             if frames.t.size:
-                index = np.rint(frames.t / sim.track.grid.dt).astype(np.int64)
-                yield Batch(self.t_entry + frames.t, frames.w, frames.w_dot, frames.x_load,
-                            index)
+                yield self._batch(sim, frames)
             if sim.done:
                 self.state = 'done'
                 self.completed += 1
+                self.t_end = self.reached
                 self._events.append((self.reached, f'passage {self.passages} done'))
                 self._spare = self._simulation(sim.v)
                 self.sim = self.velocity = None
@@ -304,7 +357,7 @@ class TrackResponse(Node):
             self._rerun = RerunSink(s['rrd_path'] or None, self.grid_x,
                                     url=s['rerun_url'] or None)
         self._pub = {}
-        for key, kind, qos in (('displacement', Float64MultiArray, 100),
+        for key, kind, qos in (('displacement', Float64MultiArray, 1000),
                                ('grid', Float64MultiArray, LATCHED_QOS),
                                ('plastic_deformation', Float64MultiArray, LATCHED_QOS),
                                ('parameters', String, LATCHED_QOS),
@@ -343,7 +396,7 @@ class TrackResponse(Node):
         publisher = self._pub[key]
         publisher.publish(data)
         if self._recorder is not None:
-            self._recorder.write(publisher.topic_name, data, _ns(t), time.time_ns())
+            self._recorder.write(publisher.topic_name, data, _ns(t))
 
     def _warn(self, kind, text):
         now = time.monotonic()
@@ -354,7 +407,6 @@ class TrackResponse(Node):
     # -- input (executor thread) ----------------------------------------------------------
     def _on_odometry(self, raw):
         received = time.monotonic()
-        wall_ns = time.time_ns()
         msg = deserialize_message(raw, Odometry)
         s = self.settings
         sample, reason = check_odometry(msg, self._last, self.params.domain.L,
@@ -366,7 +418,7 @@ class TrackResponse(Node):
                 count = self._refused[reason]
         if self._recorder is not None:
             log_t = sample.t if reason is None else (self._last.t if self._last else 0.0)
-            self._recorder.write(self._sub.topic_name, raw, _ns(log_t), wall_ns)
+            self._recorder.write(self._sub.topic_name, raw, _ns(log_t))
         if reason is not None:
             self._warn(reason, f'refused odometry ({reason}, {count} so far): t = {sample.t!r} '
                                f's, x = {sample.x!r} m, v = {sample.v!r} m/s')
@@ -382,34 +434,32 @@ class TrackResponse(Node):
 
     # -- solver (worker thread) -----------------------------------------------------------
     def _work(self):
-        try:
-            while True:
-                with self._wake:
-                    self._wake.wait_for(lambda: self._stopping or self._pending is not None)
-                    if self._stopping:
-                        return
-                    (sample, received), self._pending = self._pending, None
-                self._follow(sample, received)
-        except Exception as error:  # noqa: B902 - reported, then the worker ends
-            if self._stopping or not self.context.ok():
-                return
-            self.get_logger().error(f'solver failed: {error!r}')
-            with self._lock:
-                self._counts['failures'] += 1
-                self._timeline.append({'t': self._follower.reached, 'text': f'failed: {error}'})
+        while True:
+            with self._wake:
+                self._wake.wait_for(lambda: self._stopping or self._pending is not None)
+                if self._stopping:
+                    return
+                (sample, received), self._pending = self._pending, None
+            self._follow(sample, received)
 
     def _follow(self, sample, received):
         follower = self._follower
         entered = follower.passages
         start = time.monotonic()
         published = False
-        for batch in follower.follow(sample, SLICE):
-            if follower.passages != entered:
-                entered = follower.passages
-                self._passage_clock = [start, 0.0]
-            published |= self._publish_batch(batch)
-            if self._stopping:
-                return
+        try:
+            for batch in follower.follow(sample, SLICE):
+                if follower.passages != entered:
+                    entered = follower.passages
+                    self._passage_clock = [start, 0.0]
+                published |= self._publish_batch(batch)
+                if self._stopping:
+                    return
+        except Exception as error:  # noqa: B902 - the solver's or a publisher's, reported
+            if self._stopping or not self.context.ok():
+                return                      # shutting down: publishers are gone
+            self.get_logger().error(f'passage {follower.passages} abandoned: {error!r}')
+            follower.abort(sample.t, error)
         now = time.monotonic()
         events = follower.drain_events()
         with self._lock:
@@ -454,6 +504,8 @@ class TrackResponse(Node):
                 count = self._counts['frames_published']
             if self._rerun is not None and count % s['rerun_decimation'] == 0:
                 self._log_rerun(batch, k)
+        if self._rerun is not None and batch.index is not None:
+            self._rerun.log_scalar('lag_ms', batch.t[-1], 1e3 * lag)
         return chosen.size > 0
 
     def _log_rerun(self, batch, k):
@@ -463,11 +515,9 @@ class TrackResponse(Node):
         self._rerun_state_due = False
         self._rerun.log_frame(t, batch.w[k], x_load, w_pl=state[0], branch=state[1])
         if batch.index is not None:
-            w_load = np.interp(x_load, self.grid_x, batch.w[k])
-            power = self.params.load.F0 * np.interp(x_load, self.grid_x, batch.w_dot[k])
+            w_load = at_load(self.grid_x, batch.w[k][None], [x_load])[0]
             self._rerun.log_scalar('w_load_mm', t, 1e3 * w_load)
-            self._rerun.log_scalar('power_kW', t, 1e-3 * power)
-            self._rerun.log_scalar('lag_ms', t, 1e3 * (self._last.t - batch.t[-1]))
+            self._rerun.log_scalar('power_kW', t, 1e-3 * batch.power[k])
 
     # -- status (either thread) -----------------------------------------------------------
     def status(self):
@@ -480,7 +530,11 @@ class TrackResponse(Node):
             reached = follower.reached
             report = {
                 'state': follower.state, 'passages': follower.passages,
-                'passages_done': follower.completed, 'velocity': follower.velocity,
+                'passages_done': follower.completed, 'passages_failed': follower.failed,
+                'passage': None if follower.t_entry is None else {
+                    'index': follower.passages, 't_entry': follower.t_entry,
+                    't_end': follower.t_end, 'velocity': follower.entry_velocity,
+                    'energy_input_J': follower.energy},
                 'stamp': stamp, 'reached': reached,
                 'lag_s': None if stamp is None or reached is None else stamp - reached,
                 'real_time_factor': self._rates[0], 'capacity': self._rates[1],
@@ -491,7 +545,6 @@ class TrackResponse(Node):
                 'odometry_refused': dict(self._refused),
                 'frames_published': self._counts['frames_published'],
                 'frames_skipped': self._counts['frames_skipped'],
-                'failures': self._counts['failures'],
                 'cpu_s': time.process_time(),
                 'events': timeline,
             }
@@ -517,27 +570,16 @@ class TrackResponse(Node):
                 self.get_logger().warning(f'Rerun viewer: {error}')
 
 
-def main(args=None):
-    """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters."""
-    rclpy.init(args=args)
-    try:
-        node = TrackResponse()
-    except (ParameterError, OSError) as error:
-        rclpy.logging.get_logger('track_response').fatal(f'cannot start: {error}')
-        rclpy.try_shutdown()
-        return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+def _spin(node, executor):
     try:
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
         node.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+
+def main(args=None):
+    """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters."""
+    return run_node('track_response', TrackResponse, _spin, args)
 
 
 if __name__ == '__main__':

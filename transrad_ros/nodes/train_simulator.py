@@ -13,13 +13,12 @@ import sys
 import time
 
 from nav_msgs.msg import Odometry
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from transrad_ros.core.params import ParameterError
-from transrad_ros.nodes import ODOMETRY_QOS, read_parameters, refuse_changes, set_stamp
+from transrad_ros.nodes import (
+    ODOMETRY_QOS, read_parameters, refuse_changes, run_node, set_stamp)
 
 SETTINGS = {
     'start_position': -10.0,     # [m], before the domain
@@ -159,29 +158,16 @@ class TrainSimulator(Node):
                                    + ('' if acked else ' (not all acknowledged)'))
 
 
+def _publish(node, executor):
+    node.wait_for_subscriber(executor)
+    node.start()
+    while not node.finished:
+        executor.spin_once(timeout_sec=0.1)
+
+
 def main(args=None):
     """Publish the passages and exit; exit status 1 on invalid parameters."""
-    rclpy.init(args=args)
-    try:
-        node = TrainSimulator()
-    except ParameterError as error:
-        rclpy.logging.get_logger('train_simulator').fatal(f'cannot start: {error}')
-        rclpy.try_shutdown()
-        return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        node.wait_for_subscriber(executor)
-        node.start()
-        while not node.finished:
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('train_simulator', TrainSimulator, _publish, args)
 
 
 if __name__ == '__main__':
