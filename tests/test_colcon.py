@@ -1,0 +1,40 @@
+"""``colcon build`` installs the package where ``ros2 run`` and the ament index look."""
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+from tools import cli
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_colcon_build_installs_the_executables(tmp_path):
+    result = subprocess.run(
+        [cli('colcon'), '--log-base', str(tmp_path / 'log'), 'build',
+         '--base-paths', str(REPO), '--build-base', str(tmp_path / 'build'),
+         '--install-base', str(tmp_path / 'install')],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    prefix = tmp_path / 'install' / 'transrad_ros'
+    for name in ('track_response', 'train_simulator', 'transrad-replay'):
+        assert os.access(prefix / 'lib' / 'transrad_ros' / name, os.X_OK), name
+    share = prefix / 'share'
+    assert (share / 'ament_index' / 'resource_index' / 'packages' / 'transrad_ros').is_file()
+    assert (share / 'transrad_ros' / 'package.xml').is_file()
+    assert (share / 'transrad_ros' / 'config' / 'track_response.yaml').is_file()
+
+    site = next(prefix.glob('lib/python*/site-packages'))
+    assert (site / 'transrad_ros' / 'nodes' / 'track_response.py').is_file()
+
+    # the executables start unsourced with the two variables setup.bash would set (in this
+    # venv the editable install's import hook still serves the package from the checkout)
+    env = dict(os.environ, AMENT_PREFIX_PATH=f'{prefix}{os.pathsep}{sys.prefix}',
+               PYTHONPATH=str(site), ROS_LOG_DIR=str(tmp_path / 'ros_log'))
+    refused = subprocess.run([str(prefix / 'lib' / 'transrad_ros' / 'train_simulator'),
+                              '--ros-args', '-p', 'time_scale:=0.0'],
+                             env=env, capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 1 and 'time_scale' in refused.stderr, refused.stderr
+    usage = subprocess.run([str(prefix / 'lib' / 'transrad_ros' / 'transrad-replay'), '--help'],
+                           env=env, capture_output=True, text=True, timeout=60)
+    assert usage.returncode == 0 and 'RUN' in usage.stdout.upper(), usage.stderr

@@ -1,0 +1,102 @@
+"""transrad-replay on a run recorded as the track node records it, from the batch solver."""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip('mcap_ros2')
+from nav_msgs.msg import Odometry  # noqa: E402
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String  # noqa: E402
+
+from test_io_rerun import verify  # noqa: E402
+from transrad_ros.cli import replay  # noqa: E402
+from transrad_ros.core.energy import under_load  # noqa: E402
+from transrad_ros.core.params import Params, to_flat, with_overrides  # noqa: E402
+from transrad_ros.core.solver import Simulation  # noqa: E402
+from transrad_ros.io.mcap_sink import McapRecorder  # noqa: E402
+from transrad_ros.nodes import LATCHED_QOS, set_stamp  # noqa: E402
+
+CASE = with_overrides(Params(), transition={'x_tc': 10.0}, domain={'L': 20.0, 'dx': 0.1},
+                      numerics={'f_max': 250.0}, load={'speed': 0.5},
+                      foundation={'plastic': False})
+T_ENTRY = 0.05          # [s] stamp time at which the load is at x = 0
+W_PL_DEPTH = -2e-3      # [m] of a made-up triangular plastic deformation, 4 m wide
+
+
+def array(values, dim):
+    msg = Float64MultiArray(data=np.asarray(values, float).tolist())
+    msg.layout.dim = [dim]
+    return msg
+
+
+@pytest.fixture(scope='module')
+def recorded(tmp_path_factory):
+    """A passage written topic by topic as the node writes it, and the solver's result."""
+    tmp = tmp_path_factory.mktemp('replay')
+    sim = Simulation(CASE)
+    res = sim.run()
+    x, v = res.x, sim.v
+    dim = MultiArrayDimension(label='x', size=x.size, stride=x.size)
+    w_pl = W_PL_DEPTH * np.clip(1.0 - np.abs(x - 10.0) / 2.0, 0.0, None)
+    path = tmp / 'run.mcap'
+    with McapRecorder(path) as bag:
+        for topic, kind, qos in (('track/grid', 'std_msgs/msg/Float64MultiArray', LATCHED_QOS),
+                                 ('track/parameters', 'std_msgs/msg/String', LATCHED_QOS),
+                                 ('track/displacement', 'std_msgs/msg/Float64MultiArray', None),
+                                 ('track/plastic_deformation', 'std_msgs/msg/Float64MultiArray',
+                                  LATCHED_QOS),
+                                 ('track/status', 'std_msgs/msg/String', None),
+                                 ('train/odometry', 'nav_msgs/msg/Odometry', None)):
+            bag.add_topic(topic, kind, qos)
+        bag.write_message('track/grid', array(x, dim), 0)
+        bag.write_message('track/parameters', String(data=json.dumps(
+            {'case': to_flat(CASE), 'settings': {}})), 0)
+        for t in np.arange(0.0, T_ENTRY, 0.01):   # the steady state before entry
+            msg = Odometry()
+            set_stamp(msg.header.stamp, t)
+            msg.pose.pose.position.x, msg.twist.twist.linear.x = v * (t - T_ENTRY), v
+            bag.write_message('train/odometry', msg, round(t * 1e9))
+            w, _ = sim.track.initial_state(v * (t - T_ENTRY))
+            bag.write_message('track/displacement', array(w, dim), round(t * 1e9))
+        for t, w in zip(res.t, res.w):
+            bag.write_message('track/displacement', array(w, dim), round((T_ENTRY + t) * 1e9))
+        t_end = T_ENTRY + res.t[-1]
+        bag.write_message('track/plastic_deformation', array(w_pl, dim), round(t_end * 1e9))
+        events = [{'t': T_ENTRY, 'text': 'passage 1: load enters x = 0'},
+                  {'t': t_end, 'text': 'passage 1 done'}]
+        for k, (t, passage_end) in enumerate(((T_ENTRY, None), (t_end, t_end))):
+            status = {'state': 'done' if passage_end else 'in_domain', 'events': [events[k]],
+                      'passage': {'index': 1, 't_entry': T_ENTRY, 't_end': passage_end,
+                                  'velocity': v, 'energy_input_J': 2.5 * k}}
+            bag.write_message('track/status', String(data=json.dumps(status)), round(t * 1e9))
+    return {'path': path, 'res': res, 'v': v, 'w_pl': w_pl, 'events': events, 'tmp': tmp}
+
+
+def test_summary(recorded, capsys):
+    out = recorded['tmp'] / 'out'
+    rrd = recorded['tmp'] / 'run.rrd'
+    assert replay.main([str(recorded['path']), '-o', str(out), '--rrd', str(rrd)]) == 0
+    assert 'passage 1: energy input' in capsys.readouterr().out
+    summary = json.loads((out / 'run_summary.json').read_text())
+    res = recorded['res']
+    (passage,) = summary['passages']
+    assert passage['frames'] == res.t.size
+    i, j = np.unravel_index(np.argmin(res.w), res.w.shape)
+    assert passage['peak']['down'] == pytest.approx(
+        {'w_m': res.w[i, j], 'x_m': res.x[j], 't_s': T_ENTRY + res.t[i]}, rel=1e-9)
+    assert passage['energy_input_J'] == 2.5   # the node's, from its last status
+    assert passage['w_under_load_min_m'] == pytest.approx(
+        np.nanmin(under_load(res.x, res.w, res.x_load)), rel=1e-6)   # ns-rounded times
+    assert summary['plastic']['A_pl_m2'] == pytest.approx(2.0 * W_PL_DEPTH, rel=1e-6)
+    assert summary['events'] == recorded['events']
+    assert (out / 'run_snapshots.png').stat().st_size > 10_000
+    verify(rrd)
+
+
+def test_a_file_without_track_topics_is_refused(tmp_path, capsys):
+    path = tmp_path / 'other.mcap'
+    with McapRecorder(path) as bag:
+        bag.add_topic('chatter', 'std_msgs/msg/String')
+        bag.write_message('chatter', String(data='hello'), 1)
+    assert replay.main([str(path)]) == 2
+    assert 'not a track run' in capsys.readouterr().err

@@ -1,0 +1,365 @@
+"""The nodes as separate processes over real DDS: what they publish, record and refuse.
+
+Each test uses its own ROS_DOMAIN_ID and waits on match counts and on the track node's
+status, never on fixed sleeps. The case is small (20 m, dx 0.1 m, f_max 250 Hz, linear
+foundation) so that a run takes seconds.
+"""
+from collections import defaultdict
+import json
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+anyreader = pytest.importorskip('rosbags.highlevel')
+
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+
+from test_io_mcap import doctor  # noqa: E402
+from test_io_rerun import verify  # noqa: E402
+from transrad_ros.cli import replay  # noqa: E402
+from transrad_ros.core.energy import power_input, under_load  # noqa: E402
+from transrad_ros.core.params import from_flat, with_overrides  # noqa: E402
+from transrad_ros.core.solver import Simulation  # noqa: E402
+from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
+from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+CASE = {'transition': {'x_tc': 10.0}, 'load': {'speed': 0.5, 'speed_unit': 'c_min'},
+        'domain': {'L': 20.0, 'dx': 0.1}, 'numerics': {'f_max': 250.0},
+        'foundation': {'plastic': False}}
+TRAIN = {'start_position': -5.0, 'passages': 2, 'pause': 0.05, 'time_scale': 0.25,
+         'rate': 1000.0}
+TOPICS = {'/train/odometry', '/track/displacement', '/track/grid', '/track/parameters',
+          '/track/plastic_deformation', '/track/status'}
+RELIABLE_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def wait_until(condition, timeout, what):
+    """Poll a condition until it holds; fail after timeout seconds."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, f'timed out after {timeout} s waiting for {what}'
+        time.sleep(0.02)
+
+
+def params_file(path, track=None, train=None, case=CASE):
+    """Write a ROS parameters file: the case for every node, then each node's settings."""
+    import yaml
+    tree = {'/**': {'ros__parameters': case}}
+    if track:
+        tree['track_response'] = {'ros__parameters': track}
+    if train:
+        tree['train_simulator'] = {'ros__parameters': train}
+    path.write_text(yaml.safe_dump(tree, sort_keys=False))
+    return path
+
+
+class Ros:
+    """One test's ROS graph: a domain of its own, node processes, a probe node in-process."""
+
+    def __init__(self, tmp_path, monkeypatch):
+        self.tmp = tmp_path
+        self.domain = random.SystemRandom().randint(1, 200)
+        self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
+                        ROS_LOG_DIR=str(tmp_path / 'ros_log'),
+                        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+        for name in ('ROS_LOG_DIR', 'ROS_AUTOMATIC_DISCOVERY_RANGE'):
+            monkeypatch.setenv(name, self.env[name])
+        self.processes = []
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=self.domain)
+        self.node = rclpy.create_node('probe', context=self.context)
+        self.received = defaultdict(list)
+        self._lock = threading.Lock()
+        self.subscriptions = {}
+        for topic, kind, qos in (('track/displacement', Float64MultiArray, RELIABLE_ALL),
+                                 ('track/status', String, RELIABLE_ALL),
+                                 ('track/grid', Float64MultiArray, LATCHED_QOS)):
+            self.subscriptions[topic] = self.node.create_subscription(
+                kind, topic, lambda msg, topic=topic: self._store(topic, msg), qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self._spinner.start()
+
+    def _store(self, topic, msg):
+        with self._lock:
+            self.received[topic].append(msg)
+
+    def messages(self, topic):
+        with self._lock:
+            return list(self.received[topic])
+
+    def statuses(self):
+        return [json.loads(msg.data) for msg in self.messages('track/status')]
+
+    def status(self):
+        """The track node's newest status, or an empty dict."""
+        statuses = self.statuses()
+        return statuses[-1] if statuses else {}
+
+    def start(self, module, *args, cwd=None):
+        """Start a node process with its output in files (no pipe can fill up)."""
+        name = f'{module.rsplit(".", 1)[-1]}-{len(self.processes)}'
+        out = open(self.tmp / f'{name}.log', 'w')
+        process = subprocess.Popen([sys.executable, '-m', module, *args], env=self.env,
+                                   stdout=out, stderr=subprocess.STDOUT, cwd=cwd or self.tmp)
+        process.log = self.tmp / f'{name}.log'
+        out.close()
+        self.processes.append(process)
+        return process
+
+    def wait_for_track_node(self):
+        """Wait until the probe is matched with the track node and has its first status."""
+        wait_until(lambda: all(self.subscriptions[t].get_publisher_count() > 0
+                               for t in ('track/displacement', 'track/status')),
+                   30, 'the track node')
+        wait_until(lambda: self.status(), 30, 'the track node spinning')
+
+    def close(self):
+        for process in self.processes:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        self.executor.shutdown()
+        self._spinner.join(timeout=10)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def ros(tmp_path, monkeypatch):
+    graph = Ros(tmp_path, monkeypatch)
+    yield graph
+    graph.close()
+
+
+def stop(process, sig=signal.SIGTERM):
+    """Signal a node and return its exit status and output."""
+    process.send_signal(sig)
+    code = process.wait(timeout=30)
+    return code, process.log.read_text()
+
+
+@pytest.fixture(scope='module')
+def passages(tmp_path_factory):
+    """Two passages from the simulator to the track node; the node is then sent SIGTERM."""
+    tmp = tmp_path_factory.mktemp('passages')
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        ros = Ros(tmp, monkeypatch)
+        try:
+            track = {'mcap_path': str(tmp / 'run.mcap'), 'rrd_path': str(tmp / 'run.rrd'),
+                     'status_period': 0.2, 'max_lag': 10.0}
+            config = params_file(tmp / 'case.yaml', track, TRAIN)
+            node = ros.start('transrad_ros.nodes.track_response', '--ros-args',
+                             '--params-file', str(config))
+            ros.wait_for_track_node()
+            simulator = ros.start('transrad_ros.nodes.train_simulator', '--ros-args',
+                                  '--params-file', str(config))
+            assert simulator.wait(timeout=60) == 0, simulator.log.read_text()
+            wait_until(lambda: ros.status().get('passages_done') == 2, 60, 'two passages')
+            code, log = stop(node)
+            assert code == 0, log
+            yield {'tmp': tmp, 'ros': ros, 'log': log, 'mcap': tmp / 'run.mcap',
+                   'rrd': tmp / 'run.rrd'}
+        finally:
+            ros.close()
+
+
+def read_mcap(path):
+    """Every message of a file through the independent rosbags reader."""
+    messages = defaultdict(list)
+    with anyreader.AnyReader([Path(path)]) as reader:
+        total = reader.message_count
+        for connection, t_ns, raw in reader.messages():
+            messages[connection.topic].append(
+                (t_ns, reader.deserialize(raw, connection.msgtype)))
+    return total, messages
+
+
+def sent_odometry():
+    """The samples the simulator publishes for TRAIN on CASE, in order."""
+    case = from_flat({f'{g}.{k}': v for g, sub in CASE.items() for k, v in sub.items()})
+    end = case.domain.L + case.numerics.tail + 1.0
+    return case, list(trajectory(case.velocity(), TRAIN['start_position'], end, TRAIN['rate'],
+                                 TRAIN['passages'], TRAIN['pause'], 0.0))
+
+
+def test_displacement_equals_the_batch_solver(passages):
+    case, sent = sent_odometry()
+    v = sent[0][2]
+    sim = Simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    batch = sim.run()
+    _, recorded = read_mcap(passages['mcap'])
+    frames = [(t_ns * 1e-9, np.array(msg.data)) for t_ns, msg in recorded['/track/displacement']]
+    assert all(msg.layout.dim[0].label == 'x' and msg.layout.dim[0].size == sim.track.M
+               for _, msg in recorded['/track/displacement'])
+    # the probe got what was recorded, in order
+    live = passages['ros'].messages('track/displacement')
+    assert len(live) == len(frames)
+    np.testing.assert_array_equal(np.array([m.data for m in live]), [w for _, w in frames])
+    starts = [k for k in range(len(sent)) if k == 0 or sent[k][1] < sent[k - 1][1]]
+    steady = 0   # the worker takes the newest sample: a slow machine may skip an approach
+    for passage, first in enumerate(starts):
+        t_in, x_in, _ = next(s for s in sent[first:] if s[1] >= 0.0)
+        t_entry = t_in - x_in / v
+        positions = {round(t * 1e9): x for t, x, _ in sent[first:]}
+        start, end = t_entry - 1e-9, t_entry + sim.track.duration + 1e-9   # ns-rounded stamps
+        before = [(t, w) for t, w in frames if sent[first][0] <= t < start]
+        inside = [(t, w) for t, w in frames if start <= t <= end]
+        steady += len(before)
+        for t, w in before:
+            expected, _ = sim.track.initial_state(positions[round(t * 1e9)])
+            np.testing.assert_allclose(w, expected, rtol=0, atol=1e-12)
+        index = [round((t - t_entry) / sim.track.grid.dt) for t, _ in inside]
+        expected = batch.w[batch.t <= sim.track.duration + 1e-9]
+        assert index == list(range(len(expected))), f'passage {passage + 1}: frames missing'
+        np.testing.assert_allclose(np.array([w for _, w in inside]), expected, rtol=0,
+                                   atol=1e-9 * np.abs(expected).max())
+    assert steady > 0, 'no steady state before entry'
+    power = power_input(case.load.F0, under_load(batch.x, batch.w_dot, batch.x_load))
+    ok = np.isfinite(power)
+    energy = [s['passage']['energy_input_J'] for s in passages['ros'].statuses()
+              if s['passage'] and s['passage']['t_end'] is not None]
+    assert energy[-1] == pytest.approx(np.trapezoid(power[ok], batch.t[ok]), rel=5e-3)
+
+
+
+def test_mcap_accounts_for_every_message(passages):
+    total, recorded = read_mcap(passages['mcap'])
+    counts = {topic: len(messages) for topic, messages in recorded.items()}
+    assert set(counts) == TOPICS and sum(counts.values()) == total
+    _, sent = sent_odometry()
+    odometry = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.pose.pose.position.x,
+                 m.twist.twist.linear.x) for _, m in recorded['/train/odometry']]
+    np.testing.assert_allclose(odometry, sent, rtol=0, atol=1e-9)
+    final = json.loads(recorded['/track/status'][-1][1].data)
+    assert final['odometry_received'] == len(sent) and final['odometry_refused'] == {}
+    assert counts['/track/displacement'] == final['frames_published']
+    assert (final['passages'], final['passages_done'], final['frames_skipped']) == (2, 2, 0)
+    assert (counts['/track/grid'], counts['/track/parameters']) == (1, 1)
+    grid = recorded['/track/grid'][0][1].data
+    np.testing.assert_allclose(grid, np.arange(201) * 0.1, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(passages['ros'].messages('track/grid')[0].data, grid)
+    assert doctor(passages['mcap'])['messages'] == total   # complete after SIGTERM
+
+
+def test_rerun_recording_verifies(passages):
+    verify(passages['rrd'])
+
+
+def test_replay_of_a_node_run(passages, capsys):
+    assert replay.main([str(passages['mcap']), '-o', str(passages['tmp'] / 'replay')]) == 0
+    summary = json.loads((passages['tmp'] / 'replay' / 'run_summary.json').read_text())
+    assert [p['index'] for p in summary['passages']] == [1, 2]
+    texts = [event['text'] for event in summary['events']]
+    assert sum('done' in text for text in texts) == 2
+    assert summary['node']['odometry_refused'] == {}
+    assert (passages['tmp'] / 'replay' / 'run_snapshots.png').stat().st_size > 0
+
+
+def odometry(t, x, v, sec=None, nanosec=None):
+    msg = Odometry()
+    set_stamp(msg.header.stamp, max(t, 0.0))
+    if sec is not None:
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.pose.pose.position.x = x
+    msg.twist.twist.linear.x = v
+    return msg
+
+
+def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
+    config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(tmp_path / 'bad.mcap'),
+                                                  'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    ros.wait_for_track_node()
+    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    v = 200.0
+    good = odometry(0.010, -5.0, v)
+    bad = {
+        'non-finite position or velocity': [odometry(0.011, float('nan'), v),
+                                            odometry(0.011, -4.8, float('inf'))],
+        'negative or malformed stamp': [odometry(0.0, -4.8, v, sec=-1, nanosec=0),
+                                        odometry(0.0, -4.8, v, sec=0, nanosec=2 * 10**9)],
+        'stamp not after the previous one': [odometry(0.005, -6.0, v),
+                                             odometry(0.010, -5.0, v)],
+        'position jump': [odometry(0.011, 3.0, v)],
+        'speed outside (0, 1000] m/s': [odometry(0.011, -4.8, 5000.0),
+                                        odometry(0.011, -4.8, -200.0)],
+    }
+    publisher.publish(good)
+    for messages in bad.values():
+        for msg in messages:
+            publisher.publish(msg)
+    burst = [odometry(0.011 + 1e-3 * k, -5.0 + v * (0.001 + 1e-3 * k), v) for k in range(1000)]
+    for msg in burst:   # 1000 messages of 1 ms stamps, as fast as Python publishes them
+        publisher.publish(msg)
+    sent = 1 + sum(map(len, bad.values())) + len(burst)
+    wait_until(lambda: ros.status().get('odometry_received') == sent
+               and ros.status().get('passages_done') == 1, 60, 'the burst and a passage')
+    status = ros.status()
+    assert status['odometry_refused'] == {reason: len(m) for reason, m in bad.items()}
+    assert node.poll() is None and status['state'] == 'done'
+    frames_after_burst = status['frames_published']
+    # still running: the next train is followed
+    publisher.publish(odometry(2.0, -1.0, v))
+    wait_until(lambda: ros.status().get('frames_published', 0) > frames_after_burst, 30,
+               'a frame after the burst')
+    code, log = stop(node, signal.SIGINT)
+    assert code == 0, log
+    for reason in bad:
+        assert f'refused odometry ({reason}' in log
+    total, recorded = read_mcap(tmp_path / 'bad.mcap')
+    assert len(recorded['/train/odometry']) == sent + 1
+    assert doctor(tmp_path / 'bad.mcap')['messages'] == total
+
+
+@pytest.mark.parametrize('module, settings, name', [
+    ('track_response', {'domain': {'L': 20.0, 'dx': -0.1}}, 'domain.dx'),
+    ('track_response', {'beam': {'EJ': 1.0}}, 'beam.EJ'),
+    ('track_response', {'decimation': 0}, 'decimation'),
+    ('track_response', {'max_speed': 'fast'}, 'max_speed'),
+    ('train_simulator', {'time_scale': 0.0}, 'time_scale'),
+])
+def test_invalid_parameters_file_stops_the_node(tmp_path, module, settings, name):
+    params_file(tmp_path / 'bad.yaml', case=settings)
+    result = subprocess.run(
+        [sys.executable, '-m', f'transrad_ros.nodes.{module}', '--ros-args', '--params-file',
+         str(tmp_path / 'bad.yaml')], capture_output=True, text=True, timeout=60,
+        env=dict(os.environ, ROS_LOG_DIR=str(tmp_path / 'log')))
+    assert result.returncode != 0
+    assert 'cannot start' in result.stderr and name in result.stderr, result.stderr
+
+
+def test_shipped_configs_start(ros, tmp_path):
+    """config/*.yaml are valid for both nodes; an idle node leaves valid files on SIGTERM."""
+    config = [str(REPO / 'config' / 'track_response.yaml'),
+              str(REPO / 'config' / 'train_simulator.yaml')]
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     config[0])
+    fast = params_file(tmp_path / 'fast.yaml', case={}, train={
+        'passages': 1, 'time_scale': 1000.0, 'wait_for_subscriber': 0.0})  # a later file wins
+    simulator = ros.start('transrad_ros.nodes.train_simulator', '--ros-args',
+                          '--params-file', config[0], '--params-file', config[1],
+                          '--params-file', str(fast), '-r', 'train/odometry:=unused')
+    ros.wait_for_track_node()
+    assert simulator.wait(timeout=60) == 0, simulator.log.read_text()
+    assert 'published' in simulator.log.read_text()
+    code, log = stop(node)
+    assert code == 0, log
+    assert doctor(tmp_path / 'out' / 'run' / 'run.mcap')['messages'] >= 2
+    verify(tmp_path / 'out' / 'run' / 'run.rrd')
