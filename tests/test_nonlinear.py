@@ -1,0 +1,83 @@
+"""The event-driven nonlinear solver on the paper's cases (Sects. 4.2, Figs. 8 and 9).
+
+A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the convergence of A_pl is
+measured by benchmarks/convergence.py and reported in the README.
+"""
+import numpy as np
+import pytest
+
+from transrad_ros.config import load_params
+from transrad_ros.core import law
+from transrad_ros.core.solver import PlasticAtBoundary, Simulation
+
+COARSE = ['domain.dx=0.1', 'numerics.f_max=500.0']
+
+
+class Recording(Simulation):
+    """Checks continuity of w and w_dot across every restart (Eqs. 17, 18)."""
+
+    jumps: list
+
+    def _restart_here(self, t, u_peak=None):
+        old = self.interval
+        super()._restart_here(t, u_peak)
+        probe = np.array([t + 1e-7])         # the limit from above
+        w_old, v_old = old.state_at(self.track, probe)
+        w_new, v_new = self.interval.state_at(self.track, probe)
+        far = np.abs(self.track.x - self.load_position(t)) > 1.0
+        dw, dv = np.abs(w_new - w_old)[0], np.abs(v_new - v_old)[0]
+        self.jumps = getattr(self, 'jumps', []) + [
+            (dw[far].max(), dv[far].max(), dw.max(), dv.max())]
+
+
+@pytest.fixture(scope='module')
+def soft_to_stiff():
+    sim = Recording(load_params('config/soft_to_stiff.yaml', COARSE))
+    return sim, sim.run()
+
+
+def test_soft_to_stiff_deforms_just_left_of_the_transition(soft_to_stiff):
+    sim, _ = soft_to_stiff
+    x = sim.track.x
+    yielded = x[sim.w_pl < 0]
+    assert len(sim.events) > 5 and yielded.size > 0
+    assert yielded.max() < 35.0 - 0.05 and yielded.min() > 35.0 - 3.0   # Fig. 8
+    assert np.all(sim.w_pl <= 0)
+    assert np.any(sim.branch == law.S) or any(
+        to == law.S for e in sim.events for _, _, to in e.changes)   # separation occurs
+
+
+def test_w_is_continuous_at_every_event(soft_to_stiff):
+    sim, res = soft_to_stiff
+    jumps = np.array(sim.jumps)
+    assert len(jumps) == len(sim.restarts)
+    assert jumps[:, 2].max() < 3e-3 * np.abs(res.w).max()     # measured: 2.4e-3 near the load
+
+
+@pytest.mark.xfail(strict=True, reason='the new interval cannot carry velocity content whose '
+                   'natural frequency lies above f_max: jumps of 17 % of max |w_dot| at 500 '
+                   'and 1000 Hz, 2 % at 2000 Hz (open issue)')
+def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
+    sim, res = soft_to_stiff
+    assert np.array(sim.jumps)[:, 3].max() < 2e-2 * np.abs(res.w_dot).max()
+
+
+def test_events_are_located_between_samples(soft_to_stiff):
+    sim, _ = soft_to_stiff
+    dt = sim.track.grid.dt
+    phases = np.array([(e.t / dt) % 1.0 for e in sim.events])
+    assert np.any((phases > 0.05) & (phases < 0.95))
+
+
+def test_stiff_to_soft_does_not_deform():
+    sim = Simulation(load_params('config/stiff_to_soft.yaml', COARSE))
+    res = sim.run()
+    assert not sim.events and np.all(sim.w_pl == 0.0)                 # Fig. 9
+    assert np.abs(res.w).max() < sim.track.u_el
+
+
+def test_yielding_next_to_a_boundary_is_refused():
+    params = load_params('config/soft_to_stiff.yaml', COARSE + ['transition.x_tc=1.5',
+                                                                 'domain.L=20.0'])
+    with pytest.raises(PlasticAtBoundary, match='boundary'):
+        Simulation(params).run()
