@@ -29,6 +29,7 @@ setup(
         'console_scripts': [
             'transrad-simulate = transrad_ros.cli.simulate:main',
             'transrad-fig7 = transrad_ros.cli.fig7:main',
+            'transrad-snapshots = transrad_ros.cli.snapshots:main',
             'transrad-replay = transrad_ros.cli.replay:main',
             'track_response = transrad_ros.nodes.track_response:main',
             'train_simulator = transrad_ros.nodes.train_simulator:main',
