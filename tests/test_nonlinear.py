@@ -81,3 +81,14 @@ def test_yielding_next_to_a_boundary_is_refused():
                                                                  'domain.L=20.0'])
     with pytest.raises(PlasticAtBoundary, match='boundary'):
         Simulation(params).run()
+
+
+def test_second_passage_meets_the_deformed_track(soft_to_stiff):
+    first, _ = soft_to_stiff
+    second = Simulation(first.track.params, track=first.track, foundation=first.foundation)
+    assert np.array_equal(second.w_pl, first.w_pl)          # starts from the deformation left
+    second.run()
+    dx = first.track.dx
+    # plastic settlement only grows: u_pl follows the largest loading so far
+    assert np.all(second.w_pl <= first.w_pl + 1e-15)
+    assert second.w_pl.sum() * dx <= first.w_pl.sum() * dx

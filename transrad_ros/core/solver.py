@@ -11,6 +11,7 @@ history at both ends.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -81,7 +82,13 @@ class Result:
 class Simulation:
     """A run of one case, advanced in time interval by interval."""
 
-    def __init__(self, params: Params, track: Track | None = None):
+    def __init__(self, params: Params, track: Track | None = None,
+                 foundation: law.Foundation | None = None):
+        """A passage of the load; ``foundation`` is the state a previous passage left.
+
+        Pass the previous passage's ``track`` too: it is the same case, and its factorised
+        operators are reused.
+        """
         self.track = track or Track(params)
         tr = self.track
         self.v = tr.v
@@ -90,8 +97,9 @@ class Simulation:
         self.w, self.w_dot = tr.initial_state(self.x0)
         self.w_ddot = np.zeros(tr.M)         # only shapes the spectrum's decay (Eq. 29)
         fnd = params.foundation
-        self.foundation = law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
-                                         switch_ratio=fnd.switch_ratio)
+        self.foundation = (copy.deepcopy(foundation) if foundation is not None else
+                           law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
+                                          switch_ratio=fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.coef = self._coefficients()
         self.history = [EndHistory(), EndHistory()]
