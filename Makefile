@@ -11,7 +11,7 @@ $(STAMP): setup.py package.xml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/transrad-fig7 --f-max 250 500 1000 --events 10 -o out/fig7
+	scripts/demo.sh
 
 test: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/pytest -q
