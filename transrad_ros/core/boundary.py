@@ -68,17 +68,21 @@ class SemiInfinite:
         return E - (self.K @ wb[..., None])[..., 0]
 
     # -- forcing from the free-field state at the restart -----------------------------------
-    def history_forcing(self, T: float, t: np.ndarray, f: np.ndarray, fx: np.ndarray,
-                        f_T: float, fx_T: float, df_T: float, dfx_T: float) -> np.ndarray:
+    def history_forcing(self, T: float, history: 'TraceTransform', f_T: float, fx_T: float,
+                        df_T: float, dfx_T: float) -> np.ndarray:
         """W_p - K w_p from the free-field boundary history f(t), f'(t) on 0 <= t < T.
 
-        t must be increasing, start at 0 and end below T; (f_T, fx_T) are the values at T and
-        (df_T, dfx_T) their rates, used for the smooth continuation past T that keeps the
-        transform free of the truncation's high frequencies.
+        (f_T, fx_T) are the values at T and (df_T, dfx_T) their rates, used for the smooth
+        continuation past T that keeps the transform free of the truncation's high
+        frequencies.
         """
         s_pos = self.grid.s
-        fy, fy_T, dfy_T = self.sgn * fx, self.sgn * fx_T, self.sgn * dfx_T
-        F, Fy = self._transform(T, t, f, fy, f_T, fy_T, df_T, dfy_T, s_pos)
+        F, Fx = history.upto(T, np.array([f_T, fx_T]))
+        lam = self.lam
+        tail = np.exp(-s_pos * T)
+        F = F + tail * (f_T / (s_pos + lam) + (df_T + lam * f_T) / (s_pos + lam) ** 2)
+        Fy = self.sgn * (Fx + tail * (fx_T / (s_pos + lam)
+                                      + (dfx_T + lam * fx_T) / (s_pos + lam) ** 2))
         # the free field's transform on the full line: real history -> conjugate symmetry
         F = np.concatenate([np.conj(F[:0:-1]), F])
         Fy = np.concatenate([np.conj(Fy[:0:-1]), Fy])
@@ -101,19 +105,35 @@ class SemiInfinite:
         wpb = np.stack([wp[0], wp[1]], axis=-1)
         return Wp - (self.K @ wpb[..., None])[..., 0]
 
-    def _transform(self, T, t, f, fy, f_T, fy_T, df_T, dfy_T, s):
-        """Laplace transform over global time of the history and its continuation."""
-        tt = np.append(t, T)
-        dt = np.diff(tt)
-        wt = np.zeros(len(tt))
-        wt[:-1] += 0.5 * dt
-        wt[1:] += 0.5 * dt
-        kern = np.exp(-np.outer(s, tt)) * wt
-        lam = self.lam
-        tail = np.exp(-s * T)
-        out = []
-        for g, gT, dgT in ((f, f_T, df_T), (fy, fy_T, dfy_T)):
-            vals = np.append(g, gT)
-            cont = tail * (gT / (s + lam) + (dgT + lam * gT) / (s + lam) ** 2)
-            out.append(kern @ vals + cont)
-        return out
+
+class TraceTransform:
+    """Laplace transform over global time of a boundary trace, accumulated as it is sampled.
+
+    The samples lie on the uniform output grid; each is transformed once when it arrives,
+    and :meth:`upto` closes the trapezoidal rule at any restart time T.
+    """
+
+    def __init__(self, s: np.ndarray, dt: float, width: int):
+        self.s, self.dt = s, dt
+        self.sum = np.zeros((width, len(s)), dtype=complex)
+        self.first = self.last = None
+
+    def add(self, t: np.ndarray, values: np.ndarray) -> None:
+        """Samples values (K, width) at times t (K,) on the grid, after those already added."""
+        if t.size == 0:
+            return
+        self.sum += (np.exp(-np.outer(self.s, t)) @ values).T
+        if self.first is None:
+            self.first = (t[0], values[0])
+        self.last = (t[-1], values[-1])
+
+    def upto(self, T: float, value_T: np.ndarray) -> np.ndarray:
+        """int_0^T trace(t) exp(-s t) dt (width, n), the trace reaching value_T at T."""
+        s = self.s
+        eT = np.exp(-s * T)
+        if self.first is None:
+            return np.zeros_like(self.sum)
+        (t0, v0), (tK, vK) = self.first, self.last
+        e0, eK = np.exp(-s * t0), np.exp(-s * tK)
+        grid = self.dt * (self.sum - 0.5 * np.outer(v0, e0) - 0.5 * np.outer(vK, eK))
+        return grid + 0.5 * (T - tK) * (np.outer(vK, eK) + np.outer(value_T, eT))

@@ -12,13 +12,14 @@ history at both ends.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from scipy.optimize import brentq
 
 from . import law
+from .boundary import TraceTransform
 from .interval import Coefficients, Interval, solve_interval
 from .params import Params
 from .track import Track
@@ -43,18 +44,6 @@ class Event:
         moves = ', '.join(f'{n}:{law.NAMES[a]}->{law.NAMES[b]}' for n, a, b in self.changes)
         return f't={self.t:.6f} s {moves}'
 
-
-
-@dataclass
-class EndHistory:
-    """Free-field traces w^f, dw^f/dx at one end on the global output grid."""
-
-    t: list = field(default_factory=list)
-    f: list = field(default_factory=list)
-    fx: list = field(default_factory=list)
-
-    def arrays(self):
-        return (np.concatenate(self.t), np.concatenate(self.f), np.concatenate(self.fx))
 
 
 @dataclass
@@ -102,7 +91,7 @@ class Simulation:
                                           switch_ratio=fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.coef = self._coefficients()
-        self.history = [EndHistory(), EndHistory()]
+        self.history = [TraceTransform(tr.grid.s, tr.grid.dt, 2) for _ in (0, 1)]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
         self.events: list[Event] = []
@@ -156,12 +145,10 @@ class Simulation:
         return f, fx, df, dfx
 
     def _history_forcing(self, i, end):
-        t, f, fx = self.history[i].arrays()
-        keep = t < self.T
         fT, fxT, dfT, dfxT = self._end_values(i, self.w[None], self.w_dot[None],
                                               np.array([self.T]))
-        return end.history_forcing(self.T, t[keep], f[keep], fx[keep], float(fT[0]),
-                                   float(fxT[0]), float(dfT[0]), float(dfxT[0]))
+        return end.history_forcing(self.T, self.history[i], float(fT[0]), float(fxT[0]),
+                                   float(dfT[0]), float(dfxT[0]))
 
     # -- stepping ------------------------------------------------------------------------
     def _emit(self, stop: float) -> None:
@@ -195,10 +182,7 @@ class Simulation:
             self._frames_v.append(v)
             for i in (0, 1):
                 f, fx, _, _ = self._end_values(i, w, v, t)
-                h = self.history[i]
-                h.t.append(t)
-                h.f.append(f)
-                h.fx.append(fx)
+                self.history[i].add(t, np.stack([f, fx], axis=-1))
         self.k_next = k_end
 
     # -- nonlinear events ------------------------------------------------------------------
