@@ -24,7 +24,7 @@ from .interval import Coefficients, Interval, solve_interval
 from .params import Params
 from .track import Track
 
-CHUNK = 64              # samples scanned for events at a time
+CHUNK, MAX_CHUNK = 8, 256   # samples scanned for events at a time, after a restart and at most
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 
 
@@ -97,6 +97,7 @@ class Simulation:
         self.events: list[Event] = []
         self._frames_t, self._frames_w, self._frames_v = [], [], []
         self._returned = 0                  # chunks already handed out by advance()
+        self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
 
     @property
@@ -155,9 +156,11 @@ class Simulation:
         """Advance through [T, stop): sample on the global grid, restarting at events."""
         g = self.track.grid
         k_stop = int(np.ceil(stop / g.dt - 1e-9))
+        chunk = CHUNK
         while True:
-            # in chunks: an event ends the interval, and the samples after it are wasted
-            k_end = min(k_stop, self.k_next + CHUNK) if self.plastic else k_stop
+            # in growing chunks: an event ends the interval, the samples after it are wasted
+            k_end = min(k_stop, self.k_next + chunk) if self.plastic else k_stop
+            chunk = min(2 * chunk, MAX_CHUNK)
             count = k_end - self.k_next
             if count <= 0:
                 return
@@ -171,6 +174,7 @@ class Simulation:
                 continue
             t_e, u_peak = event
             t_r = self.restart_time(t_e, after=True)
+            chunk = CHUNK
             keep = t < t_r
             self._commit(t[keep], w[keep], v[keep], self.k_next + int(keep.sum()))
             self._restart_here(t_r, u_peak)
@@ -184,6 +188,8 @@ class Simulation:
                 f, fx, _, _ = self._end_values(i, w, v, t)
                 self.history[i].add(t, np.stack([f, fx], axis=-1))
         self.k_next = k_end
+        if t.size:
+            self._last_t, self._last_w_dot = t[-1], v[-1]
 
     # -- nonlinear events ------------------------------------------------------------------
     def _first_event(self, t, w, v):
@@ -194,15 +200,15 @@ class Simulation:
         fnd = self.foundation
         u, u_dot = -w, -v
         lower, upper = fnd.bounds()
-        # samples from the interval's start: the state at T itself is already switched
-        prev_ud = np.vstack([-self.w_dot[None], u_dot[:-1]])
+        # the sample before the chunk: the last one committed, or the (switched) state at T
+        prev_ud = np.vstack([-self._last_w_dot[None], u_dot[:-1]])
         on_b = fnd.branch == law.B
         crossed = (u > upper) | (u < lower) | (on_b & (u_dot < 0) & (prev_ud >= 0))
         rows = np.flatnonzero(crossed.any(axis=1))
         if rows.size == 0:
             return None
         k = rows[0]
-        t0 = t[k - 1] if k > 0 else self.T
+        t0 = t[k - 1] if k > 0 else self._last_t
         nodes = np.flatnonzero(crossed[k])
         times = []
         peaks = np.full(fnd.branch.size, np.nan)
@@ -251,6 +257,7 @@ class Simulation:
                                          changes=changes))
                 self._check_edges()
             self.coef = self._coefficients()
+        self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
 
     def _check_edges(self) -> None:
