@@ -33,6 +33,7 @@ from transrad_ros.core.energy import power_input, under_load  # noqa: E402
 from transrad_ros.core.params import from_flat, with_overrides  # noqa: E402
 from transrad_ros.core.solver import Simulation  # noqa: E402
 from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
+from transrad_ros.nodes.track_response import Follower, Sample  # noqa: E402
 from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -268,6 +269,21 @@ def test_replay_of_a_node_run(passages, capsys):
     assert sum('done' in text for text in texts) == 2
     assert summary['node']['odometry_refused'] == {}
     assert (passages['tmp'] / 'replay' / 'run_snapshots.png').stat().st_size > 0
+
+
+def test_a_lagging_worker_still_runs_every_passage():
+    """The newest sample of train 2 is already past the domain when train 1 is half done."""
+    case, _ = sent_odometry()
+    v = case.velocity()
+    follower = Follower(case, 0.02)
+    batch = Simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'})).run()
+    frames = [b for s in (Sample(0.0, -5.0, v, 1, -5.0), Sample(0.05, -5.0 + 0.05 * v, v, 1, -5.0),
+                          Sample(1.0, 40.0, v, 2, -5.0))
+              for b in follower.follow(s, 0.02)]
+    assert (follower.passages, follower.completed, follower.state) == (2, 2, 'done')
+    second = np.concatenate([b.w for b in frames if b.index is not None and b.t[0] > 0.5])
+    np.testing.assert_allclose(second, batch.w[:len(second)], rtol=0, atol=1e-15)
+    assert len(second) >= len(batch.t) - 1
 
 
 def odometry(t, x, v, sec=None, nanosec=None):

@@ -1,8 +1,9 @@
 """track_response: the beam's displacement, computed as a train's odometry arrives.
 
-The odometry callback checks and records each message and hands the newest accepted one to
-a worker thread; the worker runs the passage (:class:`Follower`) and publishes what it
-computes, so a slow solver never stalls message handling. Before the load reaches x = 0 the
+The odometry callback checks and records each message and hands the newest accepted one of
+each train to a worker thread; the worker runs the passages (:class:`Follower`) and
+publishes what it computes, so a slow solver never stalls message handling, and one that
+lags by more than a passage still computes every passage. Before the load reaches x = 0 the
 output is the steady state under it; from its entry the streaming solver advances to each
 stamp; when the load is ``numerics.tail`` past x = L the passage ends and the next train
 starts a new one.
@@ -54,7 +55,7 @@ SETTINGS = {
     'rerun_decimation': 10,       # log every n-th published frame to Rerun (1-3 ms each)
     'status_period': 0.5,         # [s] wall time between status messages
 }
-#: Simulated time per solver call: the worker checks for newer stamps and shutdown between.
+#: Simulated time per solver call: the worker publishes and checks for shutdown between.
 SLICE = 0.02
 _WARN_PERIOD = 1.0  # [s] wall time between two warnings of one kind
 
@@ -76,12 +77,14 @@ class Sample:
 
     ``train`` counts the trains seen: a train that reappears before the domain (x < 0)
     after the previous one left it (x > L) is a new train, not a position jump.
+    ``x_first`` is where this train was first seen [m].
     """
 
     t: float
     x: float
     v: float
     train: int
+    x_first: float
 
 
 def check_odometry(msg, previous, length, position_tolerance, max_speed):
@@ -110,7 +113,7 @@ def check_odometry(msg, previous, length, position_tolerance, max_speed):
     x, v = msg.pose.pose.position.x, msg.twist.twist.linear.x
     new_train = previous is None or x < 0.0 < length < previous.x
     train = 1 if previous is None else previous.train + new_train
-    sample = Sample(stamp_seconds(stamp), x, v, train)
+    sample = Sample(stamp_seconds(stamp), x, v, train, x if new_train else previous.x_first)
     if not (math.isfinite(x) and math.isfinite(v)):
         return sample, 'non-finite position or velocity'
     if stamp.sec < 0 or stamp.nanosec >= 10**9:
@@ -233,9 +236,9 @@ class Follower:
                 yield from self._advance(self.t_entry + self.sim.track.duration, slice_s)
             self.train, self.state = sample.train, 'idle'
         if self.state == 'idle':
-            if sample.x > self.params.domain.L:
-                return                      # seen only after it left the domain
-            self._prepare(sample)
+            if sample.x_first > self.params.domain.L:
+                return                      # first seen after it had left the domain
+            self._prepare(sample)   # (a lagging worker may see it first past x = L)
         elif self.state == 'approaching' and self.off_speed(sample.v):
             self._prepare(sample)
         if sample.x < 0.0:
@@ -332,7 +335,7 @@ class TrackResponse(Node):
         self._follower = Follower(self.params, s['velocity_tolerance'])
         self._lock = threading.Lock()        # status counters, shared by both threads
         self._wake = threading.Condition()   # newest accepted sample for the worker
-        self._pending = None
+        self._pending = {}                   # train -> its newest (sample, receive time)
         self._stopping = False
         self._last = None                    # newest accepted Sample (callback thread)
         self._warned = {}
@@ -340,7 +343,8 @@ class TrackResponse(Node):
         self._refused = Counter()
         self._timeline = []                  # events not yet in a status message
         self._latency = deque(maxlen=1000)
-        self._passage_clock = None           # (wall at entry, busy seconds) of the passage
+        self._passage_clock = None           # [wall at entry, busy seconds] of the passage
+        self._mark = None                    # when the worker's time was last booked
         self._rates = (None, None)
         self._published_pl = None
         self._rerun_state_due = False      # w_pl changed since Rerun last got it
@@ -429,30 +433,32 @@ class TrackResponse(Node):
                                 f'entry velocity {self._follower.velocity:.3f} m/s; the solver '
                                 'keeps the entry velocity (speed changes are not supported yet)')
         with self._wake:
-            self._pending = (sample, received)
+            self._pending[sample.train] = (sample, received)
             self._wake.notify()
 
     # -- solver (worker thread) -----------------------------------------------------------
     def _work(self):
         while True:
             with self._wake:
-                self._wake.wait_for(lambda: self._stopping or self._pending is not None)
+                self._wake.wait_for(lambda: self._stopping or self._pending)
                 if self._stopping:
                     return
-                (sample, received), self._pending = self._pending, None
+                sample, received = self._pending.pop(min(self._pending))   # oldest train
             self._follow(sample, received)
 
     def _follow(self, sample, received):
         follower = self._follower
         entered = follower.passages
-        start = time.monotonic()
-        published = False
+        self._mark = time.monotonic()
+        published = None    # when the last frame for this sample went out
         try:
             for batch in follower.follow(sample, SLICE):
                 if follower.passages != entered:
                     entered = follower.passages
-                    self._passage_clock = [start, 0.0]
-                published |= self._publish_batch(batch)
+                    self._passage_clock = [self._mark, 0.0]
+                if self._publish_batch(batch):
+                    published = time.monotonic()
+                self._report()
                 if self._stopping:
                     return
         except Exception as error:  # noqa: B902 - the solver's or a publisher's, reported
@@ -460,19 +466,26 @@ class TrackResponse(Node):
                 return                      # shutting down: publishers are gone
             self.get_logger().error(f'passage {follower.passages} abandoned: {error!r}')
             follower.abort(sample.t, error)
+        if published is not None:
+            with self._lock:
+                self._latency.append(published - received)
+        self._report()
+
+    def _report(self):
+        """Book the worker's time since the last call to the passage; send new events."""
+        follower = self._follower
         now = time.monotonic()
         events = follower.drain_events()
         with self._lock:
-            if published:
-                self._latency.append(now - received)
             if self._passage_clock is not None and follower.t_entry is not None:
-                self._passage_clock[1] += now - start
+                self._passage_clock[1] += now - self._mark
                 wall0, busy = self._passage_clock
                 solved = follower.reached - follower.t_entry
                 self._rates = (solved / max(now - wall0, 1e-9), solved / max(busy, 1e-9))
                 if follower.state == 'done':
                     self._passage_clock = None
             self._timeline.extend({'t': t, 'text': text} for t, text in events)
+        self._mark = now
         for t, text in events:
             self.get_logger().info(f't = {t:.6f} s: {text}')
             if self._rerun is not None:
