@@ -1,5 +1,7 @@
 """The Rerun sink writes recordings that Rerun verifies and that hold what was logged."""
 from collections import Counter
+import os
+import signal
 import socket
 import subprocess
 import time
@@ -79,7 +81,8 @@ def test_streams_to_a_viewer_address_while_saving(tmp_path):
     port = free_port()
     server = subprocess.Popen([cli('rerun'), '--serve-grpc', '--bind', '127.0.0.1',
                                '--port', str(port)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)     # the CLI wraps the server binary
     try:
         deadline = time.monotonic() + 30
         while not listening(port):
@@ -91,7 +94,7 @@ def test_streams_to_a_viewer_address_while_saving(tmp_path):
         sink.close()  # raises if the server was not reached
         sink.close()
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)                   # wrapper and binary alike
         server.wait(timeout=30)
     verify(path)
 
