@@ -26,8 +26,8 @@ CASES = [
 
 def main():
     print('| case | nodes | frequencies | events | intervals | set-up [s] | run [s] '
-          '| simulated [s] | real-time factor |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+          '| simulated [s] | real-time factor | A_pl [m^2] |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for name, sets, events in CASES:
         nonlinear = events == NONLINEAR
         params = load_params(NONLINEAR if nonlinear else DEFAULT_CASE, sets)
@@ -41,7 +41,8 @@ def main():
         n_events = len(sim.events) if nonlinear else events
         print(f'| {name} | {sim.track.M} | {sim.track.grid.n} | {n_events} '
               f'| {len(res.restarts) + 1} | {t1 - t0:.2f} | {t2 - t1:.2f} | {res.t[-1]:.3f} '
-              f'| {res.t[-1] / wall:.3f} |', flush=True)
+              f'| {res.t[-1] / wall:.3f} | {np.trapezoid(sim.w_pl, sim.track.x):.3e} |',
+              flush=True)
 
 
 if __name__ == '__main__':
