@@ -89,6 +89,7 @@ def test_summary(recorded, capsys):
         np.nanmin(under_load(res.x, res.w, res.x_load)), rel=1e-6)   # ns-rounded times
     assert summary['plastic']['A_pl_m2'] == pytest.approx(2.0 * W_PL_DEPTH, rel=1e-6)
     assert summary['events'] == recorded['events']
+    assert summary['case'] == to_flat(CASE)
     assert (out / 'run_snapshots.png').stat().st_size > 10_000
     verify(rrd)
 

@@ -104,7 +104,7 @@ def passage_summary(run, passage):
 
 def summarize(run):
     """The summary written to ``<stem>_summary.json``."""
-    summary = {'nodes': int(run.x.size), 'frames': int(run.t.size),
+    summary = {'case': run.case, 'nodes': int(run.x.size), 'frames': int(run.t.size),
                'odometry_messages': int(len(run.odometry)),
                'peak': _peak(run.x, run.t, run.w),
                'passages': [passage_summary(run, p) for p in run.passages()],
