@@ -286,6 +286,23 @@ def test_a_lagging_worker_still_runs_every_passage():
     assert len(second) >= len(batch.t) - 1
 
 
+def test_the_next_train_meets_the_deformed_foundation():
+    case, _ = sent_odometry()
+    case = with_overrides(case, foundation={'plastic': True}, load={'speed': 0.95})
+    v = case.velocity()
+    follower = Follower(case, 0.02)
+    for sample in (Sample(0.0, -1.0, v, 1, -1.0), Sample(1.0, 1.0 + v, v, 1, -1.0)):
+        for _ in follower.follow(sample, 0.02):
+            pass
+    left = follower.w_pl.copy()
+    assert follower.completed == 1 and left.min() < -1e-5
+    for sample in (Sample(2.0, -1.0, v, 2, -1.0), Sample(2.0 + 1.5 / v, 0.5, v, 2, -1.0)):
+        for _ in follower.follow(sample, 0.02):
+            pass
+    assert follower.passages == 2
+    np.testing.assert_array_equal(follower.w_pl, left)   # no yielding yet at x = 0.5 m
+
+
 def odometry(t, x, v, sec=None, nanosec=None):
     msg = Odometry()
     set_stamp(msg.header.stamp, max(t, 0.0))

@@ -8,11 +8,9 @@ output is the steady state under it; from its entry the streaming solver advance
 stamp; when the load is ``numerics.tail`` past x = L the passage ends and the next train
 starts a new one.
 
-Limits of the present core, kept visible here: the solver moves the load at the passage's
-entry velocity (a later speed change is warned about, not followed), and a new passage
-starts on an undeformed foundation, because ``Simulation`` cannot yet take the plastic
-deformation a previous passage left (the node keeps it and publishes it until the next
-passage's first frame).
+The next train meets the foundation the last one left (plastic deformation and branch
+state carry over). A limit of the present core, kept visible here: the solver moves the
+load at the passage's entry velocity; a later speed change is warned about, not followed.
 
 MCAP log times are simulation time (the stamps' clock), not the wall clock ``ros2 bag
 record`` would use, so that a run replays on the same timeline as its Rerun recording and
@@ -169,9 +167,10 @@ class Follower:
     """The passages of one train after another, driven by odometry samples; no ROS.
 
     States: ``idle`` (no train in sight), ``approaching`` (steady state under the load),
-    ``in_domain`` (streaming solver), ``done`` (the load has left). A solver for the next
-    passage is built ahead, at start-up and when a passage ends (~1 s for the paper's grid),
-    so that a train at the same speed finds it ready.
+    ``in_domain`` (streaming solver), ``done`` (the load has left). Each passage starts from
+    the foundation state the last completed one left. A solver for the next passage is built
+    ahead, at start-up (~1 s for the paper's grid) and when a passage ends (then reusing its
+    operators), so that a train at the same speed finds it ready.
 
     Parameters
     ----------
@@ -199,13 +198,15 @@ class Follower:
         self.w_pl = np.zeros(params.nodes())
         self.branch = np.zeros(params.nodes(), dtype=np.int8)
         self.sim = None
+        self._foundation = None    # state the last completed passage left; None: undeformed
         self._spare = self._simulation(params.velocity())
         self._events = []
         self._seen = 0
 
     def _simulation(self, v):
         return Simulation(with_overrides(self.params,
-                                         load={'speed': float(v), 'speed_unit': 'm/s'}))
+                                         load={'speed': float(v), 'speed_unit': 'm/s'}),
+                          foundation=self._foundation)
 
     def off_speed(self, v, velocity=None):
         """Whether v departs from the passage's velocity beyond the tolerance."""
@@ -314,7 +315,9 @@ class Follower:
                 self.completed += 1
                 self.t_end = self.reached
                 self._events.append((self.reached, f'passage {self.passages} done'))
-                self._spare = self._simulation(sim.v)
+                self._foundation = sim.foundation
+                self._spare = Simulation(sim.track.params, track=sim.track,
+                                         foundation=self._foundation)
                 self.sim = self.velocity = None
 
 
