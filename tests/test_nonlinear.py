@@ -92,3 +92,29 @@ def test_second_passage_meets_the_deformed_track(soft_to_stiff):
     # plastic settlement only grows: u_pl follows the largest loading so far
     assert np.all(second.w_pl <= first.w_pl + 1e-15)
     assert second.w_pl.sum() * dx <= first.w_pl.sum() * dx
+
+
+def balance(sets):
+    from transrad_ros.core.energy import energy_balance
+    sim = Simulation(load_params('config/soft_to_stiff.yaml', sets))
+    res = sim.run()
+    terms = energy_balance(res.x, res.t, res.w, res.w_dot, res.x_load, sim.track.F0,
+                           sim.track.rho, sim.coefficient_log, 5.0, 45.0)
+    residual = (terms['load_work'] - terms['energy_change'] - terms['viscous']
+                - terms['foundation'] - terms['flux_out'])
+    return terms, residual / terms['load_work']
+
+
+def test_energy_balance_of_the_linear_run():
+    """Measured: 0.12 % at dx 0.1 m, 500 Hz; the accounting itself needs dx <= 0.1 m."""
+    _, rel = balance(COARSE + ['foundation.plastic=false'])
+    assert abs(rel) < 5e-3
+
+
+def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent():
+    """Load work = beam energy change + viscous + foundation (stored and hysteresis)
+    + flux out of [5, 45] m. Measured: 0.66 % at 2000 Hz (10.8 % at 500, 2.2 % at 1000 Hz,
+    the velocity lost at restarts)."""
+    terms, rel = balance(['domain.dx=0.1', 'numerics.f_max=2000.0'])
+    assert terms['foundation'] > 0                        # the foundation took energy
+    assert abs(rel) < 1e-2

@@ -1,8 +1,10 @@
-"""Energy quantities: the field under the load, power input (Sect. 4.5)."""
+"""Energy quantities: the field under the load, power input (Sect. 4.5), energy balance."""
 from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+
+from .stencil import fornberg
 
 
 def under_load(x: np.ndarray, field: np.ndarray, x_load: np.ndarray) -> np.ndarray:
@@ -19,3 +21,50 @@ def under_load(x: np.ndarray, field: np.ndarray, x_load: np.ndarray) -> np.ndarr
 def power_input(F0: float, w_dot_under: np.ndarray) -> np.ndarray:
     """P = -F0 w_dot(x_load): the downward load works when the beam under it moves down [W]."""
     return -F0 * w_dot_under
+
+
+def _derivative(w: np.ndarray, j: int, order: int, dx: float) -> np.ndarray:
+    """d^order w / dx^order at node j of fields (time, node): central 9-point stencil."""
+    return w[:, j - 4:j + 5] @ fornberg(range(-4, 5), order) / dx ** order
+
+
+def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b) -> dict:
+    """Terms of the energy balance of the beam segment [a, b] over a run (scaled by EI).
+
+    The equation of motion times w_dot, integrated over [a, b] and time: the work of the load
+    equals the change of kinetic and bending energy, plus viscous dissipation, plus the work
+    done on the foundation (stored and hysteresis), plus the net flux out of [a, b], with the
+    flux S = w''' w_dot - w'' w_dot'. Everything comes from the sampled solution, so the
+    residual measures the solution, not the method.
+    """
+    dx = x[1] - x[0]
+    ja, jb = int(round((a - x[0]) / dx)), int(round((b - x[0]) / dx))
+    seg = slice(ja, jb + 1)
+    wq = np.full(jb - ja + 1, dx)
+    wq[[0, -1]] *= 0.5
+    d2 = fornberg(range(-4, 5), 2) / dx ** 2
+
+    def energy(k):
+        curv = np.array([w[k, j - 4:j + 5] @ d2 for j in range(ja, jb + 1)])
+        return np.sum(wq * (0.5 * rho * w_dot[k, seg] ** 2 + 0.5 * curv ** 2))
+
+    starts = np.array([c[0] for c in coefficient_log])
+    which = np.searchsorted(starts, t, side='right') - 1
+    k_t = np.array([coefficient_log[i][1].k[seg] for i in which])
+    c_t = np.array([coefficient_log[i][1].c[seg] for i in which])
+    R_t = np.array([coefficient_log[i][1].R_h[seg] for i in which])
+    v = w_dot[:, seg]
+    inside = (x_load >= a) & (x_load <= b)
+    p_load = np.where(inside, -F0 * np.nan_to_num(under_load(x, w_dot, x_load)), 0.0)
+
+    def flux(j):
+        return (_derivative(w, j, 3, dx) * w_dot[:, j]
+                - _derivative(w, j, 2, dx) * _derivative(w_dot, j, 1, dx))
+
+    return {
+        'load_work': np.trapezoid(p_load, t),
+        'energy_change': energy(len(t) - 1) - energy(0),
+        'viscous': np.trapezoid(np.sum(wq * c_t * v ** 2, axis=1), t),
+        'foundation': np.trapezoid(np.sum(wq * (k_t * w[:, seg] - R_t) * v, axis=1), t),
+        'flux_out': np.trapezoid(flux(jb) - flux(ja), t),
+    }

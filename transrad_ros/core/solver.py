@@ -91,6 +91,7 @@ class Simulation:
                                           switch_ratio=fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.coef = self._coefficients()
+        self.coefficient_log = [(0.0, self.coef)]      # (from time, foundation law) pairs
         self.history = [TraceTransform(tr.grid.s, tr.grid.dt, 2) for _ in (0, 1)]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
@@ -257,6 +258,7 @@ class Simulation:
                                          changes=changes))
                 self._check_edges()
             self.coef = self._coefficients()
+            self.coefficient_log.append((t, self.coef))
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
 
