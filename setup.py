@@ -18,7 +18,8 @@ setup(
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap',
                 'mcap-ros2-support', 'rerun-sdk'],
-        'dev': ['pytest', 'rosbags', 'pymcap-cli'],
+        'dev': ['pytest', 'rosbags', 'pymcap-cli', 'colcon-core', 'colcon-ros',
+                'colcon-common-extensions'],
     },
     zip_safe=True,
     maintainer='transrad_ros developers',
