@@ -31,8 +31,8 @@ def _blueprint():
 class RerunSink:
     """Write frames, scalars and events of a run to a Rerun recording.
 
-    In the 2D view x is along the track [m] and w [mm] points down (Rerun's y axis), so a
-    downward deflection is drawn downwards.
+    In the 2D view x is along the track [m] and the settlement -w [mm] runs along Rerun's
+    y axis, which points down: a downward deflection (w < 0) is drawn downwards.
 
     Parameters
     ----------
@@ -88,7 +88,7 @@ class RerunSink:
         branch : array_like of int, optional
             Foundation-law branch per node, indices into `BRANCHES`.
         """
-        w_mm = 1e3 * np.asarray(w, dtype=float)
+        w_mm = -1e3 * np.asarray(w, dtype=float)        # settlement: Rerun's y points down
         if w_mm.shape != self.grid_x.shape:
             raise ValueError(f'w has shape {w_mm.shape}, the grid {self.grid_x.shape}')
         beam = np.column_stack((self.grid_x, w_mm))
@@ -98,7 +98,7 @@ class RerunSink:
         self._rec.log('beam/load', rr.Points2D([load], radii=[-6.0], colors=[_LOAD_COLOR],
                                                labels=['load']))
         if w_pl is not None:
-            plastic = np.column_stack((self.grid_x, 1e3 * np.asarray(w_pl, dtype=float)))
+            plastic = np.column_stack((self.grid_x, -1e3 * np.asarray(w_pl, dtype=float)))
             self._rec.log('beam/plastic', rr.LineStrips2D([plastic], colors=[_PLASTIC_COLOR]))
         if branch is not None:
             self._rec.log('beam/branch', rr.Points2D(
