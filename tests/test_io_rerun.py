@@ -63,7 +63,7 @@ def test_recording_verifies_and_holds_the_frames(tmp_path):
                     '/events': 3}
     last = strips[max(strips)]
     np.testing.assert_allclose(last[:, 0], X, rtol=1e-6)
-    np.testing.assert_allclose(last[:, 1], 1e3 * pulse(FRAMES - 1), rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(last[:, 1], -1e3 * pulse(FRAMES - 1), rtol=1e-6, atol=1e-9)
 
 
 def free_port():
