@@ -36,7 +36,7 @@ class SemiInfinite:
 
     def __init__(self, side: str, x_end: float, rho: float, c: float, k: float,
                  grid: FrequencyGrid, reference: Eigenfield, continuation_rate: float):
-        self.side, self.x_end, self.rho, self.c = side, x_end, rho, c
+        self.side, self.x_end, self.rho, self.c, self.k_d = side, x_end, rho, c, k
         self.grid = grid
         self.reference = reference
         self.sgn = -1.0 if side == 'left' else 1.0      # dx = sgn dy
@@ -58,11 +58,11 @@ class SemiInfinite:
         self.lam = continuation_rate
 
     # -- forcing from the reference eigenfield ---------------------------------------------
-    def eigen_forcing(self, x_load: float) -> np.ndarray:
-        """E - K w^e_b over local time, the load at x_load at t' = 0 (n, 2)."""
+    def eigen_forcing(self, x_load: float, reference: Eigenfield) -> np.ndarray:
+        """E - K w^e_b over local time, the reference's load at x_load at t' = 0 (n, 2)."""
         xi0 = self.x_end - x_load
         s = self.grid.s
-        L = [self.reference.laplace_at(xi0, s, m) for m in range(4)]
+        L = [reference.laplace_at(xi0, s, m) for m in range(4)]
         E = np.stack([L[3], L[2]], axis=-1)
         wb = np.stack([L[0], L[1]], axis=-1)
         return E - (self.K @ wb[..., None])[..., 0]
@@ -126,6 +126,12 @@ class TraceTransform:
         if self.first is None:
             self.first = (t[0], values[0])
         self.last = (t[-1], values[-1])
+
+    def shift(self, t: np.ndarray, delta: np.ndarray) -> None:
+        """Add delta (K, width) to the samples already added at the grid times t (K,)."""
+        self.sum += (np.exp(-np.outer(self.s, t)) @ delta).T
+        self.first = (self.first[0], self.first[1] + delta[0])
+        self.last = (self.last[0], self.last[1] + delta[-1])
 
     def upto(self, T: float, value_T: np.ndarray) -> np.ndarray:
         """int_0^T trace(t) exp(-s t) dt (width, n), the trace reaching value_T at T."""

@@ -20,6 +20,7 @@ from scipy.optimize import brentq
 
 from . import law
 from .boundary import TraceTransform
+from .eigenfield import Eigenfield
 from .interval import Coefficients, Interval, solve_interval
 from .params import Params
 from .track import Track
@@ -93,10 +94,12 @@ class Simulation:
         self.coef = self._coefficients()
         self.coefficient_log = [(0.0, self.coef)]      # (from time, foundation law) pairs
         self.history = [TraceTransform(tr.grid.s, tr.grid.dt, 2) for _ in (0, 1)]
+        # each semi-infinite domain's reference: an eigenfield and its load's x at t = 0
+        self.references = [(end.reference, self.x0) for end in tr.ends]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
         self.events: list[Event] = []
-        self._frames_t, self._frames_w, self._frames_v = [], [], []
+        self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
         self._returned = 0                  # chunks already handed out by advance()
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
@@ -124,7 +127,8 @@ class Simulation:
         xT = float(self.load_position(self.T))
         r = []
         for i, end in enumerate(tr.ends):
-            ri = end.eigen_forcing(xT)
+            ref, x0 = self.references[i]
+            ri = end.eigen_forcing(x0 + ref.v * self.T, ref)
             if self.T > 0:
                 ri = ri + self._history_forcing(i, end)
             r.append(ri)
@@ -138,12 +142,12 @@ class Simulation:
         node = 0 if i == 0 else -1
         slope_w = tr.end_slopes(w)[i]
         slope_v = tr.end_slopes(v)[i]
-        xi = end.x_end - self.load_position(t)
-        ref = end.reference
+        ref, x0 = self.references[i]
+        xi = end.x_end - (x0 + ref.v * np.asarray(t))
         f = w[..., node] - ref(xi, 0)
         fx = slope_w - ref(xi, 1)
         df = v[..., node] - ref.velocity(xi)
-        dfx = slope_v + self.v * ref(xi, 2)
+        dfx = slope_v + ref.v * ref(xi, 2)
         return f, fx, df, dfx
 
     def _history_forcing(self, i, end):
@@ -185,6 +189,7 @@ class Simulation:
             self._frames_t.append(t)
             self._frames_w.append(w)
             self._frames_v.append(v)
+            self._frames_x.append(self.load_position(t))
             for i in (0, 1):
                 f, fx, _, _ = self._end_values(i, w, v, t)
                 self.history[i].add(t, np.stack([f, fx], axis=-1))
@@ -298,6 +303,37 @@ class Simulation:
         if t > self.T:                       # an event may have restarted past t already
             self._restart_here(t)
 
+    def set_velocity(self, t: float, v: float) -> bool:
+        """Change the load's velocity at (about) time t: a restart point (Sect. 2.2).
+
+        The left domain keeps its reference eigenfield (the one it was initialised with,
+        still a solution there). The right domain's reference becomes the eigenfield of the
+        new velocity on the load's new trajectory, which is a valid reference while the load
+        has not reached x = L; its free-field history is corrected by the difference of the
+        two references. Once the load is past L the change is not followed (returns False).
+        """
+        t = self.restart_time(t)
+        if float(self.load_position(t)) >= self.track.L or t >= self.track.duration:
+            return False
+        self._emit(t)
+        if t <= self.T:                      # an event restarted past t already
+            t = self.T
+        x_t = float(self.load_position(t))
+        self.x0, self.v = x_t - v * t, v
+        end = self.track.ends[1]
+        old = self.references[1]
+        new = (Eigenfield(end.rho, end.c, end.k_d, self.track.F0, v), self.x0)
+        past = np.arange(self.k_next) * self.track.grid.dt
+        if past.size:
+            xi_old = end.x_end - (old[1] + old[0].v * past)
+            xi_new = end.x_end - (new[1] + new[0].v * past)
+            delta = np.stack([old[0](xi_old, 0) - new[0](xi_new, 0),
+                              old[0](xi_old, 1) - new[0](xi_new, 1)], axis=-1)
+            self.history[1].shift(past, delta)
+        self.references[1] = new
+        self._restart_here(t)
+        return True
+
     @property
     def done(self) -> bool:
         """The passage is over: the load is numerics.tail metres past x = L."""
@@ -313,7 +349,8 @@ class Simulation:
             return Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))
         t_new = np.concatenate(self._frames_t[chunks])
         return Frames(t_new, np.concatenate(self._frames_w[chunks]),
-                      np.concatenate(self._frames_v[chunks]), self.load_position(t_new))
+                      np.concatenate(self._frames_v[chunks]),
+                      np.concatenate(self._frames_x[chunks]))
 
     def run(self, t_end: float | None = None, restarts=()) -> Result:
         """Advance to t_end (default: the case's duration) with restarts at given times."""
@@ -324,5 +361,5 @@ class Simulation:
         self._emit(t_end + 0.5 * self.track.grid.dt)
         t = np.concatenate(self._frames_t)
         return Result(x=self.track.x, t=t, w=np.concatenate(self._frames_w),
-                      w_dot=np.concatenate(self._frames_v), x_load=self.load_position(t),
+                      w_dot=np.concatenate(self._frames_v), x_load=np.concatenate(self._frames_x),
                       restarts=list(self.restarts))
