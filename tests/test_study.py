@@ -1,0 +1,74 @@
+"""Parametric studies: a tiny sweep on a local Dask cluster resumes from its cache; the cache
+key follows every parameter; the design query's search, on a fake A_pl(l_t)."""
+import pytest
+
+from transrad_ros.core.study import (Cache, cache_key, case, run_sweep,
+                                     shortest_transition)
+
+FAST = {'domain.L': 50.0, 'domain.dx': 0.2, 'numerics.f_max': 500.0,
+        'foundation.plastic': True}
+
+
+def test_tiny_sweep_on_dask_resumes_from_cache(tmp_path):
+    pytest.importorskip('dask.distributed')
+    from transrad_ros.cli.study import dask_compute, open_client
+    points = [{**FAST, 'load.speed': 0.8}, {**FAST, 'load.speed': 0.95}]
+    cache = Cache(tmp_path / 'cache')
+    with open_client(None, 2) as client:
+        first, computed = run_sweep(points, cache, dask_compute(client))
+        assert computed == 2
+        assert len(list((tmp_path / 'cache').glob('*.json'))) == 2
+        again, computed = run_sweep(points, cache, dask_compute(client))
+    assert computed == 0
+    assert again == first
+    assert first[0]['A_pl'] == 0.0 and first[0]['events'] == 0      # 0.8 c_min: elastic
+    assert first[1]['A_pl'] < 0 and first[1]['events'] > 0          # 0.95 c_min: yields
+    assert all(r['status'] == 'ok' for r in first)
+    assert 1.0 < first[1]['P_max_norm'] < 3.0
+
+
+def test_cache_key_follows_parameters():
+    key = cache_key(case(FAST))
+    assert cache_key(case(dict(FAST))) == key
+    assert cache_key(case({**FAST, 'transition.l_t': 0.2})) != key
+    assert cache_key(case({**FAST, 'beam.rho': 270.0})) != key
+    assert cache_key(case(FAST), passages=2) != key
+
+
+def test_cache_ignores_a_file_cut_short(tmp_path):
+    cache = Cache(tmp_path)
+    key = cache_key(case(FAST))
+    (tmp_path / f'{key}.json').write_text('{"params": {')
+    assert cache.get(key) is None
+    cache.put(key, case(FAST), {'A_pl': -1e-5})
+    assert cache.get(key) == {'A_pl': -1e-5}
+
+
+def fake_evaluate(calls):
+    """A monotone fake A_pl(l_t) = -1e-4 (3 - l_t) for l_t < 3, zero beyond."""
+    def evaluate(l_ts):
+        calls.extend(l_ts)
+        return [-1e-4 * max(0.0, 3.0 - l) for l in l_ts]
+    return evaluate
+
+
+def test_design_query_finds_the_first_length_within_the_bound():
+    calls = []
+    answer = shortest_transition(1e-4, fake_evaluate(calls), [0.0, 1.0, 2.0, 4.0], tol=0.01)
+    assert answer['l_t'] == pytest.approx(2.0, abs=0.01)        # |A_pl(2)| = 1e-4 = bound
+    assert answer['l_t'] >= 2.0
+    lo, hi = answer['bracket']
+    assert hi - lo <= 0.01
+    assert calls[:4] == [0.0, 1.0, 2.0, 4.0] and len(calls) <= 4 + 7
+    answer = shortest_transition(1.5e-4, fake_evaluate([]), [0.0, 1.0, 2.0, 4.0], tol=0.01)
+    assert answer['l_t'] == pytest.approx(1.5, abs=0.01)
+
+
+def test_design_query_edges_and_quasi_monotone_bumps():
+    assert shortest_transition(1.0, fake_evaluate([]), [0.0, 1.0])['l_t'] == 0.0
+    assert shortest_transition(1e-6, fake_evaluate([]), [0.0, 1.0])['l_t'] is None
+
+    def bumpy(l_ts):       # within the bound at 1 m, above it again at 2 m
+        return [{0.0: -5e-4, 1.0: 0.0, 2.0: -5e-4}.get(l, 0.0) for l in l_ts]
+    answer = shortest_transition(1e-4, bumpy, [0.0, 1.0, 2.0, 3.0], tol=0.1)
+    assert 2.0 < answer['l_t'] <= 2.1

@@ -1,0 +1,237 @@
+"""transrad-study: the paper's parametric studies (Sects. 4.3, 4.5) and the design query.
+
+``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
+cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
+parameters (an interrupted sweep resumes), and writes ``OUT/NAME/results.csv`` and
+``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max 2000 Hz unless --set says
+otherwise (A_pl converges to 0.2 % there). ``design`` answers: the shortest l_t whose |A_pl|
+stays within --bound, for the p, speed and damping given by --set.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..config import load_params
+from ..core.params import ParameterError, to_flat
+from ..core.study import STUDY_DEFAULTS, Cache, grid, run_sweep, shortest_transition
+
+LT, V, ZETA, P = 'transition.l_t', 'load.speed', 'foundation.zeta', 'transition.p'
+LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'}
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A plotted result column; ``companion`` is drawn dashed (linear system, 2nd passage)."""
+
+    column: str
+    label: str
+    companion: str | None = None
+    legend: tuple[str, str] = ('nonlinear', 'linear')
+    magnitude: bool = False
+
+
+@dataclass(frozen=True)
+class Study:
+    """One figure's sweep: axes x (abscissa), line (curves) and panel, per grid size."""
+
+    title: str
+    x: str
+    line: str
+    panel: str
+    small: dict
+    paper: dict
+    quantities: tuple[Quantity, ...]
+    passages: int = 1
+
+
+A_PL = Quantity('A_pl', r'$|A_{pl}|$ [m$^2$]', magnitude=True)
+STUDIES = {
+    'fig10': Study('A_pl against transition length (Fig. 10)', LT, V, ZETA,
+                   {LT: [0.0, 0.5, 1.0, 2.0, 4.0], V: [0.95, 1.05], ZETA: [0.05, 0.20]},
+                   {LT: [0.0, 0.1, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0],
+                    V: [0.9, 0.95, 1.0, 1.05, 1.1], ZETA: [0.05, 0.20]}, (A_PL,)),
+    'fig11': Study('A_pl against load speed (Fig. 11)', V, LT, ZETA,
+                   {V: [0.85, 0.95, 1.0, 1.05, 1.15], LT: [0.1, 4.0], ZETA: [0.05]},
+                   {V: [0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.3],
+                    LT: [0.1, 1.0, 2.0, 4.0], ZETA: [0.05, 0.20]}, (A_PL,)),
+    'fig12': Study('A_pl against stiffness ratio (Fig. 12)', P, V, LT,
+                   {P: [1.5, 2.0, 3.0, 5.0, 8.0], V: [0.95, 1.05], LT: [0.1]},
+                   {P: [1.25, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0],
+                    V: [0.95, 1.0, 1.05], LT: [0.1, 2.0]}, (A_PL,)),
+    'fig15_16': Study('Energy and maximum power input (Figs. 15, 16)', LT, V, ZETA,
+                      {LT: [0.1, 1.0, 2.0, 4.0], V: [0.9, 0.95], ZETA: [0.05, 0.20]},
+                      {LT: [0.0, 0.1, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0],
+                       V: [0.8, 0.9, 0.95], ZETA: [0.05, 0.20]},
+                      (Quantity('dE_in', r'$\Delta E^{in}$ [J]'),
+                       Quantity('P_max_norm', r'$P^{in}_{max} / P^{in}_{soft}$',
+                                companion='P_lin_max_norm'))),
+    'fig17': Study('First against second passage (Fig. 17)', LT, V, ZETA,
+                   {LT: [0.1, 1.0, 2.0, 4.0], V: [0.95], ZETA: [0.05]},
+                   {LT: [0.0, 0.1, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0],
+                    V: [0.95], ZETA: [0.05]},
+                   (Quantity('P_max_norm', r'$P^{in}_{max} / P^{in}_{soft}$',
+                             companion='P_max_norm_2', legend=('1st', '2nd')),
+                    Quantity('dE_in', r'$\Delta E^{in}$ [J]', companion='dE_in_2',
+                             legend=('1st', '2nd'))), passages=2),
+}
+DESIGN_SCAN = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0]
+
+
+def parse(argv=None):
+    ap = argparse.ArgumentParser(prog='transrad-study', description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('name', choices=[*STUDIES, 'design'], help='figure to reproduce, or design')
+    ap.add_argument('--case', help='YAML file of parameter groups (default: Table 1, Fig. 8)')
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    help='override a parameter for every run, e.g. --set domain.dx=0.1')
+    ap.add_argument('--grid', choices=('small', 'paper'), default='small',
+                    help="'small' runs within minutes on 2 cores; 'paper' is the paper's range")
+    ap.add_argument('--scheduler', metavar='ADDRESS',
+                    help='existing Dask scheduler (default: a local cluster)')
+    ap.add_argument('--workers', type=int, default=2, help='local cluster workers (processes)')
+    ap.add_argument('--cache', default='out/study/cache', help='folder of cached runs')
+    ap.add_argument('-o', '--output', default='out/study', help='results go to OUTPUT/NAME/')
+    ap.add_argument('--bound', type=float, help='design: largest acceptable |A_pl| [m^2]')
+    ap.add_argument('--scan', type=float, nargs='+', default=DESIGN_SCAN, metavar='L_T',
+                    help=f'design: transition lengths to scan [m] (default {DESIGN_SCAN})')
+    ap.add_argument('--tol', type=float, default=0.1, help='design: final bracket [m]')
+    args = ap.parse_args(argv)
+    if args.name == 'design' and args.bound is None:
+        ap.error('design needs --bound')
+    return args
+
+
+def dask_compute(client):
+    """A ``compute`` for :func:`run_sweep` that maps runs onto the client's workers."""
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    from ..core.study import run_one
+
+    def compute(points, passages):
+        if not points:
+            return
+        futures = client.map(run_one, points, [passages] * len(points), pure=False)
+        index = {id(f): i for i, f in enumerate(futures)}
+        for future in tqdm(as_completed(futures), total=len(futures), unit='run'):
+            yield index[id(future)], future.result()
+    return compute
+
+
+def open_client(scheduler: str | None, workers: int):
+    """A Dask client on the named scheduler, or on a local cluster of 1-thread processes."""
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler)
+    os.environ.setdefault('OMP_NUM_THREADS', '1')       # one BLAS thread per worker process
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=':0')
+    return Client(cluster)
+
+
+def write_csv(path: Path, axes: list[str], points: list[dict], results: list[dict]) -> None:
+    """One row per run: the swept parameters, then the results."""
+    columns = list(dict.fromkeys(k for r in results for k in r))
+    with open(path, 'w', newline='') as fh:
+        out = csv.writer(fh)
+        out.writerow(axes + columns)
+        for p, r in zip(points, results):
+            out.writerow([p[a] for a in axes] + [r.get(c, '') for c in columns])
+
+
+def plot(study: Study, points: list[dict], results: list[dict], stem: Path) -> None:
+    """Paper-style figure: a row per quantity, a panel per value of ``study.panel``."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    panels = sorted({p[study.panel] for p in points})
+    lines = sorted({p[study.line] for p in points})
+    nq = len(study.quantities)
+    fig, axes = plt.subplots(nq, len(panels), figsize=(4.5 * len(panels), 3.4 * nq),
+                             squeeze=False)
+    for row, q in enumerate(study.quantities):
+        for col, pv in enumerate(panels):
+            ax = axes[row, col]
+            for n, lv in enumerate(lines):
+                sel = [(p[study.x], r) for p, r in zip(points, results)
+                       if p[study.panel] == pv and p[study.line] == lv]
+                sel.sort(key=lambda s: s[0])
+                x = np.array([s[0] for s in sel])
+                for column, style, tag in ((q.column, '-', q.legend[0]),
+                                           (q.companion, '--', q.legend[1])):
+                    if column is None:
+                        continue
+                    y = np.array([s[1].get(column, np.nan) for s in sel], dtype=float)
+                    ax.plot(x, np.abs(y) if q.magnitude else y, style, marker='o', ms=3,
+                            color=f'C{n}', label=f'{LABELS[study.line]} = {lv:g}'
+                            + (f' ({tag})' if q.companion else ''))
+            ax.set_xlabel(LABELS[study.x])
+            ax.set_ylabel(q.label)
+            ax.set_title(f'{LABELS[study.panel]} = {pv:g}', fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+    fig.suptitle(study.title)
+    fig.tight_layout()
+    for ext in ('png', 'svg'):
+        fig.savefig(stem.with_suffix(f'.{ext}'), dpi=130)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
+    try:
+        base = to_flat(load_params(args.case, defaults + args.set))
+    except (ParameterError, OSError) as exc:
+        print(f'transrad-study: {exc}', file=sys.stderr)
+        return 2
+    out = Path(args.output) / args.name
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Cache(args.cache)
+    t0 = time.perf_counter()
+    computed = 0
+    with open_client(args.scheduler, args.workers) as client:
+        compute = dask_compute(client)
+        if args.name == 'design':
+            def evaluate(l_ts):
+                nonlocal computed
+                results, n = run_sweep([{**base, LT: l} for l in l_ts], cache, compute)
+                computed += n
+                return [r['A_pl'] for r in results]
+            answer = shortest_transition(args.bound, evaluate, sorted(args.scan), args.tol)
+            rows = sorted(answer['evaluated'])
+            write_csv(out / 'results.csv', [LT], [{LT: l} for l, _ in rows],
+                      [{'A_pl': a} for _, a in rows])
+            summary = {'bound_m2': args.bound, 'l_t_m': answer['l_t'],
+                       'bracket_m': answer['bracket']}
+            print(f"shortest l_t with |A_pl| <= {args.bound:g} m^2: {answer['l_t']} m "
+                  f"(bracket {answer['bracket']})")
+        else:
+            study = STUDIES[args.name]
+            axes = getattr(study, args.grid)
+            points = grid(**axes)
+            results, computed = run_sweep([{**base, **p} for p in points], cache, compute,
+                                          study.passages)
+            write_csv(out / 'results.csv', list(axes), points, results)
+            plot(study, points, results, out / args.name)
+            summary = {'runs': len(points),
+                       'plastic_at_boundary': sum(r['status'] != 'ok' for r in results)}
+    wall = time.perf_counter() - t0
+    summary.update({'computed': computed, 'wall_time_s': wall, 'grid': args.grid,
+                    'base': base})
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    print(f'{computed} runs computed, {wall:.1f} s wall -> {out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,231 @@
+"""Parametric studies of Sects. 4.3 and 4.5: one run's scalars, a resumable cache, a design query.
+
+A sweep is a list of flat override dicts (``{'transition.l_t': 2.0, 'load.speed': 0.95}``).
+:func:`run_one` turns one full set of overrides into the scalars the paper plots: the plastic
+deformation area A_pl (Sect. 4.3), the maximum power input normalised by the soft side's
+steady state (Fig. 16) and the energy input difference against the linear system (Eq. 78,
+Fig. 15), for the first and, if asked, the second passage (Fig. 17). :class:`Cache` stores
+each run under a hash of its full flat parameters, so an interrupted sweep resumes.
+:func:`shortest_transition` answers the design question of the paper's conclusion: the
+shortest l_t whose A_pl stays within a bound. Pure numpy/scipy; parallel execution is the
+caller's (``transrad-study`` uses Dask).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .energy import power_input, under_load
+from .params import Params, from_flat, to_flat
+from .solver import PlasticAtBoundary, Simulation
+
+# A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough
+STUDY_DEFAULTS = {'domain.dx': 0.2, 'numerics.f_max': 2000.0}
+SCHEMA = 1          # bump when run_one's definitions change: old cache entries then miss
+
+
+def case(overrides: Mapping[str, Any]) -> Params:
+    """Validated :class:`Params`: Table 1, then :data:`STUDY_DEFAULTS`, then ``overrides``."""
+    return from_flat({**STUDY_DEFAULTS, **overrides})
+
+
+def cache_key(params: Params, passages: int = 1) -> str:
+    """SHA-256 of the full flat parameters, the number of passages and :data:`SCHEMA`."""
+    text = json.dumps({'params': to_flat(params), 'passages': passages, 'schema': SCHEMA},
+                      sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def soft_power(sim: Simulation) -> float:
+    """Steady-state power input on the soft side, P_soft = F0 v w^e'(0) [W] (Fig. 16)."""
+    tr = sim.track
+    soft = 0 if tr.params.transition.direction == 'soft_to_stiff' else 1
+    return float(tr.params.load.F0 * tr.v * tr.eigen[soft](np.array([0.0]), 1)[0])
+
+
+def _power(params: Params, sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s] and power input P^in [W] of a finished run; NaN where the load is outside."""
+    res = sim.run()
+    return res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load))
+
+
+def _passage(params: Params, sim: Simulation, t, P_lin, P_soft) -> dict:
+    """Scalars of one finished passage against the linear run's power input P_lin."""
+    t_, P = _power(params, sim)
+    return {'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
+            'w_pl_min': float(sim.w_pl.min()),
+            'events': len(sim.events),
+            'P_max_norm': float(np.nanmax(P) / P_soft),
+            'dE_in': float(np.trapezoid(np.nan_to_num(P - P_lin), t))}       # Eq. (78)
+
+
+def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
+    """Run a case and its linear counterpart; return the study's scalars.
+
+    Parameters
+    ----------
+    overrides : mapping
+        Flat parameter overrides on top of :data:`STUDY_DEFAULTS` (see :func:`case`).
+    passages : {1, 2}
+        With 2, a second load passes over the foundation the first one left (Fig. 17).
+
+    Returns
+    -------
+    dict
+        ``A_pl`` [m^2] (<= 0), ``w_pl_min`` [m], ``events``, ``P_max_norm`` (max of P^in over
+        the run divided by ``P_soft`` [W]), ``P_lin_max_norm`` (the same for the linear
+        system), ``dE_in`` [J] (Eq. 78: the integral of P^in - P^in_lin over the run), with
+        suffix ``_2`` the same for the second passage (A_pl then totals both), ``status``
+        (``'ok'``, or ``'plastic_at_boundary'`` with NaN scalars: the domain is too short)
+        and ``wall_s`` [s].
+    """
+    if passages not in (1, 2):
+        raise ValueError(f'passages must be 1 or 2, got {passages!r}')
+    t0 = time.perf_counter()
+    params = case(overrides)
+    linear = case({**overrides, 'foundation.plastic': False})
+    lin = Simulation(linear)
+    P_soft = soft_power(lin)
+    t, P_lin = _power(linear, lin)
+    out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft)}
+    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in')
+    try:
+        first = Simulation(params, track=lin.track)      # the same case: reuse its operators
+        out.update(_passage(params, first, t, P_lin, P_soft))
+        if passages == 2:
+            second = Simulation(params, track=first.track, foundation=first.foundation)
+            out.update({f'{k}_2': v for k, v in
+                        _passage(params, second, t, P_lin, P_soft).items()})
+        out['status'] = 'ok'
+    except PlasticAtBoundary:
+        suffixes = ('', '_2') if passages == 2 else ('',)
+        out.update({f'{k}{s}': math.nan for k in names for s in suffixes})
+        out['status'] = 'plastic_at_boundary'
+    out['wall_s'] = time.perf_counter() - t0
+    return out
+
+
+class Cache:
+    """One JSON file per run, ``DIR/<cache_key>.json``, holding the parameters and result."""
+
+    def __init__(self, directory: str | os.PathLike):
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+
+    def _path(self, key: str) -> Path:
+        return self.dir / f'{key}.json'
+
+    def get(self, key: str) -> dict | None:
+        """The stored result, or None (also for a file cut short by an interruption)."""
+        try:
+            return json.loads(self._path(key).read_text())['result']
+        except (OSError, ValueError, KeyError):
+            return None
+
+    def put(self, key: str, params: Params, result: Mapping[str, Any]) -> None:
+        """Store a result atomically (written aside, then renamed)."""
+        tmp = self._path(key).with_suffix('.tmp')
+        tmp.write_text(json.dumps({'params': to_flat(params), 'result': dict(result)},
+                                  indent=1))
+        tmp.replace(self._path(key))
+
+
+Compute = Callable[[Sequence[Mapping[str, Any]], int], Iterable[tuple[int, dict]]]
+
+
+def serial(points: Sequence[Mapping[str, Any]], passages: int) -> Iterable[tuple[int, dict]]:
+    """Compute in this process: (index, :func:`run_one` result) in order."""
+    for i, point in enumerate(points):
+        yield i, run_one(point, passages)
+
+
+def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
+              compute: Compute = serial, passages: int = 1) -> tuple[list[dict], int]:
+    """Results of a sweep, from the cache where present, else from ``compute``.
+
+    Parameters
+    ----------
+    points : sequence of mapping
+        Full overrides of each run (see :func:`case`).
+    cache : Cache, optional
+        Each computed result is stored as soon as it arrives, so an interrupted sweep resumes.
+    compute : callable
+        ``compute(missing_points, passages)`` yields ``(index into missing_points, result)``
+        in any order; :func:`serial` by default, a Dask client's in ``transrad-study``.
+
+    Returns
+    -------
+    (list of dict, int)
+        The results in the order of ``points``, and how many runs were computed.
+    """
+    keys = [cache_key(case(p), passages) for p in points]
+    results: list[dict | None] = [cache.get(k) if cache else None for k in keys]
+    missing = [i for i, r in enumerate(results) if r is None]
+    for j, result in compute([points[i] for i in missing], passages):
+        i = missing[j]
+        results[i] = result
+        if cache:
+            cache.put(keys[i], case(points[i]), result)
+    return results, len(missing)
+
+
+def grid(**axes: Sequence[Any]) -> list[dict]:
+    """Cartesian product of named axes, e.g. ``grid(**{'transition.l_t': [0, 1]})``."""
+    points = [{}]
+    for name, values in axes.items():
+        points = [{**p, name: v} for p in points for v in values]
+    return points
+
+
+def shortest_transition(bound: float, evaluate: Callable[[Sequence[float]], Sequence[float]],
+                        l_t_scan: Sequence[float], tol: float = 0.05) -> dict:
+    """Shortest transition length l_t whose |A_pl| stays within ``bound``.
+
+    A_pl falls only quasi-monotonically with l_t (Sect. 4.3), so the whole scan is evaluated
+    first (in parallel where ``evaluate`` allows); the answer lies after the last scanned
+    l_t that exceeds the bound, and is refined by bisection between it and the next one.
+
+    Parameters
+    ----------
+    bound : float
+        Largest acceptable plastic deformation area |A_pl| [m^2].
+    evaluate : callable
+        ``evaluate([l_t, ...])`` returns A_pl [m^2] for each l_t (e.g. via :func:`run_one`).
+    l_t_scan : sequence of float
+        Increasing transition lengths [m] to scan; the answer is sought within their range.
+    tol : float
+        Width [m] of the final bracket.
+
+    Returns
+    -------
+    dict
+        ``l_t`` [m]: the shortest length found (None if even the longest scanned one exceeds
+        the bound), ``bracket`` (the last length above the bound, ``l_t``) and ``evaluated``:
+        all (l_t, A_pl) pairs, in the order computed.
+    """
+    scan = [float(v) for v in l_t_scan]
+    if any(b <= a for a, b in zip(scan, scan[1:])):
+        raise ValueError(f'l_t_scan must increase, got {scan}')
+    evaluated = list(zip(scan, map(float, evaluate(scan))))
+    above = [i for i, (_, a) in enumerate(evaluated) if not abs(a) <= bound]   # NaN: above
+    if not above:
+        return {'l_t': scan[0], 'bracket': (None, scan[0]), 'evaluated': evaluated}
+    if above[-1] == len(scan) - 1:
+        return {'l_t': None, 'bracket': (scan[-1], None), 'evaluated': evaluated}
+    lo, hi = scan[above[-1]], scan[above[-1] + 1]
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        a = float(evaluate([mid])[0])
+        evaluated.append((mid, a))
+        if abs(a) <= bound:
+            hi = mid
+        else:
+            lo = mid
+    return {'l_t': hi, 'bracket': (lo, hi), 'evaluated': evaluated}
