@@ -20,7 +20,7 @@ track_response:
     mcap_path: out/run/run.mcap       # every input and output, rosbag2 layout
     rrd_path: out/run/run.rrd         # Rerun recording
     rerun_url: ''                     # e.g. rerun+http://127.0.0.1:9876/proxy to stream too
-    velocity_tolerance: 0.02          # relative speed change that is warned about
+    velocity_tolerance: 0.02          # relative speed change that restarts the solver
     position_tolerance: 0.5           # [m] position jump that refuses a message
     max_speed: 1000.0                 # [m/s] faster odometry is refused
     max_lag: 0.1                      # [s] behind the stamps: publish only the newest frames

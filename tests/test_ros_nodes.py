@@ -396,3 +396,27 @@ def test_shipped_configs_start(ros, tmp_path):
     assert code == 0, log
     assert doctor(tmp_path / 'out' / 'run' / 'run.mcap')['messages'] >= 2
     verify(tmp_path / 'out' / 'run' / 'run.rrd')
+
+
+def test_a_speed_change_restarts_the_solver_like_the_batch_one():
+    case, _ = sent_odometry()
+    v1 = case.velocity()
+    v2 = 0.8 * v1
+    follower = Follower(case, 0.02)
+    t_change = 6.0 / v1                          # the load, at -1 m at t = 0, reaches 5 m
+    samples = [Sample(0.0, -1.0, v1, 1, -1.0), Sample(3.0 / v1, 2.0, v1, 1, -1.0),
+               Sample(t_change, 5.0, v2, 1, -1.0),
+               Sample(t_change + 0.02, 5.0 + 0.02 * v2, v2, 1, -1.0)]
+    frames = [b for s in samples for b in follower.follow(s, 0.02) if b.index is not None]
+    assert follower.velocity == pytest.approx(v2)
+    events = [text for _, text in follower.drain_events()]
+    assert any('solver restarted' in text for text in events), events
+    batch = Simulation(with_overrides(case, load={'speed': v1, 'speed_unit': 'm/s'}))
+    batch.advance(t_change - follower.t_entry)
+    assert batch.set_velocity(t_change - follower.t_entry, v2)
+    res = batch.advance(t_change + 0.02 - follower.t_entry)
+    streamed = np.concatenate([b.w for b in frames])
+    reference = np.concatenate([batch._frames_w[i] for i in range(len(batch._frames_w))])
+    n = min(len(streamed), len(reference))
+    np.testing.assert_allclose(streamed[:n], reference[:n], rtol=0, atol=1e-12)
+    assert res.x_load[-1] > 5.0

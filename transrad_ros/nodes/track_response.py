@@ -9,8 +9,9 @@ stamp; when the load is ``numerics.tail`` past x = L the passage ends and the ne
 starts a new one.
 
 The next train meets the foundation the last one left (plastic deformation and branch
-state carry over). A limit of the present core, kept visible here: the solver moves the
-load at the passage's entry velocity; a later speed change is warned about, not followed.
+state carry over). The solver moves the load at piecewise-constant velocity: a speed change
+beyond ``velocity_tolerance`` restarts it at that stamp (not followed once the load is past
+x = L, where the right boundary's reference could no longer follow).
 
 MCAP log times are simulation time (the stamps' clock), not the wall clock ``ros2 bag
 record`` would use, so that a run replays on the same timeline as its Rerun recording and
@@ -45,7 +46,7 @@ SETTINGS = {
     'mcap_path': '',              # MCAP file of all inputs and outputs; '' records none
     'rrd_path': '',               # Rerun recording; '' writes none
     'rerun_url': '',              # a Rerun viewer to stream to, e.g. rerun+http://...:9876/proxy
-    'velocity_tolerance': 0.02,   # relative departure from the entry velocity that is warned of
+    'velocity_tolerance': 0.02,   # relative speed change that restarts the solver
     'position_tolerance': 0.5,    # [m] allowed |x - (x_prev + v dt)| between two messages
     'max_speed': 1000.0,          # [m/s] faster odometry is refused
     'max_lag': 0.1,               # [s] behind the stamps, only each slice's last frame goes out
@@ -252,6 +253,17 @@ class Follower:
             self._enter(sample)
         if self.state == 'in_domain':
             yield from self._advance(sample.t, slice_s)
+            if self.state == 'in_domain' and self.off_speed(sample.v):
+                self._change_speed(sample)
+
+    def _change_speed(self, sample):
+        """Restart the solver at the sample's stamp with its velocity (piecewise constant)."""
+        followed = self.sim.set_velocity(sample.t - self.t_entry, sample.v)
+        if followed:
+            self.velocity = sample.v
+        self._events.append((sample.t, f'train {sample.train} speed {sample.v:.3f} m/s: '
+                                       + ('solver restarted' if followed else
+                                          'not followed, the load is past x = L')))
 
     def _prepare(self, sample):
         spare, self._spare = self._spare, None
@@ -431,10 +443,6 @@ class TrackResponse(Node):
                                f's, x = {sample.x!r} m, v = {sample.v!r} m/s')
             return
         self._last = sample
-        if self._follower.state == 'in_domain' and self._follower.off_speed(sample.v):
-            self._warn('speed', f'odometry speed {sample.v:.3f} m/s departs from the '
-                                f'entry velocity {self._follower.velocity:.3f} m/s; the solver '
-                                'keeps the entry velocity (speed changes are not supported yet)')
         with self._wake:
             self._pending[sample.train] = (sample, received)
             self._wake.notify()
