@@ -62,6 +62,16 @@ def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
     assert np.array(sim.jumps)[:, 3].max() < 2e-2 * np.abs(res.w_dot).max()
 
 
+def test_w_dot_jump_at_events_falls_as_f_max_rises():
+    """Measured at dx 0.2 m: 15 % of max |w_dot| at 500 Hz, 3.8 % at 2000 Hz."""
+    def worst_jump(f_max):
+        sim = Recording(load_params('config/soft_to_stiff.yaml',
+                                    ['domain.dx=0.2', f'numerics.f_max={f_max}']))
+        res = sim.run()
+        return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
+    assert worst_jump(2000.0) < 0.33 * worst_jump(500.0)
+
+
 def test_events_are_located_between_samples(soft_to_stiff):
     sim, _ = soft_to_stiff
     dt = sim.track.grid.dt
