@@ -58,7 +58,7 @@ def _power(params: Params, sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
 
 def _passage(params: Params, sim: Simulation, t, P_lin, P_soft) -> dict:
     """Scalars of one finished passage against the linear run's power input P_lin."""
-    t_, P = _power(params, sim)
+    _, P = _power(params, sim)
     return {'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
