@@ -50,12 +50,21 @@ class SemiInfinite:
         w = np.ones(2 * n - 1)
         w[[0, -1]] = 0.5
         self.wS = w * grid.domega / (2 * np.pi)
-        kn = self.k[None, :]
-        # projections int_0^inf exp(-kappa y) exp(-i k_S y) dy = 1/(kappa + i k_S), etc.
-        self.proj = {(a, b): 1.0 / (ka + kb[:, None])
-                     for a, ka in (('i', 1j * kn), ('r', kn))
-                     for b, kb in (('i', 1j * self.kS), ('r', self.kS))}
+        self._proj = None
         self.lam = continuation_rate
+
+    @property
+    def proj(self) -> dict:
+        """int_0^inf exp(-kappa y) exp(-i k_S y) dy = 1/(kappa + i k_S), etc., built once.
+
+        Only restarts need them, so a passage without events never pays for them.
+        """
+        if self._proj is None:
+            kn = self.k[None, :]
+            self._proj = {(a, b): 1.0 / (ka + kb[:, None])
+                          for a, ka in (('i', 1j * kn), ('r', kn))
+                          for b, kb in (('i', 1j * self.kS), ('r', self.kS))}
+        return self._proj
 
     # -- forcing from the reference eigenfield ---------------------------------------------
     def eigen_forcing(self, x_load: float, reference: Eigenfield) -> np.ndarray:

@@ -13,7 +13,7 @@ every restart until 100 events at 500 Hz diverged.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,6 +38,7 @@ class Interval:
     a0: np.ndarray
     W: np.ndarray           # displacement spectrum (n, M)
     V: np.ndarray           # velocity spectrum (n, M)
+    _fft: tuple | None = field(default=None, repr=False)    # (k0, w, w_dot) of one FFT
 
     def state_at(self, track: Track, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(w, w_dot) at global times t (K,) -> two (K, M) arrays."""
@@ -55,7 +56,22 @@ class Interval:
         return w, v
 
     def sample(self, track: Track, k0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """(w, w_dot) on the global grid t = (k0 + k) dt, k < count (FFT)."""
+        """(w, w_dot) on the global grid t = (k0 + k) dt, k < count.
+
+        Few samples are summed directly; more come from one FFT per interval, whose output
+        (every grid time up to the period's half) is kept for the following calls.
+        """
+        g = track.grid
+        if count * g.n >= g.n_fft * np.log2(g.n_fft):
+            cached = self._fft
+            if cached is None or not cached[0] <= k0 <= k0 + count <= cached[0] + len(cached[1]):
+                cached = (k0,) + self._sample(track, k0, max(count, g.n_fft // 2))
+                self._fft = cached
+            i = k0 - cached[0]
+            return cached[1][i:i + count], cached[2][i:i + count]
+        return self._sample(track, k0, count)
+
+    def _sample(self, track: Track, k0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
         g = track.grid
         delta = k0 * g.dt - self.T
         tl = delta + g.dt * np.arange(count)
