@@ -66,23 +66,13 @@ class End:
         self.K = K
         self.Ainv = np.linalg.inv(A)
         self.G = -self.Ainv @ B                      # ghosts = G w_near + Ainv r
-        self.phi1 = phi[1]
-
-    def ghosts(self, w_near: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """Ghost values (..., 2) from the near-end nodes (..., 7) and the forcing r (..., 2)."""
-        return (self.G @ w_near[..., None])[..., 0] + (self.Ainv @ r[..., None])[..., 0]
-
-    def slope(self, w_near: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """dw/dx at the end node."""
-        g = self.ghosts(w_near, r)
-        return g @ self.phi1[:2] + w_near @ self.phi1[2:]
 
 
 class BeamOperator:
     """Z(s) = D4(s) + diag(rho s^2 + c s + k) for every frequency of a grid, banded.
 
     Ghost columns of the extended D4 are folded into the banded matrix through
-    :class:`End`; ``solve`` returns the nodal Laplace-domain displacement.
+    :class:`End`; :class:`Factorised` solves with it.
     """
 
     def __init__(self, M: int, dx: float, s: np.ndarray, k_left: np.ndarray,
