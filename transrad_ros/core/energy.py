@@ -68,3 +68,43 @@ def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b) -> di
         'foundation': np.trapezoid(np.sum(wq * (k_t * w[:, seg] - R_t) * v, axis=1), t),
         'flux_out': np.trapezoid(flux(jb) - flux(ja), t),
     }
+
+
+def free_field_flux(x, t, w, w_dot, x_load, eigen, x_c):
+    """Free-field power flux S^f(t) through the node nearest x_c (Eq. 76, scaled by EI).
+
+    w^f = w - w^e with w^e the eigenfield of the medium at x_c; positive S^f flows towards
+    +x. Returns S^f and the four signals it is made of: w^f''', w^f_dot, w^f'', w^f_dot'.
+    """
+    dx = x[1] - x[0]
+    j = int(np.clip(round((x_c - x[0]) / dx), 4, len(x) - 5))
+    nodes = slice(j - 4, j + 5)
+    xi = x[nodes][None, :] - np.asarray(x_load)[:, None]
+    wf = w[:, nodes] - eigen(xi)
+    vf = w_dot[:, nodes] - eigen.velocity(xi)
+    d1, d2, d3 = (fornberg(range(-4, 5), m) / dx ** m for m in (1, 2, 3))
+    parts = (wf @ d3, vf[:, 4], wf @ d2, vf @ d1)
+    return parts[0] * parts[1] - parts[2] * parts[3], parts
+
+
+def spectral_energy_density(t, parts):
+    """E^s(omega) of Eq. (77) from the flux's signals on a uniform time grid.
+
+    Returns (omega, E_s) with sum(weights * E_s) * d_omega equal to the time integral of
+    S^f (rectangle rule) by Parseval's theorem; the weights are 1/2 at omega = 0 and at the
+    Nyquist frequency.
+    """
+    dt = t[1] - t[0]
+    n = len(t)
+    a, b, c, d = (np.fft.rfft(p) * dt for p in parts)
+    omega = 2 * np.pi * np.fft.rfftfreq(n, dt)
+    return omega, np.real(a * np.conj(b) - c * np.conj(d)) / np.pi
+
+
+def spectral_integral(omega, E_s) -> float:
+    """The one-sided frequency integral of E^s with the weights of the discrete transform."""
+    wts = np.ones_like(E_s)
+    wts[0] = 0.5
+    if len(omega) > 1 and np.isclose(omega[-1] / (omega[1] - omega[0]) * 2 % 2, 0):
+        wts[-1] = 0.5
+    return float(np.sum(wts * E_s) * (omega[1] - omega[0]))
