@@ -22,13 +22,14 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .energy import power_input, under_load
+from .energy import free_field_flux, power_input, under_load
 from .params import Params, from_flat, to_flat
 from .solver import PlasticAtBoundary, Simulation
 
 # A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough
 STUDY_DEFAULTS = {'domain.dx': 0.2, 'numerics.f_max': 2000.0}
-SCHEMA = 1          # bump when run_one's definitions change: old cache entries then miss
+SCHEMA = 2          # bump when run_one's definitions change: old cache entries then miss
+SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
 def case(overrides: Mapping[str, Any]) -> Params:
@@ -50,16 +51,33 @@ def soft_power(sim: Simulation) -> float:
     return float(tr.params.load.F0 * tr.v * tr.eigen[soft](np.array([0.0]), 1)[0])
 
 
-def _power(params: Params, sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
-    """Times [s] and power input P^in [W] of a finished run; NaN where the load is outside."""
+def _power(params: Params, sim: Simulation) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Times [s], power input P^in [W] (NaN where the load is outside) and radiated energy."""
     res = sim.run()
-    return res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load))
+    return (res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load)),
+            _radiated(params, sim, res))
+
+
+def _radiated(params: Params, sim: Simulation, res) -> dict:
+    """Free-field energy [J] through the cross-sections SECTION m left and right of x_tc.
+
+    ``E_left`` is the energy running left (-x) at the left section, ``E_right`` the energy
+    running right at the right one (Eq. 76 integrated over time; Fig. 13).
+    """
+    x_tc, dt = params.transition.x_tc, res.t[1] - res.t[0]
+    out = {}
+    for name, x_c, side, sign in (('E_left', x_tc - SECTION, 0, -1.0),
+                                  ('E_right', x_tc + SECTION, 1, 1.0)):
+        S, _ = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
+                               sim.track.eigen[side], x_c)
+        out[name] = float(sign * params.beam.EI * S.sum() * dt)
+    return out
 
 
 def _passage(params: Params, sim: Simulation, t, P_lin, P_soft) -> dict:
     """Scalars of one finished passage against the linear run's power input P_lin."""
-    _, P = _power(params, sim)
-    return {'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
+    _, P, radiated = _power(params, sim)
+    return {**radiated, 'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
             'P_max_norm': float(np.nanmax(P) / P_soft),
@@ -81,7 +99,9 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
     dict
         ``A_pl`` [m^2] (<= 0), ``w_pl_min`` [m], ``events``, ``P_max_norm`` (max of P^in over
         the run divided by ``P_soft`` [W]), ``P_lin_max_norm`` (the same for the linear
-        system), ``dE_in`` [J] (Eq. 78: the integral of P^in - P^in_lin over the run), with
+        system), ``dE_in`` [J] (Eq. 78: the integral of P^in - P^in_lin over the run),
+        ``E_left``, ``E_right`` [J] (radiated free-field energy, Fig. 13; ``_lin`` for the
+        linear system), with
         suffix ``_2`` the same for the second passage (A_pl then totals both), ``status``
         (``'ok'``, or ``'plastic_at_boundary'`` with NaN scalars: the domain is too short)
         and ``wall_s`` [s].
@@ -93,9 +113,10 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
     linear = case({**overrides, 'foundation.plastic': False})
     lin = Simulation(linear)
     P_soft = soft_power(lin)
-    t, P_lin = _power(linear, lin)
-    out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft)}
-    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in')
+    t, P_lin, radiated_lin = _power(linear, lin)
+    out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
+           **{f'{k}_lin': v for k, v in radiated_lin.items()}}
+    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in', 'E_left', 'E_right')
     try:
         first = Simulation(params, track=lin.track)      # the same case: reuse its operators
         out.update(_passage(params, first, t, P_lin, P_soft))
