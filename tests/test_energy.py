@@ -37,5 +37,15 @@ def test_flux_in_time_and_from_the_spectrum_agree():
     t, _, parts, E_f, _ = flux(SETS, 25.0, 0)
     omega, E_s = spectral_energy_density(t, parts)
     assert E_f < 0                                           # the free field runs left
-    assert spectral_integral(omega, E_s) == pytest.approx(E_f, rel=1e-6)
+    assert spectral_integral(omega, E_s, len(t)) == pytest.approx(E_f, rel=1e-6)
     assert np.all(np.isfinite(E_s))
+
+
+@pytest.mark.parametrize('n', [512, 513])
+def test_spectral_integral_is_parseval_for_even_and_odd_lengths(n):
+    rng = np.random.default_rng(n)
+    t = np.arange(n) * 1e-4
+    parts = rng.standard_normal((4, n))            # white noise: no bin is negligible
+    in_time = np.sum(parts[0] * parts[1] - parts[2] * parts[3]) * 1e-4
+    omega, E_s = spectral_energy_density(t, parts)
+    assert spectral_integral(omega, E_s, n) == pytest.approx(in_time, rel=1e-10)

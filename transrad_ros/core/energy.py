@@ -91,8 +91,7 @@ def spectral_energy_density(t, parts):
     """E^s(omega) of Eq. (77) from the flux's signals on a uniform time grid.
 
     Returns (omega, E_s) with sum(weights * E_s) * d_omega equal to the time integral of
-    S^f (rectangle rule) by Parseval's theorem; the weights are 1/2 at omega = 0 and at the
-    Nyquist frequency.
+    S^f (rectangle rule) by Parseval's theorem (see :func:`spectral_integral`).
     """
     dt = t[1] - t[0]
     n = len(t)
@@ -101,10 +100,15 @@ def spectral_energy_density(t, parts):
     return omega, np.real(a * np.conj(b) - c * np.conj(d)) / np.pi
 
 
-def spectral_integral(omega, E_s) -> float:
-    """The one-sided frequency integral of E^s with the weights of the discrete transform."""
+def spectral_integral(omega, E_s, n: int) -> float:
+    """The one-sided frequency integral of E^s with the weights of the discrete transform.
+
+    ``n`` is the number of time samples the spectrum came from. Every frequency stands for
+    itself and its negative, save omega = 0 and, for an even ``n``, the Nyquist frequency:
+    their weight is 1/2.
+    """
     wts = np.ones_like(E_s)
     wts[0] = 0.5
-    if len(omega) > 1 and np.isclose(omega[-1] / (omega[1] - omega[0]) * 2 % 2, 0):
+    if n % 2 == 0:
         wts[-1] = 0.5
     return float(np.sum(wts * E_s) * (omega[1] - omega[0]))
