@@ -1,8 +1,13 @@
 """Parametric studies: a tiny sweep on a local Dask cluster resumes from its cache; the cache
-key follows every parameter; the design query's search, on a fake A_pl(l_t)."""
+key follows every parameter and the core's source; the design query's search, on a fake
+A_pl(l_t)."""
+import shutil
+from pathlib import Path
+
 import pytest
 
-from transrad_ros.core.study import (Cache, cache_key, case, run_sweep,
+from transrad_ros.core import study
+from transrad_ros.core.study import (Cache, cache_key, case, code_version, run_sweep,
                                      shortest_transition)
 
 FAST = {'domain.L': 50.0, 'domain.dx': 0.2, 'numerics.f_max': 500.0,
@@ -33,6 +38,19 @@ def test_cache_key_follows_parameters():
     assert cache_key(case({**FAST, 'transition.l_t': 0.2})) != key
     assert cache_key(case({**FAST, 'beam.rho': 270.0})) != key
     assert cache_key(case(FAST), passages=2) != key
+
+
+def test_cache_key_follows_the_code_version(monkeypatch, tmp_path):
+    core = Path(study.__file__).parent
+    copy = shutil.copytree(core, tmp_path / 'core', ignore=shutil.ignore_patterns('__pycache__'))
+    assert code_version(copy) == study.CODE_VERSION == code_version(core)
+    with open(copy / 'solver.py', 'a') as fh:
+        fh.write('# an edit\n')
+    changed = code_version(copy)
+    assert changed != study.CODE_VERSION
+    key = cache_key(case(FAST))
+    monkeypatch.setattr(study, 'CODE_VERSION', changed)
+    assert cache_key(case(FAST)) != key
 
 
 def test_cache_ignores_a_file_cut_short(tmp_path):

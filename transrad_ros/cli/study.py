@@ -2,7 +2,7 @@
 
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
-parameters (an interrupted sweep resumes), and writes ``OUT/NAME/results.csv`` and
+parameters and of the core's source (an interrupted sweep resumes), and writes ``OUT/NAME/results.csv`` and
 ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max 2000 Hz unless --set says
 otherwise (A_pl converges to 0.2 % there). ``design`` answers: the shortest l_t whose |A_pl|
 stays within --bound, for the p, speed and damping given by --set.

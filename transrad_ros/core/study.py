@@ -5,7 +5,9 @@ A sweep is a list of flat override dicts (``{'transition.l_t': 2.0, 'load.speed'
 deformation area A_pl (Sect. 4.3), the maximum power input normalised by the soft side's
 steady state (Fig. 16) and the energy input difference against the linear system (Eq. 78,
 Fig. 15), for the first and, if asked, the second passage (Fig. 17). :class:`Cache` stores
-each run under a hash of its full flat parameters, so an interrupted sweep resumes.
+each run under a hash of its full flat parameters and of the core's source
+(:data:`CODE_VERSION`), so an interrupted sweep resumes and a changed solver does not serve
+old results.
 :func:`shortest_transition` answers the design question of the paper's conclusion: the
 shortest l_t whose A_pl stays within a bound. Pure numpy/scipy; parallel execution is the
 caller's (``transrad-study`` uses Dask).
@@ -32,15 +34,26 @@ SCHEMA = 2          # bump when run_one's definitions change: old cache entries 
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
+def code_version(package: str | os.PathLike = Path(__file__).parent) -> str:
+    """SHA-256 of the names and source text of the modules in ``package`` (the core)."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(package).glob('*.py')):
+        digest.update(path.name.encode() + b'\0' + path.read_bytes() + b'\0')
+    return digest.hexdigest()
+
+
+CODE_VERSION = code_version()   # once, at import: the solver a cached result was computed by
+
+
 def case(overrides: Mapping[str, Any]) -> Params:
     """Validated :class:`Params`: Table 1, then :data:`STUDY_DEFAULTS`, then ``overrides``."""
     return from_flat({**STUDY_DEFAULTS, **overrides})
 
 
 def cache_key(params: Params, passages: int = 1) -> str:
-    """SHA-256 of the full flat parameters, the number of passages and :data:`SCHEMA`."""
-    text = json.dumps({'params': to_flat(params), 'passages': passages, 'schema': SCHEMA},
-                      sort_keys=True)
+    """SHA-256 of the flat parameters, the number of passages, SCHEMA and CODE_VERSION."""
+    text = json.dumps({'params': to_flat(params), 'passages': passages, 'schema': SCHEMA,
+                       'code': CODE_VERSION}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
