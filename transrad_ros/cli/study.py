@@ -2,10 +2,11 @@
 
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
-parameters and of the core's source (an interrupted sweep resumes), and writes ``OUT/NAME/results.csv`` and
-``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max 2000 Hz unless --set says
-otherwise (A_pl converges to 0.2 % there). ``design`` answers: the shortest l_t whose |A_pl|
-stays within --bound, for the p, speed and damping given by --set.
+parameters and of the core's source (an interrupted sweep resumes), and writes
+``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max
+2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there). ``design`` answers:
+the shortest l_t whose |A_pl| stays within --bound, for the p, speed and damping given by
+--set.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import json
 import os
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -134,15 +136,24 @@ def dask_compute(client):
     return compute
 
 
+@contextmanager
 def open_client(scheduler: str | None, workers: int):
-    """A Dask client on the named scheduler, or on a local cluster of 1-thread processes."""
+    """A Dask client on the named scheduler, or on a local cluster of 1-thread processes.
+
+    The local cluster is closed on leaving the context, after the client: its workers are
+    retired before its scheduler stops. Left to the interpreter's exit, the cluster used to be
+    torn down with workers still heart-beating to a scheduler already gone ("Failed to
+    communicate with scheduler during heartbeat", dask/distributed#7105).
+    """
     from dask.distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler)
+        with Client(scheduler) as client:
+            yield client
+        return
     os.environ.setdefault('OMP_NUM_THREADS', '1')       # one BLAS thread per worker process
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=':0')
-    return Client(cluster)
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=':0') as cluster, Client(cluster) as client:
+        yield client
 
 
 def write_csv(path: Path, axes: list[str], points: list[dict], results: list[dict]) -> None:
