@@ -1,9 +1,12 @@
 """Parametric studies: a tiny sweep on a local Dask cluster resumes from its cache; the cache
-key follows every parameter and the core's source; the design query's search, on a fake
-A_pl(l_t)."""
+key follows every parameter and the core's source; Fig. 14's spectra integrate to the
+radiated energies; the design query's search, on a fake A_pl(l_t)."""
+import csv
+import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from transrad_ros.core import study
@@ -38,6 +41,7 @@ def test_cache_key_follows_parameters():
     assert cache_key(case({**FAST, 'transition.l_t': 0.2})) != key
     assert cache_key(case({**FAST, 'beam.rho': 270.0})) != key
     assert cache_key(case(FAST), passages=2) != key
+    assert cache_key(case(FAST), spectra=True) != key
 
 
 def test_cache_key_follows_the_code_version(monkeypatch, tmp_path):
@@ -90,3 +94,25 @@ def test_design_query_edges_and_quasi_monotone_bumps():
         return [{0.0: -5e-4, 1.0: 0.0, 2.0: -5e-4}.get(l, 0.0) for l in l_ts]
     answer = shortest_transition(1e-4, bumpy, [0.0, 1.0, 2.0, 3.0], tol=0.1)
     assert 2.0 < answer['l_t'] <= 2.1
+
+
+def test_fig14_writes_spectra_that_integrate_to_the_radiated_energies(tmp_path):
+    pytest.importorskip('dask.distributed')
+    pytest.importorskip('matplotlib')
+    from transrad_ros.cli.study import main
+    assert main(['fig14', '--set', 'numerics.f_max=300', '--workers', '1',
+                 '--cache', str(tmp_path / 'cache'), '-o', str(tmp_path)]) == 0
+    out = tmp_path / 'fig14'
+    assert {'results.csv', 'summary.json', 'fig14.png', 'fig14.svg'} <= {
+        p.name for p in out.iterdir()}
+    summary = json.loads((out / 'summary.json').read_text())
+    with open(out / 'results.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    f = np.array([float(r['f_Hz']) for r in rows])
+    weights = np.full(len(f), f[1] - f[0])
+    weights[0] /= 2                                  # omega = 0 stands for itself only
+    for name in ('left', 'left_lin', 'right', 'right_lin'):
+        E_s = np.array([float(r[f'Es_{name}']) for r in rows])
+        assert weights @ E_s == pytest.approx(summary[f'E_{name}'], rel=1e-6)
+    assert summary['identity_rel_err'] < 1e-9
+    assert summary['E_left_lin'] > 10 * summary['E_right_lin'] > 0     # most of it goes left

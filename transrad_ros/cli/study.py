@@ -1,12 +1,13 @@
-"""transrad-study: the paper's parametric studies (Sects. 4.3, 4.5) and the design query.
+"""transrad-study: the paper's parametric studies (Sects. 4.3-4.5) and the design query.
 
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
 parameters and of the core's source (an interrupted sweep resumes), and writes
 ``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max
-2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there). ``design`` answers:
-the shortest l_t whose |A_pl| stays within --bound, for the p, speed and damping given by
---set.
+2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there). ``fig14`` writes the
+spectra of the radiated energy of the Fig. 8 case, one row per frequency. ``design``
+answers: the shortest l_t whose |A_pl| stays within --bound, for the p, speed and damping
+given by --set.
 """
 from __future__ import annotations
 
@@ -22,10 +23,15 @@ from pathlib import Path
 
 from ..config import load_params
 from ..core.params import ParameterError, to_flat
-from ..core.study import STUDY_DEFAULTS, Cache, grid, run_sweep, shortest_transition
+from ..core.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, grid, run_sweep,
+                          shortest_transition)
 
 LT, V, ZETA, P = 'transition.l_t', 'load.speed', 'foundation.zeta', 'transition.p'
 LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'}
+# Sect. 4.4: damping constant along the track; the flux's stencils need dx <= 0.1 m (at
+# 0.2 m it is off by 40 %)
+RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1}
+FIG14 = {LT: 0.1, V: 0.95, ZETA: 0.05, **RADIATION}          # the case of Fig. 8
 
 
 @dataclass(frozen=True)
@@ -75,12 +81,11 @@ STUDIES = {
                        Quantity('P_max_norm', r'$P^{in}_{max} / P^{in}_{soft}$',
                                 companion='P_lin_max_norm'))),
     'fig13': Study('Radiated free-field energy, constant damping (Fig. 13)', LT, V, ZETA,
-                   # the flux's stencils need dx <= 0.1 m (at 0.2 m it is off by 40 %)
                    {LT: [0.1, 1.0, 2.0, 4.0], V: [0.95], ZETA: [0.05],
-                    'foundation.damping': ['constant'], 'domain.dx': [0.1]},
+                    **{k: [v] for k, v in RADIATION.items()}},
                    {LT: [0.0, 0.1, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0],
-                    V: [0.8, 0.9, 0.95], ZETA: [0.05, 0.20], 'foundation.damping': ['constant'],
-                    'domain.dx': [0.1]},
+                    V: [0.8, 0.9, 0.95], ZETA: [0.05, 0.20],
+                    **{k: [v] for k, v in RADIATION.items()}},
                    (Quantity('E_left', r'$E^f_{left}$ [J]', companion='E_left_lin'),
                     Quantity('E_right', r'$E^f_{right}$ [J]', companion='E_right_lin'))),
     'fig17': Study('First against second passage (Fig. 17)', LT, V, ZETA,
@@ -98,7 +103,8 @@ DESIGN_SCAN = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0]
 def parse(argv=None):
     ap = argparse.ArgumentParser(prog='transrad-study', description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('name', choices=[*STUDIES, 'design'], help='figure to reproduce, or design')
+    ap.add_argument('name', choices=[*STUDIES, 'fig14', 'design'],
+                    help='figure to reproduce, or design')
     ap.add_argument('--case', help='YAML file of parameter groups (default: Table 1, Fig. 8)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a parameter for every run, e.g. --set domain.dx=0.1')
@@ -126,10 +132,10 @@ def dask_compute(client):
 
     from ..core.study import run_one
 
-    def compute(points, passages):
+    def compute(points, **options):
         if not points:
             return
-        futures = client.map(run_one, points, [passages] * len(points), pure=False)
+        futures = client.map(run_one, points, pure=False, **options)
         index = {id(f): i for i, f in enumerate(futures)}
         for future in tqdm(as_completed(futures), total=len(futures), unit='run'):
             yield index[id(future)], future.result()
@@ -166,18 +172,32 @@ def write_csv(path: Path, axes: list[str], points: list[dict], results: list[dic
             out.writerow([p[a] for a in axes] + [r.get(c, '') for c in columns])
 
 
-def plot(study: Study, points: list[dict], results: list[dict], stem: Path) -> None:
-    """Paper-style figure: a row per quantity, a panel per value of ``study.panel``."""
+def _pyplot():
+    """matplotlib.pyplot on the file-only Agg backend."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, title: str, stem: Path) -> None:
+    """Title and lay out the figure, write ``stem.png`` and ``stem.svg``, close it."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    for ext in ('png', 'svg'):
+        fig.savefig(stem.with_suffix(f'.{ext}'), dpi=130)
+    _pyplot().close(fig)
+
+
+def plot(study: Study, points: list[dict], results: list[dict], stem: Path) -> None:
+    """Paper-style figure: a row per quantity, a panel per value of ``study.panel``."""
     import numpy as np
 
     panels = sorted({p[study.panel] for p in points})
     lines = sorted({p[study.line] for p in points})
     nq = len(study.quantities)
-    fig, axes = plt.subplots(nq, len(panels), figsize=(4.5 * len(panels), 3.4 * nq),
-                             squeeze=False)
+    fig, axes = _pyplot().subplots(nq, len(panels), figsize=(4.5 * len(panels), 3.4 * nq),
+                                   squeeze=False)
     for row, q in enumerate(study.quantities):
         for col, pv in enumerate(panels):
             ax = axes[row, col]
@@ -199,11 +219,90 @@ def plot(study: Study, points: list[dict], results: list[dict], stem: Path) -> N
             ax.set_title(f'{LABELS[study.panel]} = {pv:g}', fontsize=10)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-    fig.suptitle(study.title)
-    fig.tight_layout()
-    for ext in ('png', 'svg'):
-        fig.savefig(stem.with_suffix(f'.{ext}'), dpi=130)
-    plt.close(fig)
+    _save(fig, study.title, stem)
+
+
+def plot_spectra(f, result: dict, f_max: float, stem: Path) -> None:
+    """Fig. 14: E^s left and right, nonlinear solid, linear dashed.
+
+    A panel spans 1.5 times the frequency below which 99 % of the integral of |E^s| lies, for
+    each of its curves, but at most f_max [Hz].
+    """
+    import numpy as np
+
+    fig, axes = _pyplot().subplots(1, 2, figsize=(9.0, 3.6))
+    for ax, side in zip(axes, ('left', 'right')):
+        f_top = 0.0
+        for suffix, style, tag in (('', '-', 'nonlinear'), ('_lin', '--', 'linear')):
+            E_s = np.asarray(result[f'Es_{side}{suffix}'])
+            share = np.cumsum(np.abs(E_s)) / np.abs(E_s).sum()
+            f_top = max(f_top, min(f_max, 1.5 * f[np.searchsorted(share, 0.99)]))
+            ax.plot(f, E_s, style, color='C0', lw=1.0,
+                    label=f"{tag}, $E^f$ = {result[f'E_{side}{suffix}']:.3g} J")
+        ax.set_xlim(0.0, f_top)
+        ax.set_xlabel('$f$ [Hz]')
+        ax.set_ylabel(f'$E^s_{{{side}}}$ [J/Hz]')
+        ax.set_title(f'{side}ward, {SECTION:g} m {side} of the transition centre',
+                     fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    _save(fig, 'Spectral energy density of the free field (Fig. 14)', stem)
+
+
+def sweep(study: Study, axes: dict, base: dict, cache: Cache, compute, out: Path) -> tuple:
+    """A figure's sweep: results.csv and the figure; returns (summary, runs computed)."""
+    points = grid(**axes)
+    results, computed = run_sweep([{**base, **p} for p in points], cache, compute,
+                                  passages=study.passages)
+    write_csv(out / 'results.csv', list(axes), points, results)
+    plot(study, points, results, out / out.name)
+    return {'runs': len(points),
+            'plastic_at_boundary': sum(r['status'] != 'ok' for r in results)}, computed
+
+
+def spectra(base: dict, cache: Cache, compute, out: Path) -> tuple:
+    """Fig. 14 for the case FIG14: results.csv (a row per frequency) and the figure.
+
+    Returns (summary, runs computed); the summary holds the energies E^f [J] and
+    ``identity_rel_err``, the largest relative difference between an energy and the integral
+    of its spectrum (Eq. 77).
+    """
+    import numpy as np
+
+    point = {**base, **FIG14}
+    (result,), computed = run_sweep([point], cache, compute, spectra=True)
+    if result['status'] != 'ok':
+        return {'status': result['status']}, computed
+    names = [f'{side}{suffix}' for side in ('left', 'right') for suffix in ('', '_lin')]
+    f = result['Es_df'] * np.arange(len(result['Es_left']))
+    write_csv(out / 'results.csv', ['f_Hz'], [{'f_Hz': v} for v in f],
+              [dict(zip([f'Es_{n}' for n in names], row))
+               for row in zip(*(result[f'Es_{n}'] for n in names))])
+    plot_spectra(f, result, point['numerics.f_max'], out / 'fig14')
+    energies = {f'E_{n}': result[f'E_{n}'] for n in names}
+    error = max(abs(result[f'Es_int_{n}'] / result[f'E_{n}'] - 1) for n in names)
+    print(', '.join(f'{k} = {v:.4g} J' for k, v in energies.items())
+          + f'; Eq. (77) identity: relative difference {error:.1e}')
+    return {'status': 'ok', **energies, 'identity_rel_err': error}, computed
+
+
+def design(args, base: dict, cache: Cache, compute, out: Path) -> tuple:
+    """The shortest l_t within --bound: results.csv of all evaluated l_t; (summary, computed)."""
+    computed = 0
+
+    def evaluate(l_ts):
+        nonlocal computed
+        results, n = run_sweep([{**base, LT: l} for l in l_ts], cache, compute)
+        computed += n
+        return [r['A_pl'] for r in results]
+    answer = shortest_transition(args.bound, evaluate, sorted(args.scan), args.tol)
+    rows = sorted(answer['evaluated'])
+    write_csv(out / 'results.csv', [LT], [{LT: l} for l, _ in rows],
+              [{'A_pl': a} for _, a in rows])
+    print(f"shortest l_t with |A_pl| <= {args.bound:g} m^2: {answer['l_t']} m "
+          f"(bracket {answer['bracket']})")
+    return {'bound_m2': args.bound, 'l_t_m': answer['l_t'],
+            'bracket_m': answer['bracket']}, computed
 
 
 def main(argv=None) -> int:
@@ -218,36 +317,19 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     cache = Cache(args.cache)
     t0 = time.perf_counter()
-    computed = 0
     with open_client(args.scheduler, args.workers) as client:
         compute = dask_compute(client)
         if args.name == 'design':
-            def evaluate(l_ts):
-                nonlocal computed
-                results, n = run_sweep([{**base, LT: l} for l in l_ts], cache, compute)
-                computed += n
-                return [r['A_pl'] for r in results]
-            answer = shortest_transition(args.bound, evaluate, sorted(args.scan), args.tol)
-            rows = sorted(answer['evaluated'])
-            write_csv(out / 'results.csv', [LT], [{LT: l} for l, _ in rows],
-                      [{'A_pl': a} for _, a in rows])
-            summary = {'bound_m2': args.bound, 'l_t_m': answer['l_t'],
-                       'bracket_m': answer['bracket']}
-            print(f"shortest l_t with |A_pl| <= {args.bound:g} m^2: {answer['l_t']} m "
-                  f"(bracket {answer['bracket']})")
+            summary, computed = design(args, base, cache, compute, out)
+        elif args.name == 'fig14':
+            summary, computed = spectra(base, cache, compute, out)
         else:
             study = STUDIES[args.name]
-            axes = getattr(study, args.grid)
-            points = grid(**axes)
-            results, computed = run_sweep([{**base, **p} for p in points], cache, compute,
-                                          study.passages)
-            write_csv(out / 'results.csv', list(axes), points, results)
-            plot(study, points, results, out / args.name)
-            summary = {'runs': len(points),
-                       'plastic_at_boundary': sum(r['status'] != 'ok' for r in results)}
+            summary, computed = sweep(study, getattr(study, args.grid), base, cache, compute,
+                                      out)
     wall = time.perf_counter() - t0
     summary.update({'computed': computed, 'wall_time_s': wall, 'grid': args.grid,
-                    'base': base})
+                    'code_version': CODE_VERSION, 'base': base})
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     print(f'{computed} runs computed, {wall:.1f} s wall -> {out}')
     return 0

@@ -1,13 +1,13 @@
-"""Parametric studies of Sects. 4.3 and 4.5: one run's scalars, a resumable cache, a design query.
+"""Parametric studies of Sects. 4.3-4.5: one run's results, a resumable cache, a design query.
 
 A sweep is a list of flat override dicts (``{'transition.l_t': 2.0, 'load.speed': 0.95}``).
 :func:`run_one` turns one full set of overrides into the scalars the paper plots: the plastic
-deformation area A_pl (Sect. 4.3), the maximum power input normalised by the soft side's
-steady state (Fig. 16) and the energy input difference against the linear system (Eq. 78,
-Fig. 15), for the first and, if asked, the second passage (Fig. 17). :class:`Cache` stores
-each run under a hash of its full flat parameters and of the core's source
-(:data:`CODE_VERSION`), so an interrupted sweep resumes and a changed solver does not serve
-old results.
+deformation area A_pl (Sect. 4.3), the radiated free-field energy (Fig. 13) and, if asked, its
+spectra (Fig. 14), the maximum power input normalised by the soft side's steady state
+(Fig. 16) and the energy input difference against the linear system (Eq. 78, Fig. 15), for
+the first and, if asked, the second passage (Fig. 17). :class:`Cache` stores each run under a
+hash of its full flat parameters, its options and the core's source (:data:`CODE_VERSION`),
+so an interrupted sweep resumes and a changed solver does not serve old results.
 :func:`shortest_transition` answers the design question of the paper's conclusion: the
 shortest l_t whose A_pl stays within a bound. Pure numpy/scipy; parallel execution is the
 caller's (``transrad-study`` uses Dask).
@@ -24,13 +24,14 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .energy import free_field_flux, power_input, under_load
+from .energy import (free_field_flux, power_input, spectral_energy_density, spectral_integral,
+                     under_load)
 from .params import Params, from_flat, to_flat
 from .solver import PlasticAtBoundary, Simulation
 
 # A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough
 STUDY_DEFAULTS = {'domain.dx': 0.2, 'numerics.f_max': 2000.0}
-SCHEMA = 2          # bump when run_one's definitions change: old cache entries then miss
+SCHEMA = 3          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
@@ -50,10 +51,10 @@ def case(overrides: Mapping[str, Any]) -> Params:
     return from_flat({**STUDY_DEFAULTS, **overrides})
 
 
-def cache_key(params: Params, passages: int = 1) -> str:
-    """SHA-256 of the flat parameters, the number of passages, SCHEMA and CODE_VERSION."""
-    text = json.dumps({'params': to_flat(params), 'passages': passages, 'schema': SCHEMA,
-                       'code': CODE_VERSION}, sort_keys=True)
+def cache_key(params: Params, passages: int = 1, spectra: bool = False) -> str:
+    """SHA-256 of the flat parameters, run_one's options, SCHEMA and CODE_VERSION."""
+    text = json.dumps({'params': to_flat(params), 'passages': passages, 'spectra': spectra,
+                       'schema': SCHEMA, 'code': CODE_VERSION}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -64,32 +65,44 @@ def soft_power(sim: Simulation) -> float:
     return float(tr.params.load.F0 * tr.v * tr.eigen[soft](np.array([0.0]), 1)[0])
 
 
-def _power(params: Params, sim: Simulation) -> tuple[np.ndarray, np.ndarray, dict]:
+def _power(params: Params, sim: Simulation,
+           spectra: bool) -> tuple[np.ndarray, np.ndarray, dict]:
     """Times [s], power input P^in [W] (NaN where the load is outside) and radiated energy."""
     res = sim.run()
     return (res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load)),
-            _radiated(params, sim, res))
+            _radiated(params, sim, res, spectra))
 
 
-def _radiated(params: Params, sim: Simulation, res) -> dict:
+def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     """Free-field energy [J] through the cross-sections SECTION m left and right of x_tc.
 
     ``E_left`` is the energy running left (-x) at the left section, ``E_right`` the energy
-    running right at the right one (Eq. 76 integrated over time; Fig. 13).
+    running right at the right one (Eq. 76 integrated over time; Fig. 13). With ``spectra``
+    also their spectral densities (Eq. 77; Fig. 14) per hertz, ``Es_left`` and ``Es_right``
+    [J/Hz] at the frequencies k ``Es_df`` [Hz], k = 0, 1, ..., up to the Nyquist frequency of
+    the run's time grid, and their integrals over frequency ``Es_int_left``, ``Es_int_right``
+    [J], equal to ``E_left``, ``E_right`` (Eq. 77).
     """
     x_tc, dt = params.transition.x_tc, res.t[1] - res.t[0]
     out = {}
-    for name, x_c, side, sign in (('E_left', x_tc - SECTION, 0, -1.0),
-                                  ('E_right', x_tc + SECTION, 1, 1.0)):
-        S, _ = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
-                               sim.track.eigen[side], x_c)
-        out[name] = float(sign * params.beam.EI * S.sum() * dt)
+    for name, x_c, medium, sign in (('left', x_tc - SECTION, 0, -1.0),
+                                    ('right', x_tc + SECTION, 1, 1.0)):
+        S, parts = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
+                                   sim.track.eigen[medium], x_c)
+        scale = sign * params.beam.EI
+        out[f'E_{name}'] = float(scale * S.sum() * dt)
+        if spectra:
+            omega, E_s = spectral_energy_density(res.t, parts)
+            out[f'Es_{name}'] = (2 * np.pi * scale * E_s).tolist()     # per Hz
+            out[f'Es_int_{name}'] = scale * spectral_integral(omega, E_s, len(res.t))
+    if spectra:
+        out['Es_df'] = 1.0 / (len(res.t) * dt)
     return out
 
 
-def _passage(params: Params, sim: Simulation, t, P_lin, P_soft) -> dict:
-    """Scalars of one finished passage against the linear run's power input P_lin."""
-    _, P, radiated = _power(params, sim)
+def _passage(params: Params, sim: Simulation, t, P_lin, P_soft, spectra: bool) -> dict:
+    """Results of one finished passage against the linear run's power input P_lin."""
+    _, P, radiated = _power(params, sim, spectra)
     return {**radiated, 'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
@@ -97,8 +110,8 @@ def _passage(params: Params, sim: Simulation, t, P_lin, P_soft) -> dict:
             'dE_in': float(np.trapezoid(np.nan_to_num(P - P_lin), t))}       # Eq. (78)
 
 
-def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
-    """Run a case and its linear counterpart; return the study's scalars.
+def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = False) -> dict:
+    """Run a case and its linear counterpart; return the study's results.
 
     Parameters
     ----------
@@ -106,6 +119,8 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
         Flat parameter overrides on top of :data:`STUDY_DEFAULTS` (see :func:`case`).
     passages : {1, 2}
         With 2, a second load passes over the foundation the first one left (Fig. 17).
+    spectra : bool
+        Also return the spectra of the radiated energy (Fig. 14; see :func:`_radiated`).
 
     Returns
     -------
@@ -114,7 +129,8 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
         the run divided by ``P_soft`` [W]), ``P_lin_max_norm`` (the same for the linear
         system), ``dE_in`` [J] (Eq. 78: the integral of P^in - P^in_lin over the run),
         ``E_left``, ``E_right`` [J] (radiated free-field energy, Fig. 13; ``_lin`` for the
-        linear system), with
+        linear system) and with ``spectra`` their spectra (``Es_left``, ``Es_right``,
+        ``Es_df``, ``Es_int_left``, ``Es_int_right`` and the same with ``_lin``), with
         suffix ``_2`` the same for the second passage (A_pl then totals both), ``status``
         (``'ok'``, or ``'plastic_at_boundary'`` with NaN scalars: the domain is too short)
         and ``wall_s`` [s].
@@ -126,17 +142,17 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1) -> dict:
     linear = case({**overrides, 'foundation.plastic': False})
     lin = Simulation(linear)
     P_soft = soft_power(lin)
-    t, P_lin, radiated_lin = _power(linear, lin)
+    t, P_lin, radiated_lin = _power(linear, lin, spectra)
     out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
            **{f'{k}_lin': v for k, v in radiated_lin.items()}}
     names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in', 'E_left', 'E_right')
     try:
         first = Simulation(params, track=lin.track)      # the same case: reuse its operators
-        out.update(_passage(params, first, t, P_lin, P_soft))
+        out.update(_passage(params, first, t, P_lin, P_soft, spectra))
         if passages == 2:
             second = Simulation(params, track=first.track, foundation=first.foundation)
             out.update({f'{k}_2': v for k, v in
-                        _passage(params, second, t, P_lin, P_soft).items()})
+                        _passage(params, second, t, P_lin, P_soft, spectra).items()})
         out['status'] = 'ok'
     except PlasticAtBoundary:
         suffixes = ('', '_2') if passages == 2 else ('',)
@@ -171,17 +187,17 @@ class Cache:
         tmp.replace(self._path(key))
 
 
-Compute = Callable[[Sequence[Mapping[str, Any]], int], Iterable[tuple[int, dict]]]
+Compute = Callable[..., Iterable[tuple[int, dict]]]
 
 
-def serial(points: Sequence[Mapping[str, Any]], passages: int) -> Iterable[tuple[int, dict]]:
-    """Compute in this process: (index, :func:`run_one` result) in order."""
+def serial(points: Sequence[Mapping[str, Any]], **options) -> Iterable[tuple[int, dict]]:
+    """Compute in this process: (index, ``run_one(point, **options)``) in order."""
     for i, point in enumerate(points):
-        yield i, run_one(point, passages)
+        yield i, run_one(point, **options)
 
 
 def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
-              compute: Compute = serial, passages: int = 1) -> tuple[list[dict], int]:
+              compute: Compute = serial, **options) -> tuple[list[dict], int]:
     """Results of a sweep, from the cache where present, else from ``compute``.
 
     Parameters
@@ -191,18 +207,20 @@ def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
     cache : Cache, optional
         Each computed result is stored as soon as it arrives, so an interrupted sweep resumes.
     compute : callable
-        ``compute(missing_points, passages)`` yields ``(index into missing_points, result)``
+        ``compute(missing_points, **options)`` yields ``(index into missing_points, result)``
         in any order; :func:`serial` by default, a Dask client's in ``transrad-study``.
+    **options
+        :func:`run_one`'s keyword options (``passages``, ``spectra``), part of the cache key.
 
     Returns
     -------
     (list of dict, int)
         The results in the order of ``points``, and how many runs were computed.
     """
-    keys = [cache_key(case(p), passages) for p in points]
+    keys = [cache_key(case(p), **options) for p in points]
     results: list[dict | None] = [cache.get(k) if cache else None for k in keys]
     missing = [i for i, r in enumerate(results) if r is None]
-    for j, result in compute([points[i] for i in missing], passages):
+    for j, result in compute([points[i] for i in missing], **options):
         i = missing[j]
         results[i] = result
         if cache:
