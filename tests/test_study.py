@@ -1,6 +1,6 @@
 """Parametric studies: a tiny sweep on a local Dask cluster resumes from its cache; the cache
 key follows every parameter and the core's source; Fig. 14's spectra integrate to the
-radiated energies; the design query's search, on a fake A_pl(l_t)."""
+radiated energies; --axis; the design query's search, on a fake A_pl(l_t)."""
 import csv
 import json
 import shutil
@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from transrad_ros.core import study
+from transrad_ros.core.params import ParameterError, to_flat
 from transrad_ros.core.study import (Cache, cache_key, case, code_version, run_sweep,
                                      shortest_transition)
 
@@ -116,3 +117,15 @@ def test_fig14_writes_spectra_that_integrate_to_the_radiated_energies(tmp_path):
         assert weights @ E_s == pytest.approx(summary[f'E_{name}'], rel=1e-6)
     assert summary['identity_rel_err'] < 1e-9
     assert summary['E_left_lin'] > 10 * summary['E_right_lin'] > 0     # most of it goes left
+
+
+def test_axis_replaces_the_values_of_one_axis():
+    from transrad_ros.cli.study import LT, STUDIES, sweep_axes
+    base = case({})
+    axes = sweep_axes(STUDIES['fig13'], 'small', [f'{LT}=0.1,0.25,3'], to_flat(base))
+    assert axes[LT] == [0.1, 0.25, 3]
+    assert {k: v for k, v in axes.items() if k != LT} == {
+        k: v for k, v in STUDIES['fig13'].small.items() if k != LT}
+    for bad in ('beam.rho=270', f'{LT}=0.1,-1', LT):
+        with pytest.raises(ParameterError):
+            sweep_axes(STUDIES['fig13'], 'small', [bad], to_flat(base))

@@ -4,10 +4,10 @@
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
 parameters and of the core's source (an interrupted sweep resumes), and writes
 ``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max
-2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there). ``fig14`` writes the
-spectra of the radiated energy of the Fig. 8 case, one row per frequency. ``design``
-answers: the shortest l_t whose |A_pl| stays within --bound, for the p, speed and damping
-given by --set.
+2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there); --axis replaces the
+values of one axis of the figure's grid. ``fig14`` writes the spectra of the radiated energy
+of the Fig. 8 case, one row per frequency. ``design`` answers: the shortest l_t whose |A_pl|
+stays within --bound, for the p, speed and damping given by --set.
 """
 from __future__ import annotations
 
@@ -21,10 +21,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from ..config import load_params
 from ..core.params import ParameterError, to_flat
-from ..core.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, grid, run_sweep,
-                          shortest_transition)
+from ..core.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, case, grid,
+                          run_sweep, shortest_transition)
 
 LT, V, ZETA, P = 'transition.l_t', 'load.speed', 'foundation.zeta', 'transition.p'
 LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'}
@@ -110,6 +112,9 @@ def parse(argv=None):
                     help='override a parameter for every run, e.g. --set domain.dx=0.1')
     ap.add_argument('--grid', choices=('small', 'paper'), default='small',
                     help="'small' runs within minutes on 2 cores; 'paper' is the paper's range")
+    ap.add_argument('--axis', action='append', default=[], metavar='NAME=V1,V2,...',
+                    help='replace the values of one axis of the grid, e.g. '
+                         '--axis transition.l_t=0.1,0.5,1.0')
     ap.add_argument('--scheduler', metavar='ADDRESS',
                     help='existing Dask scheduler (default: a local cluster)')
     ap.add_argument('--workers', type=int, default=2, help='local cluster workers (processes)')
@@ -122,6 +127,8 @@ def parse(argv=None):
     args = ap.parse_args(argv)
     if args.name == 'design' and args.bound is None:
         ap.error('design needs --bound')
+    if args.axis and args.name not in STUDIES:
+        ap.error(f'--axis applies to the sweeps ({", ".join(STUDIES)}), not {args.name}')
     return args
 
 
@@ -249,6 +256,23 @@ def plot_spectra(f, result: dict, f_max: float, stem: Path) -> None:
     _save(fig, 'Spectral energy density of the free field (Fig. 14)', stem)
 
 
+def sweep_axes(study: Study, size: str, replaced: list[str], base: dict) -> dict:
+    """The study's axes for grid ``size``, with each ``NAME=V1,V2,...`` of --axis applied.
+
+    Every new value is validated on top of ``base``; a bad one raises ParameterError.
+    """
+    axes = dict(getattr(study, size))
+    for item in replaced:
+        name, sep, values = item.partition('=')
+        if not sep or name.strip() not in axes:
+            raise ParameterError(f'--axis {item!r}: expected NAME=V1,V2,... with NAME one of '
+                                 f'{", ".join(axes)}')
+        axes[name.strip()] = [yaml.safe_load(v) for v in values.split(',')]
+        for value in axes[name.strip()]:
+            case({**base, name.strip(): value})
+    return axes
+
+
 def sweep(study: Study, axes: dict, base: dict, cache: Cache, compute, out: Path) -> tuple:
     """A figure's sweep: results.csv and the figure; returns (summary, runs computed)."""
     points = grid(**axes)
@@ -310,7 +334,9 @@ def main(argv=None) -> int:
     defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
     try:
         base = to_flat(load_params(args.case, defaults + args.set))
-    except (ParameterError, OSError) as exc:
+        if args.name in STUDIES:
+            axes = sweep_axes(STUDIES[args.name], args.grid, args.axis, base)
+    except (ParameterError, OSError, yaml.YAMLError) as exc:
         print(f'transrad-study: {exc}', file=sys.stderr)
         return 2
     out = Path(args.output) / args.name
@@ -324,9 +350,7 @@ def main(argv=None) -> int:
         elif args.name == 'fig14':
             summary, computed = spectra(base, cache, compute, out)
         else:
-            study = STUDIES[args.name]
-            summary, computed = sweep(study, getattr(study, args.grid), base, cache, compute,
-                                      out)
+            summary, computed = sweep(STUDIES[args.name], axes, base, cache, compute, out)
     wall = time.perf_counter() - t0
     summary.update({'computed': computed, 'wall_time_s': wall, 'grid': args.grid,
                     'code_version': CODE_VERSION, 'base': base})
