@@ -33,3 +33,11 @@ def test_flat_and_nested_round_trip():
     p = from_nested({'load': {'speed': 1.0}, 'transition': {'l_t': 2.0}})
     assert p.load.speed == 1.0 and p.transition.l_t == 2.0
     assert from_flat(to_flat(p)) == p
+
+
+def test_a_frequency_band_the_grid_cannot_carry_is_refused():
+    """kappa(f_max) dx <= 2: dx 0.2 m carries 2000 Hz but not 4000 Hz (see Track)."""
+    from transrad_ros.core.track import Track
+    Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 2000.0}))
+    with pytest.raises(ParameterError, match=r'numerics\.f_max = 4000.*domain\.dx <= 0\.157'):
+        Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 4000.0}))

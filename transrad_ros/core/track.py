@@ -13,10 +13,11 @@ from .boundary import SemiInfinite
 from .eigenfield import Eigenfield
 from .laplace import FrequencyGrid
 from .operator import BeamOperator, Factorised
-from .params import Params, scaled
+from .params import ParameterError, Params, scaled
 from .stencil import fornberg
 
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
+KAPPA_DX_MAX = 2.0          # highest bending wavenumber x dx the grid must carry at f_max
 
 
 class Track:
@@ -47,9 +48,10 @@ class Track:
         sigma = num.sigma if num.sigma > 0 else num.sigma_window / window
         self.grid = FrequencyGrid(num.f_max, df, sigma)
         if self.grid.period < 2.0 * self.duration:
-            raise ValueError(
+            raise ParameterError(
                 f'numerics.df = {df} Hz cannot resolve a run of {self.duration:.3f} s: '
                 f'need df <= {0.5 / self.duration:.4g} Hz')
+        self._check_spatial_resolution(num.f_max)
         self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
         soft = 0 if tr.direction == 'soft_to_stiff' else 1
         # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
@@ -61,6 +63,23 @@ class Track:
         self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k)
         self.factors = Factorised(self.op.band(self.c, self.k['A'], sc.rho), self.grid.s,
                                   self.c, self.k['A'])
+
+    def _check_spatial_resolution(self, f_max: float) -> None:
+        """Refuse frequencies whose bending waves the grid cannot carry.
+
+        The 9-point stencil (Eq. 79) undershoots kappa^4 by 15 % at kappa dx = 2 and by 37 %
+        at 2.55: there the interior beam no longer matches the semi-infinite domains'
+        continuous dynamic stiffness. Measured at dx 0.2 m and 4000 Hz (kappa dx 2.55): grid-
+        scale noise at the right boundary, w_dot jumps of 12 % at restarts and A_pl 5.5 % off
+        its converged value; at 2000 Hz (kappa dx 1.8) A_pl is within 0.2 %.
+        """
+        kappa = (self.rho * (2 * np.pi * f_max) ** 2) ** 0.25      # bare beam, scaled by EI
+        if kappa * self.dx > KAPPA_DX_MAX:
+            raise ParameterError(
+                f'numerics.f_max = {f_max:g} Hz needs a finer grid than domain.dx = '
+                f'{self.dx:g} m (bending wavelength {2 * np.pi / kappa:.3g} m): need '
+                f'domain.dx <= {KAPPA_DX_MAX / kappa:.3g} m, or numerics.f_max <= '
+                f'{(KAPPA_DX_MAX / self.dx) ** 2 / np.sqrt(self.rho) / (2 * np.pi):.4g} Hz')
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
         """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
