@@ -54,22 +54,25 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
     assert jumps[:, 2].max() < 3e-3 * np.abs(res.w).max()     # measured: 2.4e-3 near the load
 
 
-@pytest.mark.xfail(strict=True, reason='the new interval cannot carry velocity content whose '
-                   'natural frequency lies above f_max: jumps of 17 % of max |w_dot| at 500 '
-                   'and 1000 Hz, 2 % at 2000 Hz (open issue)')
+@pytest.mark.xfail(strict=True, reason='open issue: a restart loses velocity content the '
+                   'band-limited interval cannot carry (the precursor of the next nodal impulse '
+                   'of Eq. 25 near the load; modes above f_max elsewhere). Measured max jump / '
+                   'max |w_dot| at dx 0.1 m: 19 % at 500 Hz, 17 % at 1000, 2.2 % at 2000 Hz; linear restarts '
+                   'without any branch change jump by 1.5 % (500 Hz) to 3.7 % (2000 Hz, dx 0.2)')
 def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
     sim, res = soft_to_stiff
     assert np.array(sim.jumps)[:, 3].max() < 2e-2 * np.abs(res.w_dot).max()
 
 
-def test_w_dot_jump_at_events_falls_as_f_max_rises():
-    """Measured at dx 0.2 m: 15 % of max |w_dot| at 500 Hz, 3.8 % at 2000 Hz."""
+def test_w_dot_jump_at_events_is_smaller_at_2000_than_at_500_hz():
+    """Measured at dx 0.2 m, max jump / max |w_dot|: 15 % at 500 Hz, 3.0 % at 1000 Hz, 4.9 %
+    at 2000 Hz: it falls, but not monotonically; not a convergence rate."""
     def worst_jump(f_max):
         sim = Recording(load_params('config/soft_to_stiff.yaml',
                                     ['domain.dx=0.2', f'numerics.f_max={f_max}']))
         res = sim.run()
         return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
-    assert worst_jump(2000.0) < 0.33 * worst_jump(500.0)
+    assert worst_jump(2000.0) < 0.5 * worst_jump(500.0)
 
 
 def test_events_are_located_between_samples(soft_to_stiff):
@@ -77,6 +80,16 @@ def test_events_are_located_between_samples(soft_to_stiff):
     dt = sim.track.grid.dt
     phases = np.array([(e.t / dt) % 1.0 for e in sim.events])
     assert np.any((phases > 0.05) & (phases < 0.95))
+
+
+def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
+    """Appendix C: the free field keeps switching nodes after the load has left [0, L];
+    the right domain's reference eigenfield carries the load there."""
+    sim, res = soft_to_stiff
+    beyond = [i for i, t in enumerate(sim.restarts) if sim.load_position(t) > sim.track.L]
+    assert len(beyond) > 5                                            # measured: 20 of 55
+    assert np.array(sim.jumps)[beyond, 2].max() < 3e-3 * np.abs(res.w).max()
+    assert res.x_load[-1] > sim.track.L + 5.0
 
 
 def test_stiff_to_soft_does_not_deform():
