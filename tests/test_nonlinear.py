@@ -55,10 +55,11 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
 
 
 @pytest.mark.xfail(strict=True, reason='open issue: a restart loses velocity content the '
-                   'band-limited interval cannot carry (the precursor of the next nodal impulse '
-                   'of Eq. 25 near the load; modes above f_max elsewhere). Measured max jump / '
-                   'max |w_dot| at dx 0.1 m: 19 % at 500 Hz, 17 % at 1000, 2.2 % at 2000 Hz; linear restarts '
-                   'without any branch change jump by 1.5 % (500 Hz) to 3.7 % (2000 Hz, dx 0.2)')
+                   'band-limited interval cannot carry (the precursor of the next nodal '
+                   'impulse of Eq. 25 near the load; modes above f_max elsewhere). Max jump / '
+                   'max |w_dot| at dx 0.1 m: 19 % at 500 Hz, 17 % at 1000, 2.2 % at 2000 Hz. '
+                   'Linear restarts without a branch change jump by 1.5 % (500 Hz) to 3.7 % '
+                   '(2000 Hz, dx 0.2 m)')
 def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
     sim, res = soft_to_stiff
     assert np.array(sim.jumps)[:, 3].max() < 2e-2 * np.abs(res.w_dot).max()
