@@ -91,6 +91,7 @@ def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
     assert len(beyond) > 5                                            # measured: 20 of 55
     assert np.array(sim.jumps)[beyond, 2].max() < 3e-3 * np.abs(res.w).max()
     assert res.x_load[-1] > sim.track.L + 5.0
+    assert len(sim.restarts) == len(sim.events)        # every restart switches a branch
 
 
 def test_stiff_to_soft_does_not_deform():

@@ -27,6 +27,7 @@ from .track import Track
 
 CHUNK, MAX_CHUNK = 8, 4096  # samples scanned for events at once: after a restart, at most
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
+EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
 
 
 class PlasticAtBoundary(RuntimeError):
@@ -178,7 +179,10 @@ class Simulation:
                     return
                 continue
             t_e, u_peak = event
-            t_r = self.restart_time(t_e, after=True)
+            # past the located root by its tolerance, so that the switch sees the crossing even
+            # where no snapping delays the restart (load outside [0, L]); measured: 5 to 7
+            # restarts without any branch change per passage before, each a w_dot jump
+            t_r = self.restart_time(t_e + 2 * EVENT_XTOL, after=True)
             chunk = CHUNK
             keep = t < t_r
             self._commit(t[keep], w[keep], v[keep], self.k_next + int(keep.sum()))
@@ -226,7 +230,7 @@ class Simulation:
                 f = self._node_fn(n, 'w', offset=bound)       # u = bound
             lo, hi = t0, t[k]
             try:
-                te = brentq(f, lo, hi, xtol=1e-9) if lo < hi else hi
+                te = brentq(f, lo, hi, xtol=EVENT_XTOL) if lo < hi else hi
             except ValueError:           # no sign change between the samples: take the sample
                 te = hi
             times.append(te)
