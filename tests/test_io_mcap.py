@@ -2,7 +2,6 @@
 import errno
 import json
 import os
-from pathlib import Path
 import signal
 import subprocess
 import sys

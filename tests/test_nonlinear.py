@@ -103,7 +103,7 @@ def test_stiff_to_soft_does_not_deform():
 
 def test_yielding_next_to_a_boundary_is_refused():
     params = load_params('config/soft_to_stiff.yaml', COARSE + ['transition.x_tc=1.5',
-                                                                 'domain.L=20.0'])
+                                                                'domain.L=20.0'])
     with pytest.raises(PlasticAtBoundary, match='boundary'):
         Simulation(params).run()
 

@@ -237,7 +237,6 @@ def test_displacement_equals_the_batch_solver(passages):
     assert energy[-1] == pytest.approx(np.trapezoid(power[ok], batch.t[ok]), rel=5e-3)
 
 
-
 def test_mcap_accounts_for_every_message(passages):
     total, recorded = read_mcap(passages['mcap'])
     counts = {topic: len(messages) for topic, messages in recorded.items()}

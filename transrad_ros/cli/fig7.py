@@ -13,8 +13,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from ..config import load_params
 from ..core.benchmark import benchmark_for
 from ..core.error import relative_error

@@ -47,7 +47,7 @@ class Run:
         return [latest[k] for k in sorted(latest)]
 
     def events(self):
-        """The event timeline, [{'t': s, 'text': ...}], in order."""
+        """Return the event timeline, [{'t': s, 'text': ...}], in order."""
         return [event for _, status in self.statuses for event in status.get('events', [])]
 
 
@@ -76,7 +76,7 @@ def load(path):
 
 
 def _peak(x, t, w):
-    """The largest downward (most negative) and upward displacement, with where and when."""
+    """Return the largest downward (most negative) and upward displacement, where, when."""
     peaks = {}
     for name, k in (('down', np.argmin(w)), ('up', np.argmax(w))):
         i, j = np.unravel_index(k, w.shape)
@@ -103,7 +103,7 @@ def passage_summary(run, passage):
 
 
 def summarize(run):
-    """The summary written to ``<stem>_summary.json``."""
+    """Return the summary written to ``<stem>_summary.json``."""
     summary = {'case': run.case, 'nodes': int(run.x.size), 'frames': int(run.t.size),
                'odometry_messages': int(len(run.odometry)),
                'peak': _peak(run.x, run.t, run.w),

@@ -25,7 +25,7 @@ from .operator import dynamic_stiffness
 
 
 def wavenumber(s: np.ndarray, rho: float, c: float, k: float) -> np.ndarray:
-    """k = (-rho s^2 - c s - k)^(1/4) on the branch Re k > 0, Im k < 0 (Eq. 40)."""
+    """Return k = (-rho s^2 - c s - k)^(1/4) on the branch Re k > 0, Im k < 0 (Eq. 40)."""
     z = -rho * s ** 2 - c * s - k
     theta = np.angle(z)
     return np.abs(z) ** 0.25 * np.exp(1j * (theta / 4 - 0.5 * np.pi * (theta >= 0)))
@@ -128,7 +128,7 @@ class TraceTransform:
         self.first = self.last = None
 
     def add(self, t: np.ndarray, values: np.ndarray) -> None:
-        """Samples values (K, width) at times t (K,) on the grid, after those already added."""
+        """Add samples (K, width) at grid times t (K,) that follow those already added."""
         if t.size == 0:
             return
         self.sum += (np.exp(-np.outer(self.s, t)) @ values).T

@@ -52,7 +52,7 @@ class FrequencyGrid:
                                * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
 
     def inverse_at(self, F: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Samples at arbitrary times t of spectra F (n, ...) -> (len(t), ...)."""
+        """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         kern = np.exp(np.outer(t, self.s)) * self.weights * (self.domega / np.pi)
         return np.real(np.tensordot(kern, F, axes=(1, 0)))

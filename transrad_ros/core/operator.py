@@ -117,7 +117,6 @@ class BeamOperator:
         return f
 
 
-
 class Factorised:
     """LU factors of the reference operator Z_ref(s) at every frequency, kept for the run.
 

@@ -197,7 +197,7 @@ class Params:
         return float(self.load.speed) * self.soft_c_min()
 
     def duration(self) -> float:
-        """Simulated time [s]: t_end, or until the load is ``tail`` metres past x = L."""
+        """Return the simulated time [s]: t_end, or until the load is ``tail`` m past x = L."""
         if self.numerics.t_end > 0:
             return self.numerics.t_end
         return (self.domain.L + self.numerics.tail) / self.velocity()
@@ -258,7 +258,7 @@ def from_nested(tree: Mapping[str, Any], base: Params | None = None) -> Params:
 
 
 def with_overrides(params: Params, **groups: Mapping[str, Any]) -> Params:
-    """Copy with some fields replaced, e.g. ``with_overrides(p, load={'speed': 1.0})``."""
+    """Return a copy with some fields replaced, e.g. ``load={'speed': 1.0}``."""
     parts = {name: replace(getattr(params, name), **vals) for name, vals in groups.items()}
     return replace(params, **parts).validate()
 

@@ -47,7 +47,6 @@ class Event:
         return f't={self.t:.6f} s {moves}'
 
 
-
 @dataclass
 class Frames:
     """New output samples: t [s] (K,), w and w_dot [m, m/s] (K, M), load position [m] (K,)."""
@@ -75,7 +74,7 @@ class Simulation:
 
     def __init__(self, params: Params, track: Track | None = None,
                  foundation: law.Foundation | None = None):
-        """A passage of the load; ``foundation`` is the state a previous passage left.
+        """Set up a passage of the load; ``foundation`` is the state a previous passage left.
 
         Pass the previous passage's ``track`` too: it is the same case, and its factorised
         operators are reused.
@@ -283,7 +282,7 @@ class Simulation:
                 'linear foundation: lengthen domain.L or move transition.x_tc')
 
     def restart_time(self, t: float, after: bool = False) -> float:
-        """The restart time nearest t at which the load is on a node or midway between two.
+        """Return the restart time nearest t at which the load is on a node or mid-cell.
 
         The point load acts on each node as an impulse when it passes (Eq. 25). A restart
         cuts the band-limited response to the impulses next to it; at these load positions

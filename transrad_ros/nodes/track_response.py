@@ -129,7 +129,7 @@ def check_odometry(msg, previous, length, position_tolerance, max_speed):
 
 
 def at_load(x, field, x_load):
-    """A nodal field (time, node) at the load's position: cubic through the 4 nearest nodes.
+    """Interpolate a nodal field (time, node) to the load: cubic through the 4 nearest nodes.
 
     core.energy.under_load fits a spline per frame (~0.7 ms); this is ~1 us a frame and agrees
     with it to 0.2 % in the energy input of a passage on a 0.1 m grid. NaN outside [0, L].
