@@ -19,7 +19,8 @@ CASES = [
     ('Fig. 7 case, 50 m, 1000 Hz', [], 10),
     ('Fig. 7 case, 50 m, 1000 Hz', [], 100),
     ('soft-to-stiff, nonlinear, dx 0.1 m, 500 Hz', ['numerics.f_max=500.0'], NONLINEAR),
-    ('soft-to-stiff, nonlinear, dx 0.2 m, 2000 Hz', ['domain.dx=0.2'], NONLINEAR),
+    ('soft-to-stiff, nonlinear, dx 0.2 m, 1000 Hz', ['domain.dx=0.2', 'numerics.f_max=1000.0'],
+     NONLINEAR),
     ('soft-to-stiff, nonlinear, dx 0.1 m, 2000 Hz', [], NONLINEAR),
 ]
 

@@ -58,22 +58,26 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
                    'band-limited interval cannot carry (the precursor of the next nodal '
                    'impulse of Eq. 25 near the load; modes above f_max elsewhere). Max jump / '
                    'max |w_dot| at dx 0.1 m: 19 % at 500 Hz, 17 % at 1000, 2.2 % at 2000 Hz. '
-                   'Linear restarts without a branch change jump by 1.5 % (500 Hz) to 3.7 % '
-                   '(2000 Hz, dx 0.2 m)')
+                   'Linear restarts without a branch change jump by 1.5 % (500 Hz, dx 0.2 m)')
 def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
     sim, res = soft_to_stiff
     assert np.array(sim.jumps)[:, 3].max() < 2e-2 * np.abs(res.w_dot).max()
 
 
-def test_w_dot_jump_at_events_is_smaller_at_2000_than_at_500_hz():
-    """Measured at dx 0.2 m, max jump / max |w_dot|: 15 % at 500 Hz, 3.0 % at 1000 Hz, 4.9 %
-    at 2000 Hz: it falls, but not monotonically; not a convergence rate."""
-    def worst_jump(f_max):
-        sim = Recording(load_params('config/soft_to_stiff.yaml',
-                                    ['domain.dx=0.2', f'numerics.f_max={f_max}']))
-        res = sim.run()
+@pytest.fixture(scope='module')
+def converged():
+    """The resolution at which A_pl converges (dx 0.1 m, 2000 Hz: config/soft_to_stiff.yaml)."""
+    sim = Recording(load_params('config/soft_to_stiff.yaml', []))
+    return sim, sim.run()
+
+
+def test_w_dot_jump_at_events_is_smaller_at_2000_than_at_500_hz(soft_to_stiff, converged):
+    """Measured at dx 0.1 m, max jump / max |w_dot|: 19 % at 500 Hz, 17 % at 1000 Hz, 2.2 %
+    at 2000 Hz: it falls, but not as a convergence rate."""
+    def worst_jump(run):
+        sim, res = run
         return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
-    assert worst_jump(2000.0) < 0.5 * worst_jump(500.0)
+    assert worst_jump(converged) < 0.25 * worst_jump(soft_to_stiff)
 
 
 def test_events_are_located_between_samples(soft_to_stiff):
@@ -119,10 +123,8 @@ def test_second_passage_meets_the_deformed_track(soft_to_stiff):
     assert second.w_pl.sum() * dx <= first.w_pl.sum() * dx
 
 
-def balance(sets):
+def balance(sim, res):
     from transrad_ros.core.energy import energy_balance
-    sim = Simulation(load_params('config/soft_to_stiff.yaml', sets))
-    res = sim.run()
     terms = energy_balance(res.x, res.t, res.w, res.w_dot, res.x_load, sim.track.F0,
                            sim.track.rho, sim.coefficient_log, 5.0, 45.0)
     residual = (terms['load_work'] - terms['energy_change'] - terms['viscous']
@@ -132,14 +134,16 @@ def balance(sets):
 
 def test_energy_balance_of_the_linear_run():
     """Measured: 0.12 % at dx 0.1 m, 500 Hz; the accounting itself needs dx <= 0.1 m."""
-    _, rel = balance(COARSE + ['foundation.plastic=false'])
+    sim = Simulation(load_params('config/soft_to_stiff.yaml',
+                                 COARSE + ['foundation.plastic=false']))
+    _, rel = balance(sim, sim.run())
     assert abs(rel) < 5e-3
 
 
-def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent():
+def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(converged):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
     + flux out of [5, 45] m. Measured: 0.66 % at 2000 Hz (10.8 % at 500, 2.2 % at 1000 Hz,
     the velocity lost at restarts)."""
-    terms, rel = balance(['domain.dx=0.1', 'numerics.f_max=2000.0'])
+    terms, rel = balance(*converged)
     assert terms['foundation'] > 0                        # the foundation took energy
     assert abs(rel) < 1e-2

@@ -2,6 +2,7 @@
 import pytest
 
 from transrad_ros.core.params import ParameterError, Params, from_flat, from_nested, to_flat
+from transrad_ros.core.track import Track
 
 
 def test_defaults_are_table_1_and_c_min():
@@ -37,7 +38,14 @@ def test_flat_and_nested_round_trip():
 
 def test_a_frequency_band_the_grid_cannot_carry_is_refused():
     """kappa(f_max) dx <= 2: dx 0.2 m carries 2000 Hz but not 4000 Hz (see Track)."""
-    from transrad_ros.core.track import Track
-    Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 2000.0}))
+    fast = {'domain.dx': 0.2, 'load.speed': 1.7}           # v / dx clear of f_max
+    Track(from_flat({**fast, 'numerics.f_max': 2000.0}))
     with pytest.raises(ParameterError, match=r'numerics\.f_max = 4000.*domain\.dx <= 0\.157'):
-        Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 4000.0}))
+        Track(from_flat({**fast, 'numerics.f_max': 4000.0}))
+
+
+def test_a_load_passing_the_nodes_within_the_band_is_refused():
+    """f_max <= 0.6 v/dx: at 0.95 c_min (394 m/s) dx 0.2 m carries 1000 Hz, not 2000 Hz."""
+    Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 1000.0}))
+    with pytest.raises(ParameterError, match=r'load\.speed = 394\.4 m/s.*domain\.dx <= 0\.118'):
+        Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 2000.0}))

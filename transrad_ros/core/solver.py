@@ -314,7 +314,9 @@ class Simulation:
         new velocity on the load's new trajectory, which is a valid reference while the load
         has not reached x = L; its free-field history is corrected by the difference of the
         two references. Once the load is past L the change is not followed (returns False).
+        A speed too slow for the grid (:meth:`Track.check_speed`) is refused.
         """
+        self.track.check_speed(v)
         t = self.restart_time(t)
         if float(self.load_position(t)) >= self.track.L or t >= self.track.duration:
             return False

@@ -18,6 +18,7 @@ from .stencil import fornberg
 
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
 KAPPA_DX_MAX = 2.0          # highest bending wavenumber x dx the grid must carry at f_max
+PASSING_RATIO_MAX = 0.6     # f_max / (v / dx): the load's nodal impulses are dx / v apart
 
 
 class Track:
@@ -52,6 +53,7 @@ class Track:
                 f'numerics.df = {df} Hz cannot resolve a run of {self.duration:.3f} s: '
                 f'need df <= {0.5 / self.duration:.4g} Hz')
         self._check_spatial_resolution(num.f_max)
+        self.check_speed(sc.v)
         self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
         soft = 0 if tr.direction == 'soft_to_stiff' else 1
         # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
@@ -80,6 +82,25 @@ class Track:
                 f'{self.dx:g} m (bending wavelength {2 * np.pi / kappa:.3g} m): need '
                 f'domain.dx <= {KAPPA_DX_MAX / kappa:.3g} m, or numerics.f_max <= '
                 f'{(KAPPA_DX_MAX / self.dx) ** 2 / np.sqrt(self.rho) / (2 * np.pi):.4g} Hz')
+
+    def check_speed(self, v: float) -> None:
+        """Refuse a load speed whose node-passing frequency v/dx the band would resolve.
+
+        The point load acts on each node as an impulse when it passes (Eq. 25): a train of
+        impulses dx/v apart, whose response carries a ripple at v/dx once f_max approaches
+        it. Measured (linear, l_t = 0, 0.95 c_min, dx 0.2 m): f_max / (v/dx) = 0.51, 0.71,
+        0.81, 1.01, 2.03 gives P_max errors of -0.7, +1.7, +2.9, +7.4, +31 % and a steady-
+        state power ripple of 2.6, 10, 28, 39, 115 % of P_soft; Delta E^in changes sign.
+        """
+        f_max = self.params.numerics.f_max
+        if f_max > PASSING_RATIO_MAX * v / self.dx:
+            raise ParameterError(
+                f'load.speed = {v:.1f} m/s passes the nodes at v / domain.dx = '
+                f'{v / self.dx:.0f} Hz, too close to numerics.f_max = {f_max:g} Hz (the '
+                'response would carry the ripple of the nodal load impulses): need f_max <= '
+                f'{PASSING_RATIO_MAX * v / self.dx:.0f} Hz, domain.dx <= '
+                f'{PASSING_RATIO_MAX * v / f_max:.3g} m or load.speed >= '
+                f'{f_max * self.dx / PASSING_RATIO_MAX:.1f} m/s')
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
         """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
