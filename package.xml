@@ -22,6 +22,8 @@
   <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-flake8</test_depend>
+  <test_depend>python3-pydocstyle</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

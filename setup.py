@@ -19,7 +19,7 @@ setup(
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap',
                 'mcap-ros2-support', 'rerun-sdk'],
         'dev': ['pytest', 'rosbags', 'pymcap-cli', 'colcon-core', 'colcon-ros',
-                'colcon-common-extensions'],
+                'colcon-common-extensions', 'flake8', 'pydocstyle'],
     },
     zip_safe=True,
     maintainer='transrad_ros developers',

@@ -74,7 +74,7 @@ def fake_evaluate(calls):
     """A monotone fake A_pl(l_t) = -1e-4 (3 - l_t) for l_t < 3, zero beyond."""
     def evaluate(l_ts):
         calls.extend(l_ts)
-        return [-1e-4 * max(0.0, 3.0 - l) for l in l_ts]
+        return [-1e-4 * max(0.0, 3.0 - l_t) for l_t in l_ts]
     return evaluate
 
 
@@ -95,7 +95,7 @@ def test_design_query_edges_and_quasi_monotone_bumps():
     assert shortest_transition(1e-6, fake_evaluate([]), [0.0, 1.0])['l_t'] is None
 
     def bumpy(l_ts):       # within the bound at 1 m, above it again at 2 m
-        return [{0.0: -5e-4, 1.0: 0.0, 2.0: -5e-4}.get(l, 0.0) for l in l_ts]
+        return [{0.0: -5e-4, 1.0: 0.0, 2.0: -5e-4}.get(l_t, 0.0) for l_t in l_ts]
     answer = shortest_transition(1e-4, bumpy, [0.0, 1.0, 2.0, 3.0], tol=0.1)
     assert 2.0 < answer['l_t'] <= 2.1
 

@@ -3,7 +3,7 @@
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
 parameters and of the core's source (an interrupted sweep resumes), and writes
-``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.2 m and f_max
+``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.1 m and f_max
 2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there); --axis replaces the
 values of one axis of the figure's grid. ``fig14`` writes the spectra of the radiated energy
 of the Fig. 8 case, one row per frequency. ``design`` answers: the shortest l_t whose |A_pl|
@@ -133,7 +133,7 @@ def parse(argv=None):
 
 
 def dask_compute(client):
-    """A ``compute`` for :func:`run_sweep` that maps runs onto the client's workers."""
+    """Return a ``compute`` for :func:`run_sweep` that maps runs onto the client's workers."""
     from dask.distributed import as_completed
     from tqdm import tqdm
 
@@ -151,7 +151,7 @@ def dask_compute(client):
 
 @contextmanager
 def open_client(scheduler: str | None, workers: int):
-    """A Dask client on the named scheduler, or on a local cluster of 1-thread processes.
+    """Open a Dask client on the named scheduler, or on a local cluster of 1-thread processes.
 
     The local cluster is closed on leaving the context, after the client: its workers are
     retired before its scheduler stops. Left to the interpreter's exit, the cluster used to be
@@ -257,7 +257,7 @@ def plot_spectra(f, result: dict, f_max: float, stem: Path) -> None:
 
 
 def sweep_axes(study: Study, size: str, replaced: list[str], base: dict) -> dict:
-    """The study's axes for grid ``size``, with each ``NAME=V1,V2,...`` of --axis applied.
+    """Return the study's axes for grid ``size``, with each ``NAME=V1,...`` of --axis applied.
 
     Every new value is validated on top of ``base``; a bad one raises ParameterError.
     """
@@ -274,7 +274,7 @@ def sweep_axes(study: Study, size: str, replaced: list[str], base: dict) -> dict
 
 
 def sweep(study: Study, axes: dict, base: dict, cache: Cache, compute, out: Path) -> tuple:
-    """A figure's sweep: results.csv and the figure; returns (summary, runs computed)."""
+    """Run a figure's sweep: results.csv and the figure; returns (summary, runs computed)."""
     points = grid(**axes)
     results, computed = run_sweep([{**base, **p} for p in points], cache, compute,
                                   passages=study.passages)
@@ -311,17 +311,17 @@ def spectra(base: dict, cache: Cache, compute, out: Path) -> tuple:
 
 
 def design(args, base: dict, cache: Cache, compute, out: Path) -> tuple:
-    """The shortest l_t within --bound: results.csv of all evaluated l_t; (summary, computed)."""
+    """Find the shortest l_t within --bound; results.csv of all l_t tried; (summary, computed)."""
     computed = 0
 
     def evaluate(l_ts):
         nonlocal computed
-        results, n = run_sweep([{**base, LT: l} for l in l_ts], cache, compute)
+        results, n = run_sweep([{**base, LT: l_t} for l_t in l_ts], cache, compute)
         computed += n
         return [r['A_pl'] for r in results]
     answer = shortest_transition(args.bound, evaluate, sorted(args.scan), args.tol)
     rows = sorted(answer['evaluated'])
-    write_csv(out / 'results.csv', [LT], [{LT: l} for l, _ in rows],
+    write_csv(out / 'results.csv', [LT], [{LT: l_t} for l_t, _ in rows],
               [{'A_pl': a} for _, a in rows])
     print(f"shortest l_t with |A_pl| <= {args.bound:g} m^2: {answer['l_t']} m "
           f"(bracket {answer['bracket']})")

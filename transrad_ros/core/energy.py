@@ -8,7 +8,7 @@ from .stencil import fornberg
 
 
 def under_load(x: np.ndarray, field: np.ndarray, x_load: np.ndarray) -> np.ndarray:
-    """A nodal field (time, node) at the load's position at each time; NaN outside [0, L]."""
+    """Interpolate a nodal field (time, node) to the load's position; NaN outside [0, L]."""
     out = np.full(len(x_load), np.nan)
     inside = np.flatnonzero((x_load >= x[0]) & (x_load <= x[-1]))
     for k in inside:
@@ -101,7 +101,7 @@ def spectral_energy_density(t, parts):
 
 
 def spectral_integral(omega, E_s, n: int) -> float:
-    """The one-sided frequency integral of E^s with the weights of the discrete transform.
+    """Integrate E^s over the one-sided frequencies with the weights of the discrete transform.
 
     ``n`` is the number of time samples the spectrum came from. Every frequency stands for
     itself and its negative, save omega = 0 and, for an even ``n``, the Nyquist frequency:

@@ -29,8 +29,10 @@ from .energy import (free_field_flux, power_input, spectral_energy_density, spec
 from .params import Params, from_flat, to_flat
 from .solver import PlasticAtBoundary, Simulation
 
-# A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough
-STUDY_DEFAULTS = {'domain.dx': 0.2, 'numerics.f_max': 2000.0}
+# A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough. dx 0.2 m
+# would be 2.5 times faster but puts v/dx near f_max (Track.check_speed): P_max 7 % high,
+# Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz.
+STUDY_DEFAULTS = {'domain.dx': 0.1, 'numerics.f_max': 2000.0}
 SCHEMA = 3          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
@@ -47,7 +49,7 @@ CODE_VERSION = code_version()   # once, at import: the solver a cached result wa
 
 
 def case(overrides: Mapping[str, Any]) -> Params:
-    """Validated :class:`Params`: Table 1, then :data:`STUDY_DEFAULTS`, then ``overrides``."""
+    """Validate :class:`Params`: Table 1, then :data:`STUDY_DEFAULTS`, then ``overrides``."""
     return from_flat({**STUDY_DEFAULTS, **overrides})
 
 
@@ -67,7 +69,7 @@ def soft_power(sim: Simulation) -> float:
 
 def _power(params: Params, sim: Simulation,
            spectra: bool) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Times [s], power input P^in [W] (NaN where the load is outside) and radiated energy."""
+    """Return times [s], power input P^in [W] (NaN where the load is outside), radiation."""
     res = sim.run()
     return (res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load)),
             _radiated(params, sim, res, spectra))
@@ -173,7 +175,7 @@ class Cache:
         return self.dir / f'{key}.json'
 
     def get(self, key: str) -> dict | None:
-        """The stored result, or None (also for a file cut short by an interruption)."""
+        """Return the stored result, or None (also for a file cut short by an interruption)."""
         try:
             return json.loads(self._path(key).read_text())['result']
         except (OSError, ValueError, KeyError):
@@ -229,7 +231,7 @@ def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
 
 
 def grid(**axes: Sequence[Any]) -> list[dict]:
-    """Cartesian product of named axes, e.g. ``grid(**{'transition.l_t': [0, 1]})``."""
+    """Return the Cartesian product of named axes, e.g. ``{'transition.l_t': [0, 1]}``."""
     points = [{}]
     for name, values in axes.items():
         points = [{**p, name: v} for p in points for v in values]
