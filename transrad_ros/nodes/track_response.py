@@ -34,7 +34,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
-from transrad_ros.core.energy import power_input
+from transrad_ros.core.energy import power_input, under_load
 from transrad_ros.core.params import ParameterError, to_flat, with_overrides
 from transrad_ros.core.solver import Simulation
 from transrad_ros.io.mcap_sink import McapRecorder
@@ -126,26 +126,6 @@ def check_odometry(msg, previous, length, position_tolerance, max_speed):
         if abs(x - expected) > position_tolerance:
             return sample, 'position jump'
     return sample, None
-
-
-def at_load(x, field, x_load):
-    """Interpolate a nodal field (time, node) to the load: cubic through the 4 nearest nodes.
-
-    core.energy.under_load fits a spline per frame (~0.7 ms); this is ~1 us a frame and agrees
-    with it to 0.2 % in the energy input of a passage on a 0.1 m grid. NaN outside [0, L].
-    """
-    s = np.asarray(x_load, float) / (x[1] - x[0])
-    inside = (s >= 0) & (s <= x.size - 1)
-    j = np.clip(np.floor(np.nan_to_num(s)).astype(int) - 1, 0, x.size - 4)
-    u = s - j
-    weights = np.ones((s.size, 4))
-    for a in range(4):
-        for b in range(4):
-            if a != b:
-                weights[:, a] *= (u - b) / (a - b)
-    rows = np.arange(s.size)[:, None]
-    values = np.einsum('ka,ka->k', field[rows, j[:, None] + np.arange(4)], weights)
-    return np.where(inside, values, np.nan)
 
 
 @dataclass
@@ -300,8 +280,8 @@ class Follower:
     def _batch(self, sim, frames):
         """Frames as a Batch, adding their power input to the passage's energy."""
         t = self.t_entry + frames.t
-        power = power_input(self.params.load.F0, at_load(sim.track.x, frames.w_dot,
-                                                         frames.x_load))
+        power = power_input(self.params.load.F0,
+                            under_load(sim.track.x, frames.w_dot, frames.x_load))
         t_all, p_all = np.append(self._last_power[0], t), np.append(self._last_power[1], power)
         ok = np.isfinite(p_all)
         self.energy += float(np.trapezoid(p_all[ok], t_all[ok]))
@@ -539,7 +519,7 @@ class TrackResponse(Node):
         self._rerun_state_due = False
         self._rerun.log_frame(t, batch.w[k], x_load, w_pl=state[0], branch=state[1])
         if batch.index is not None:
-            w_load = at_load(self.grid_x, batch.w[k][None], [x_load])[0]
+            w_load = under_load(self.grid_x, batch.w[k][None], [x_load])[0]
             self._rerun.log_scalar('w_load_mm', t, 1e3 * w_load)
             self._rerun.log_scalar('power_kW', t, 1e-3 * batch.power[k])
 
