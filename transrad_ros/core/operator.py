@@ -12,6 +12,8 @@ through the 4 x 4 ... 7 x 7 corner blocks.
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -19,6 +21,7 @@ from .stencil import CENTRAL_D4, END_DERIVS, HYBRID_D4_NODE1, HYBRID_D4_NODE2
 
 BAND = 6            # sub/super-diagonals after ghost elimination
 NEAR = 7            # interior nodes reached by the end stencils
+MAX_ACTIVE = 48     # nodes off the reference operator before it is factorised anew
 
 
 def d4_extended(M: int, dx: float) -> np.ndarray:
@@ -121,27 +124,33 @@ class Factorised:
     """LU factors of the reference operator Z_ref(s) at every frequency, kept for the run.
 
     An interval's operator differs from Z_ref only on the diagonal of the nodes whose
-    branch left A: Z = Z_ref + U D U^T with U the unit columns of those P nodes. Woodbury
-    gives Z^-1 f = y - G (I + D G_PP)^-1 D y_P with y = Z_ref^-1 f and G = Z_ref^-1 U; the
-    columns G are solved once per node and kept (n M complex numbers each), so an event
-    costs one back-substitution per frequency instead of a factorisation.
+    branch left the reference: Z = Z_ref + U D U^T with U the unit columns of those P nodes.
+    Woodbury gives Z^-1 f = y - G (I + D G_PP)^-1 D y_P with y = Z_ref^-1 f and
+    G = Z_ref^-1 U; the columns G are solved once per node and kept (n M complex numbers
+    each), so an event costs one back-substitution per frequency instead of a factorisation.
+    Past MAX_ACTIVE nodes the current operator is factorised and becomes the reference: at
+    1.05 c_min on a 0.1 m grid the columns of a few hundred yielded nodes took 7 GB.
     """
 
-    def __init__(self, ab: np.ndarray, s: np.ndarray, c_ref: np.ndarray, k_ref: np.ndarray):
+    def __init__(self, band: Callable[[np.ndarray, np.ndarray], np.ndarray], s: np.ndarray,
+                 c_ref: np.ndarray, k_ref: np.ndarray):
+        self.s, self._band = s, band
+        self._factorise(c_ref, k_ref)
+
+    def _factorise(self, c: np.ndarray, k: np.ndarray) -> None:
+        ab = self._band(c, k)
         n, _, M = ab.shape
-        self.s, self.c_ref, self.k_ref = s, c_ref, k_ref
         pad = np.zeros((BAND, M), dtype=complex)
-        self.lu = []
-        self.piv = []
+        self.lu, self.piv = [], []
         for j in range(n):
             lu, piv, info = lapack.zgbtrf(np.vstack([pad, ab[j]]), BAND, BAND)
             if info != 0:
                 raise np.linalg.LinAlgError(f'singular beam operator at frequency {j}')
             self.lu.append(lu)
             self.piv.append(piv)
-        self._columns: dict[int, np.ndarray] = {}
-        self._active = np.zeros(0, dtype=int)      # nodes ever modified (the set only grows)
-        self._G = np.zeros((len(s), len(k_ref), 0), dtype=complex)
+        self.c_ref, self.k_ref = c.copy(), k.copy()
+        self._active = np.zeros(0, dtype=int)      # nodes off the reference, in column order
+        self._G = np.zeros((n, M, 0), dtype=complex)
 
     def _solve_ref(self, f: np.ndarray) -> np.ndarray:
         """Z_ref^-1 f for f of shape (n, M) or (n, M, r)."""
@@ -152,24 +161,23 @@ class Factorised:
             out[j] = x if f.ndim == 3 else x[:, 0]
         return out
 
-    def columns(self, nodes: np.ndarray) -> np.ndarray:
-        """G = Z_ref^-1 U for the given nodes, (n, M, P), solving only for new nodes."""
-        new = [i for i in nodes if i not in self._columns]
-        if new:
-            E = np.zeros((len(self.s), len(self.k_ref), len(new)), dtype=complex)
-            E[:, new, np.arange(len(new))] = 1.0
-            G = self._solve_ref(E)
-            for p, i in enumerate(new):
-                self._columns[i] = G[:, :, p]
-        return np.stack([self._columns[i] for i in nodes], axis=-1)
+    def _extend(self, nodes: np.ndarray) -> None:
+        """Solve and keep the columns G of nodes new to the active set."""
+        n, M, _ = self._G.shape
+        E = np.zeros((n, M, nodes.size), dtype=complex)
+        E[:, nodes, np.arange(nodes.size)] = 1.0
+        self._G = np.concatenate([self._G, self._solve_ref(E)], axis=2)
+        self._active = np.concatenate([self._active, nodes])
 
     def solve(self, f: np.ndarray, c: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Z^-1 f for nodal damping c and stiffness k (differing from the reference)."""
-        y = self._solve_ref(f)
         changed = np.flatnonzero((c != self.c_ref) | (k != self.k_ref))
-        if not np.isin(changed, self._active).all():
-            self._active = np.union1d(self._active, changed)
-            self._G = self.columns(self._active)
+        new = np.setdiff1d(changed, self._active)
+        if self._active.size + new.size > MAX_ACTIVE:
+            self._factorise(c, k)
+        elif new.size:
+            self._extend(new)
+        y = self._solve_ref(f)
         nodes, G = self._active, self._G
         if nodes.size == 0:
             return y

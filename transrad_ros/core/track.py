@@ -63,7 +63,7 @@ class Track:
                                   self.eigen[i], rate)
                      for i, (side, x_end) in enumerate((('left', 0.0), ('right', self.L)))]
         self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k)
-        self.factors = Factorised(self.op.band(self.c, self.k['A'], sc.rho), self.grid.s,
+        self.factors = Factorised(lambda c, k: self.op.band(c, k, sc.rho), self.grid.s,
                                   self.c, self.k['A'])
 
     def _check_spatial_resolution(self, f_max: float) -> None:
