@@ -203,8 +203,8 @@ def plot(study: Study, points: list[dict], results: list[dict], stem: Path) -> N
     panels = sorted({p[study.panel] for p in points})
     lines = sorted({p[study.line] for p in points})
     nq = len(study.quantities)
-    fig, axes = _pyplot().subplots(nq, len(panels), figsize=(4.5 * len(panels), 3.4 * nq),
-                                   squeeze=False)
+    width = max(4.5 * len(panels), 6.5)          # room for the title over a single panel
+    fig, axes = _pyplot().subplots(nq, len(panels), figsize=(width, 3.4 * nq), squeeze=False)
     for row, q in enumerate(study.quantities):
         for col, pv in enumerate(panels):
             ax = axes[row, col]
