@@ -147,3 +147,18 @@ def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(converged):
     terms, rel = balance(*converged)
     assert terms['foundation'] > 0                        # the foundation took energy
     assert abs(rel) < 1e-2
+
+
+def test_plastic_area_agrees_with_newmark_time_stepping(converged):
+    """An independent integrator of the same beam and law (core/newmark.py: no frequency band,
+    no restarts, a hat-shaped load). Measured, Newmark: -7.360e-5 m^2 at dx 0.1 m and
+    -7.503e-5 at 0.05 m (dt 1e-5 s; 2.5e-6 s changes them by 2e-4), -7.55e-5 extrapolated as
+    dx^2 (-7.65e-5 as dx); the Laplace solver: -7.610e-5, 0.8 % off. Dropping the w_ddot0 term
+    of the restarts gives -8.15e-5 instead, 8 % off."""
+    from transrad_ros.core.newmark import plastic_area
+    sim, _ = converged
+    coarse, fine = (plastic_area(load_params('config/soft_to_stiff.yaml', [f'domain.dx={dx}']),
+                                 dt=1e-5) for dx in (0.1, 0.05))
+    reference = fine + (fine - coarse) / 3.0
+    assert fine < coarse < 0
+    assert abs(sim.w_pl.sum() * sim.track.dx / reference - 1.0) < 0.015

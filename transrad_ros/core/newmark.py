@@ -1,0 +1,72 @@
+"""An independent reference for the nonlinear solver: Newmark time stepping.
+
+The same semi-discrete beam (the 9-point stencil of Eq. 79, the track's stiffness and
+damping profiles, the foundation law of law.py), but integrated step by step in time with
+the average-acceleration Newmark rule instead of the sequential Laplace transform: no
+frequency band, no restarts, no event location (branches switch after the step in which a
+threshold is crossed, an O(dt) error), the point load shared between its two nearest nodes
+instead of nodal impulses, and a domain 40 m longer at each end whose outer 25 m absorb the
+waves (damping rising to 200 times the track's) instead of non-reflective boundaries.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from .law import Foundation
+from .params import Params, scaled
+from .stencil import CENTRAL_D4
+from .track import Track
+
+EXTENSION, SPONGE = 40.0, 25.0      # [m] added at each end; the absorbing part of it
+BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable, no damping
+
+
+def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
+    """A_pl [m^2] over [0, L] after the load has run from x = 0 to ``x_end``."""
+    tr, sc = Track(params), scaled(params)
+    dx, n_ext = tr.dx, int(round(EXTENSION / tr.dx))
+    x = np.arange(-n_ext, tr.M + n_ext) * dx
+
+    def extended(a):
+        return np.r_[np.full(n_ext, a[0]), a, np.full(n_ext, a[-1])]
+    outer = np.maximum(0.0, np.maximum(x[0] + SPONGE - x, x - x[-1] + SPONGE)) / SPONGE
+    fnd = Foundation(k={h: extended(tr.k[h]) for h in 'ABCD'},
+                     c=extended(tr.c) * (1.0 + 200.0 * outer ** 2), c_S=sc.c_S,
+                     u_el=tr.u_el, switch_ratio=params.foundation.switch_ratio)
+    offsets = np.arange(-4, 5)
+    D4 = sp.diags([np.full(x.size - abs(o), CENTRAL_D4[o + 4]) for o in offsets], offsets,
+                  format='csc') / dx ** 4
+    rho, F0, v = sc.rho, sc.F0, sc.v
+
+    def load(t):
+        f = np.zeros(x.size)
+        s = (v * t - x[0]) / dx
+        j = int(np.floor(s))
+        f[j:j + 2] = -F0 / dx * np.array([1.0 + j - s, s - j])
+        return f
+
+    def branch_operator():
+        k, c, R_h = fnd.coefficients()
+        lu = splu((D4 + sp.diags(k + GAMMA / (BETA * dt) * c + rho / (BETA * dt ** 2))).tocsc())
+        return lu, k, c, R_h
+
+    w, w_dot = tr.eigen[0](x), tr.eigen[0].velocity(x)        # input initial conditions
+    lu, k, c, R_h = branch_operator()
+    w_ddot = (load(0.0) - D4 @ w - k * w + R_h - c * w_dot) / rho
+    for i in range(int(np.ceil(x_end / v / dt))):
+        t = (i + 1) * dt
+        rhs = (load(t) + R_h
+               + rho * (w / (BETA * dt ** 2) + w_dot / (BETA * dt) + (0.5 / BETA - 1) * w_ddot)
+               + c * (GAMMA / (BETA * dt) * w + (GAMMA / BETA - 1) * w_dot
+                      + dt * (GAMMA / (2 * BETA) - 1) * w_ddot))
+        w_new = lu.solve(rhs)
+        a_new = (w_new - w) / (BETA * dt ** 2) - w_dot / (BETA * dt) - (0.5 / BETA - 1) * w_ddot
+        w_dot = w_dot + dt * ((1 - GAMMA) * w_ddot + GAMMA * a_new)
+        w, w_ddot = w_new, a_new
+        if fnd.switch_branches(-w, -w_dot):
+            lu, k, c, R_h = branch_operator()
+            w_ddot = (load(t) - D4 @ w - k * w + R_h - c * w_dot) / rho    # the new force
+    inside = (x >= 0.0) & (x <= tr.L)
+    return float(fnd.w_pl[inside].sum() * dx)
