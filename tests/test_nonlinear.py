@@ -57,7 +57,7 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
 @pytest.mark.xfail(strict=True, reason='open issue: a restart loses velocity content the '
                    'band-limited interval cannot carry (the precursor of the next nodal '
                    'impulse of Eq. 25 near the load; modes above f_max elsewhere). Max jump / '
-                   'max |w_dot| at dx 0.1 m: 19 % at 500 Hz, 17 % at 1000, 2.2 % at 2000 Hz. '
+                   'max |w_dot| at dx 0.1 m: 7.0 % at 500 Hz, 2.3 % at 1000, 1.3 % at 2000 Hz. '
                    'Linear restarts without a branch change jump by 1.5 % (500 Hz, dx 0.2 m)')
 def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
     sim, res = soft_to_stiff
@@ -72,8 +72,8 @@ def converged():
 
 
 def test_w_dot_jump_at_events_is_smaller_at_2000_than_at_500_hz(soft_to_stiff, converged):
-    """Measured at dx 0.1 m, max jump / max |w_dot|: 19 % at 500 Hz, 17 % at 1000 Hz, 2.2 %
-    at 2000 Hz: it falls, but not as a convergence rate."""
+    """Measured at dx 0.1 m, max jump / max |w_dot|: 7.0 % at 500 Hz, 2.3 % at 1000 Hz, 1.3 %
+    at 2000 Hz (19, 17 and 2.2 % before w_ddot0 stopped reaching before an interval's start)."""
     def worst_jump(run):
         sim, res = run
         return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
@@ -142,7 +142,7 @@ def test_energy_balance_of_the_linear_run():
 
 def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(converged):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
-    + flux out of [5, 45] m. Measured: 0.66 % at 2000 Hz (10.8 % at 500, 2.2 % at 1000 Hz,
+    + flux out of [5, 45] m. Measured: -0.06 % at 2000 Hz (5.4 % at 500, 1.1 % at 1000 Hz,
     the velocity lost at restarts)."""
     terms, rel = balance(*converged)
     assert terms['foundation'] > 0                        # the foundation took energy

@@ -253,9 +253,16 @@ class Simulation:
     def _restart_here(self, t: float, u_peak=None) -> None:
         """Restart at t: state from the current interval, switch branches, solve anew."""
         h = 0.25 / self.track.params.numerics.f_max
-        w, v = self.interval.state_at(self.track, np.array([t - h, t]))
-        self.w, self.w_dot = w[1], v[1]
-        self.w_ddot = (v[1] - v[0]) / h
+        if t - self.T >= h:
+            w, v = self.interval.state_at(self.track, np.array([t - h, t]))
+            self.w_ddot = (v[1] - v[0]) / h
+        else:
+            # the difference would reach before this interval's start, where its transform
+            # stands for nothing: keep its initial acceleration. Differencing there fed each
+            # clustered event's error into the next; at 1.05 c_min the energy residual then
+            # grew tenfold every 5 ms and yielding swept to the left boundary.
+            w, v = self.interval.state_at(self.track, np.array([t]))
+        self.w, self.w_dot = w[-1], v[-1]
         self.T = t
         self.restarts.append(t)
         if self.plastic:
