@@ -239,7 +239,10 @@ RECORD_UNTIL_SIGNAL = textwrap.dedent("""
 
     bag = McapRecorder(sys.argv[1])
     bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
-    if sys.argv[2] != 'keyboard_interrupt':
+    if sys.argv[2] == 'keyboard_interrupt':
+        # a job started with & inherits SIGINT ignored, and Python then leaves it so
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    else:
         signal.signal(signal.SIGTERM, globals()[sys.argv[2]])
     msg = Float64MultiArray()
     k = 0
