@@ -1,25 +1,55 @@
-"""The factorised beam operator: Woodbury updates against a factorisation of the same operator."""
+"""The twisted factorisation without pivoting against LAPACK's banded solver with pivoting."""
 import numpy as np
 import pytest
+from scipy.linalg import solve_banded
 
-from transrad_ros.core.operator import MAX_ACTIVE, Factorised
+from transrad_ros.core.operator import BAND, Factorised
 from transrad_ros.core.params import from_flat
 from transrad_ros.core.track import Track
 
 
-@pytest.mark.parametrize('changed', [5, MAX_ACTIVE + 12])     # Woodbury; then a new reference
-def test_solve_with_nodes_off_the_reference(changed):
-    track = Track(from_flat({'domain.L': 20.0, 'domain.dx': 0.1, 'numerics.f_max': 250.0,
-                             'transition.x_tc': 10.0}))
+def lapack_solve(R, f):
+    """Solve each frequency's banded system by rows R (M, 2 BAND + 1, n) with zgbsv."""
+    M, width, n = R.shape
+    x = np.empty_like(f)
+    for j in range(n):
+        ab = np.zeros((width, M), dtype=complex)
+        for d in range(width):
+            off = d - BAND                          # column i + off
+            rows = np.arange(max(0, -off), min(M, M - off))
+            ab[BAND - off, rows + off] = R[rows, d, j]
+        x[:, j] = solve_banded((BAND, BAND), ab, f[:, j])
+    return x
+
+
+@pytest.fixture(scope='module')
+def track():
+    return Track(from_flat({'domain.L': 20.0, 'domain.dx': 0.1, 'numerics.f_max': 250.0,
+                            'transition.x_tc': 10.0}))
+
+
+@pytest.mark.parametrize('where', ['none', 'middle', 'spread', 'moved'])
+def test_solve_matches_pivoted_lapack(track, where):
+    """Nodes off the reference, as branches B, C, D (stiffer) and S (k = 0, small c) make."""
     rng = np.random.default_rng(1)
     n, M = len(track.grid.s), track.M
-    f = rng.standard_normal((n, M)) + 1j * rng.standard_normal((n, M))
     c, k = track.c.copy(), track.k['A'].copy()
-    nodes = rng.choice(np.arange(20, M - 20), changed, replace=False)
-    k[nodes] *= rng.uniform(0.0, 3.0, changed)           # as branches B, C, D, S do
-    c[nodes[::2]] *= 0.1
+    nodes = {'none': [], 'middle': [98, 100, 101, 104], 'spread': [30, 95, 170],
+             'moved': [120, 122]}[where]
+    nodes = np.array(nodes, dtype=int)
+    k[nodes] *= rng.uniform(1.0, 3.0, nodes.size)
+    k[nodes[::2]] = 0.0                                   # separated
+    c[nodes[::2]] *= 0.01
     band = (lambda c, k: track.op.band(c, k, track.rho))
-    updated = Factorised(band, track.grid.s, track.c, track.k['A'])
-    direct = Factorised(band, track.grid.s, c, k)
-    assert np.allclose(updated.solve(f, c, k), direct.solve(f, c, k), rtol=1e-9, atol=0)
-    assert updated._active.size == (changed if changed <= MAX_ACTIVE else 0)
+    fac = Factorised(band, track.grid.s, track.c, track.k['A'])
+    if where == 'moved':                    # a first event elsewhere fixes the middle block
+        c0, k0 = track.c.copy(), track.k['A'].copy()
+        k0[[60, 61]] *= 2.0
+        fac.solve(np.ones((M, n), dtype=complex), c0, k0)
+        assert fac.window[1] < 120
+    f = rng.standard_normal((M, n)) + 1j * rng.standard_normal((M, n))
+    expected = lapack_solve(band(c, k), f)
+    got = fac.solve(f.copy(), c, k)
+    assert nodes.size == 0 or fac.window[0] <= nodes.min() <= nodes.max() <= fac.window[1]
+    err = np.abs(got - expected).max(axis=0) / np.abs(expected).max(axis=0)
+    assert err.max() < 1e-10

@@ -36,8 +36,8 @@ class Interval:
     w0: np.ndarray
     v0: np.ndarray
     a0: np.ndarray
-    W: np.ndarray           # displacement spectrum (n, M)
-    V: np.ndarray           # velocity spectrum (n, M)
+    W: np.ndarray           # displacement spectrum (n, M), a view of node-major data
+    V: np.ndarray           # velocity spectrum (n, M), likewise
     _fft: tuple | None = field(default=None, repr=False)    # (k0, w, w_dot) of one FFT
 
     def state_at(self, track: Track, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -83,27 +83,39 @@ class Interval:
         return self._initial(tl, w, v)
 
 
-def moving_load(track: Track, x_load: float, v: float) -> np.ndarray:
-    """Laplace-domain moving load at the nodes ahead of it (Eq. 25), (n, M)."""
+def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> None:
+    """Add the Laplace-domain moving load at the nodes ahead of it (Eq. 25) to F (M, n).
+
+    Node i ahead of the load receives -(F0/v) exp(-s t_i) with its arrival time t_i; on the
+    uniform grid t_i = t_first + (i - first) dx / v, so the track's table of exp(-s m dx/v)
+    needs one scaling per interval instead of M n complex exponentials.
+    """
     t_arrival = (track.x - x_load) / v
     # a node under the load (to round-off) takes half its impulse: the other half is in the
     # band-limited state the interval starts from. Deciding this by the sign of a round-off
     # residue quadrupled the error of a restart (1.9e-5 against 4.5e-6 m).
     at = np.abs(t_arrival) < 1e-9 * track.dx / v
-    ahead = np.where(at, 0.5, (t_arrival > 0).astype(float))
-    s = track.grid.s
-    return -(track.F0 / v) * np.exp(-np.outer(s, np.maximum(t_arrival, 0.0))) * ahead
+    ahead = np.flatnonzero((t_arrival > 0) & ~at)
+    F[at] -= 0.5 * track.F0 / v
+    if ahead.size:
+        i0 = ahead[0]
+        scale = -(track.F0 / v) * np.exp(-track.grid.s * t_arrival[i0])
+        F[i0:] += track.node_delays(v)[:track.M - i0] * scale
 
 
 def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
                    x_load: float, v: float, coef: Coefficients, r_left: np.ndarray,
                    r_right: np.ndarray) -> Interval:
     """Solve Eq. (24) at every frequency and keep the spectra."""
-    g = track.grid
-    s = g.s[:, None]
+    s = track.grid.s
     rho = track.rho
-    F = (rho * (s * w0 + v0) + coef.c * w0 + coef.R_h / s
-         + moving_load(track, x_load, v) + track.op.boundary_rhs(r_left, r_right))
-    W = track.factors.solve(F, coef.c, coef.k)
-    V = s * W - w0
-    return Interval(T=T, x_load=x_load, w0=w0, v0=v0, a0=a0, W=W, V=V)
+    F = np.multiply.outer(rho * w0, s)                       # node-major (M, n)
+    F += (rho * v0 + coef.c * w0)[:, None]
+    plastic = np.flatnonzero(coef.R_h)
+    F[plastic] += np.multiply.outer(coef.R_h[plastic], 1.0 / s)
+    add_moving_load(F, track, x_load, v)
+    track.op.add_boundary_rhs(F, r_left, r_right)
+    X = track.factors.solve(F, coef.c, coef.k)
+    V = X * s
+    V -= w0[:, None]
+    return Interval(T=T, x_load=x_load, w0=w0, v0=v0, a0=a0, W=X.T, V=V.T)

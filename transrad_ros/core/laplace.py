@@ -45,7 +45,9 @@ class FrequencyGrid:
         if count * self.n < self.n_fft * np.log2(self.n_fft):
             return self.inverse_at(F, delta + self.dt * np.arange(count))   # cheaper direct
         shape = (self.n,) + (1,) * (F.ndim - 1)
-        G = F * (self.weights * np.exp(1j * self.omega * delta)).reshape(shape)
+        # C order whatever F's layout, so that the samples come out time-major and contiguous
+        G = np.multiply(F, (self.weights * np.exp(1j * self.omega * delta)).reshape(shape),
+                        order='C')
         out = np.fft.ifft(G, n=self.n_fft, axis=0)[:count] * self.n_fft
         t = delta + self.dt * np.arange(count)
         return np.real(out) * (self.domega / np.pi

@@ -8,20 +8,24 @@ ghost nodes beyond each end. At each end the two boundary conditions
 with the dynamic stiffness K of the semi-infinite domain and a known forcing r, discretised
 with w', w'', w''' on the same nine points, give the ghosts as g = G(s) w + A(s)^-1 r. The
 operator of interval n is then banded (6 sub- and super-diagonals) and depends on s only
-through the 4 x 4 ... 7 x 7 corner blocks.
+through its diagonal and the 4 x 7 corner blocks.
+
+Banded matrices are stored by rows, node-major with the frequency last: R[i, d] =
+Z[i, i + d - BAND] of shape (M, 2 BAND + 1, n), and right-hand sides as (M, n), so that each
+row operation works on contiguous vectors over all frequencies.
 """
 from __future__ import annotations
 
 from typing import Callable
 
 import numpy as np
-from scipy.linalg import lapack
+from numpy.lib.stride_tricks import as_strided
 
 from .stencil import CENTRAL_D4, END_DERIVS, HYBRID_D4_NODE1, HYBRID_D4_NODE2
 
 BAND = 6            # sub/super-diagonals after ghost elimination
 NEAR = 7            # interior nodes reached by the end stencils
-MAX_ACTIVE = 48     # nodes off the reference operator before it is factorised anew
+MARGIN = 8          # free nodes kept on each side of the changed ones in the middle block
 
 
 def d4_extended(M: int, dx: float) -> np.ndarray:
@@ -72,10 +76,10 @@ class End:
 
 
 class BeamOperator:
-    """Z(s) = D4(s) + diag(rho s^2 + c s + k) for every frequency of a grid, banded.
+    """Z(s) = D4(s) + diag(rho s^2 + c s + k) for every frequency of a grid, by rows.
 
-    Ghost columns of the extended D4 are folded into the banded matrix through
-    :class:`End`; :class:`Factorised` solves with it.
+    Ghost columns of the extended D4 are folded into the corners through :class:`End`;
+    :class:`Factorised` solves with it.
     """
 
     def __init__(self, M: int, dx: float, s: np.ndarray, k_left: np.ndarray,
@@ -88,101 +92,149 @@ class BeamOperator:
         self.EgL = E[:4, :2]                          # (4, 2)
         self.EgR = E[M - 4:, -2:][:, ::-1]            # (4, 2), ghost order: far, near
         Eint = E[:, 2:-2]
-        nf = len(s)
-        ab = np.zeros((nf, 2 * BAND + 1, M), dtype=complex)
-        for i in range(M):                            # static part of the band
+        self._static = np.zeros((M, 2 * BAND + 1))
+        for i in range(M):
             lo, hi = max(0, i - BAND), min(M, i + BAND + 1)
-            for j in range(lo, hi):
-                ab[:, BAND + i - j, j] = Eint[i, j]
-        # left ghosts: rows 0..3 receive EgL @ G_L over columns 0..6
-        cornerL = np.einsum('rg,fgn->frn', self.EgL, self.left.G)
-        cornerR = np.einsum('rg,fgn->frn', self.EgR, self.right.G)
+            self._static[i, lo - i + BAND:hi - i + BAND] = Eint[i, lo:hi]
+        # rows 0..3 and M-4..M-1 receive the ghosts' coupling, by rows: (2, 4, 2 BAND + 1, n)
+        cornerL = np.einsum('rg,fgn->rnf', self.EgL, self.left.G)
+        cornerR = np.einsum('rg,fgn->rnf', self.EgR, self.right.G)
+        self._corners = np.zeros((2, 4, 2 * BAND + 1, len(s)), dtype=complex)
         for r in range(4):
             for n in range(NEAR):
-                ab[:, BAND + r - n, n] += cornerL[:, r, n]
+                self._corners[0, r, n - r + BAND] = cornerL[r, n]
                 i, j = M - 4 + r, M - 1 - n
-                ab[:, BAND + i - j, j] += cornerR[:, r, n]
-        self._ab_static = ab
+                self._corners[1, r, j - i + BAND] = cornerR[r, n]
 
     def band(self, c: np.ndarray, k: np.ndarray, rho: float) -> np.ndarray:
-        """Banded Z(s) for nodal damping c and stiffness k."""
-        ab = self._ab_static.copy()
-        ab[:, BAND, :] += rho * self.s[:, None] ** 2 + self.s[:, None] * c + k
-        return ab
+        """Z(s) by rows (M, 2 BAND + 1, n) for nodal damping c and stiffness k."""
+        R = np.empty(self._static.shape + (len(self.s),), dtype=complex)
+        R[...] = self._static[:, :, None]
+        R[:, BAND] += rho * self.s ** 2 + np.multiply.outer(c, self.s) + k[:, None]
+        R[:4] += self._corners[0]
+        R[-4:] += self._corners[1]
+        return R
 
-    def boundary_rhs(self, rL: np.ndarray, rR: np.ndarray) -> np.ndarray:
-        """Right-hand side from the known boundary forcing (nf, 2) at each end."""
-        f = np.zeros((len(self.s), self.M), dtype=complex)
-        f[:, :4] -= np.einsum('rg,fg->fr', self.EgL,
-                              (self.left.Ainv @ rL[..., None])[..., 0])
-        f[:, -4:] -= np.einsum('rg,fg->fr', self.EgR,
-                               (self.right.Ainv @ rR[..., None])[..., 0])
-        return f
+    def add_boundary_rhs(self, f: np.ndarray, rL: np.ndarray, rR: np.ndarray) -> None:
+        """Add to f (M, n) the right-hand side of the known boundary forcing (n, 2) per end."""
+        f[:4] -= self.EgL @ (self.left.Ainv @ rL[..., None])[..., 0].T
+        f[-4:] -= self.EgR @ (self.right.Ainv @ rR[..., None])[..., 0].T
+
+
+class _Sweep:
+    """Gaussian elimination without pivoting of the first rows of a banded matrix by rows.
+
+    ``R`` (m, 2 BAND + 1, n), a view that may run backwards, is reduced in place: pivot rows
+    0..stop-1 are eliminated from the rows below them (up to the last row of ``R``), which
+    keep the updated Schur complement. The multipliers and the scaled rows of U are kept for
+    the substitutions, which work on a right-hand side viewed the same way as ``R``.
+    """
+
+    def __init__(self, R: np.ndarray, stop: int):
+        m = R.shape[0]
+        self.stop = stop
+        self.L = np.zeros((stop, BAND, R.shape[2]), dtype=complex)
+        s0, s1, s2 = R.strides
+        for j in range(stop):
+            h = min(BAND, m - 1 - j)
+            if h == 0:
+                break
+            # rows j+1+a, a < h, hold Z[j+1+a, j] at d = BAND-1-a and Z[j+1+a, j+1+b] at
+            # d = BAND-a+b: both are regular strided views (one row down, one column left)
+            column = as_strided(R[j + 1, BAND - 1], (h, R.shape[2]), (s0 - s1, s2))
+            block = as_strided(R[j + 1, BAND], (h, BAND, R.shape[2]), (s0 - s1, s1, s2))
+            mult = column / R[j, BAND]
+            column[...] = 0.0
+            block -= mult[:, None] * R[j, BAND + 1:]
+            self.L[j, :h] = mult
+        pivot = R[:stop, BAND]
+        small = np.abs(pivot) <= 1e-12 * np.abs(R[:stop]).max(axis=1)
+        if np.any(small):
+            j, f = np.argwhere(small)[0]
+            raise np.linalg.LinAlgError(
+                f'beam operator singular without pivoting at row {j}, frequency index {f}')
+        self.dinv = 1.0 / pivot
+        self.U = R[:stop, BAND + 1:] * self.dinv[:, None]
+
+    def forward(self, f: np.ndarray) -> None:
+        """Apply L^-1 to f (m, n) in place: eliminate the pivot rows from the rows below."""
+        m = f.shape[0]
+        for j in range(self.stop):
+            h = min(BAND, m - 1 - j)
+            f[j + 1:j + 1 + h] -= self.L[j, :h] * f[j]
+
+    def back(self, x: np.ndarray) -> None:
+        """Solve the pivot rows of U in place, bottom up; the rows below them hold x already."""
+        m = x.shape[0]
+        for j in range(self.stop - 1, -1, -1):
+            h = min(BAND, m - 1 - j)
+            x[j] *= self.dinv[j]
+            if h:
+                x[j] -= (self.U[j, :h] * x[j + 1:j + 1 + h]).sum(axis=0)
 
 
 class Factorised:
-    """LU factors of the reference operator Z_ref(s) at every frequency, kept for the run.
+    """LU factors of Z(s) at every frequency, kept for the run and updated at events.
 
-    An interval's operator differs from Z_ref only on the diagonal of the nodes whose
-    branch left the reference: Z = Z_ref + U D U^T with U the unit columns of those P nodes.
-    Woodbury gives Z^-1 f = y - G (I + D G_PP)^-1 D y_P with y = Z_ref^-1 f and
-    G = Z_ref^-1 U; the columns G are solved once per node and kept (n M complex numbers
-    each), so an event costs one back-substitution per frequency instead of a factorisation.
-    Past MAX_ACTIVE nodes the current operator is factorised and becomes the reference: at
-    1.05 c_min on a 0.1 m grid the columns of a few hundred yielded nodes took 7 GB.
+    The elimination runs without pivoting from both ends towards a middle block that holds
+    every node whose branch left the reference (a twisted factorisation). A Gaussian step
+    only adds to the rows below its pivot, so the outer sweeps do not depend on the middle
+    nodes' diagonal: an event refactorises the middle block alone (tens of rows), and an
+    interval costs one substitution, vectorised across frequencies. LAPACK's banded solver,
+    one call per frequency at 45 us a call, took a third of a converged run.
+
+    Without pivoting the elimination is safe here: for omega > 0 the diagonal's imaginary
+    part omega (c + 2 rho sigma) is positive, and at omega = 0 the operator is positive
+    definite. Measured against LAPACK with partial pivoting, the solutions agree to 5e-12
+    with a growth factor of 1.0 (tests/test_operator.py). When changed nodes fall outside
+    the middle block it is moved, with margins, and the outer sweeps redone.
     """
 
     def __init__(self, band: Callable[[np.ndarray, np.ndarray], np.ndarray], s: np.ndarray,
                  c_ref: np.ndarray, k_ref: np.ndarray):
         self.s, self._band = s, band
-        self._factorise(c_ref, k_ref)
+        self.c_ref, self.k_ref = c_ref.copy(), k_ref.copy()
+        self.M = M = k_ref.size
+        self._split(max(0, M // 2 - BAND), min(M - 1, M // 2 + BAND))
 
-    def _factorise(self, c: np.ndarray, k: np.ndarray) -> None:
-        ab = self._band(c, k)
-        n, _, M = ab.shape
-        pad = np.zeros((BAND, M), dtype=complex)
-        self.lu, self.piv = [], []
-        for j in range(n):
-            lu, piv, info = lapack.zgbtrf(np.vstack([pad, ab[j]]), BAND, BAND)
-            if info != 0:
-                raise np.linalg.LinAlgError(f'singular beam operator at frequency {j}')
-            self.lu.append(lu)
-            self.piv.append(piv)
-        self.c_ref, self.k_ref = c.copy(), k.copy()
-        self._active = np.zeros(0, dtype=int)      # nodes off the reference, in column order
-        self._G = np.zeros((n, M, 0), dtype=complex)
+    def _split(self, a: int, b: int) -> None:
+        """Eliminate rows 0..a-1 top down and M-1..b+1 bottom up; keep rows a..b's rest."""
+        R = self._band(self.c_ref, self.k_ref)
+        M = self.M
+        self.window = (a, b)
+        self.top = _Sweep(R[:b + 1], a)
+        self.bottom = _Sweep(R[::-1, ::-1][:M - a], M - 1 - b)
+        self._middle_ref = R[a:b + 1].copy()
+        self._middle_ck = None
 
-    def _solve_ref(self, f: np.ndarray) -> np.ndarray:
-        """Z_ref^-1 f for f of shape (n, M) or (n, M, r)."""
-        out = np.empty(f.shape, dtype=complex)
-        for j in range(len(self.s)):
-            b = f[j] if f.ndim == 3 else f[j][:, None]
-            x, _ = lapack.zgbtrs(self.lu[j], BAND, BAND, b, self.piv[j])
-            out[j] = x if f.ndim == 3 else x[:, 0]
-        return out
-
-    def _extend(self, nodes: np.ndarray) -> None:
-        """Solve and keep the columns G of nodes new to the active set."""
-        n, M, _ = self._G.shape
-        E = np.zeros((n, M, nodes.size), dtype=complex)
-        E[:, nodes, np.arange(nodes.size)] = 1.0
-        self._G = np.concatenate([self._G, self._solve_ref(E)], axis=2)
-        self._active = np.concatenate([self._active, nodes])
+    def _middle(self, c: np.ndarray, k: np.ndarray) -> _Sweep:
+        """Factors of the middle block for the current foundation, redone when it changed."""
+        a, b = self.window
+        ck = np.stack([c[a:b + 1], k[a:b + 1]])
+        if self._middle_ck is None or not np.array_equal(ck, self._middle_ck):
+            R = self._middle_ref.copy()
+            R[:, BAND] += (np.multiply.outer(ck[0] - self.c_ref[a:b + 1], self.s)
+                           + (ck[1] - self.k_ref[a:b + 1])[:, None])
+            self._middle_sweep = _Sweep(R, b - a + 1)
+            self._middle_ck = ck
+        return self._middle_sweep
 
     def solve(self, f: np.ndarray, c: np.ndarray, k: np.ndarray) -> np.ndarray:
-        """Z^-1 f for nodal damping c and stiffness k (differing from the reference)."""
+        """Z^-1 f for f (M, n) and nodal damping c and stiffness k; f is overwritten."""
         changed = np.flatnonzero((c != self.c_ref) | (k != self.k_ref))
-        new = np.setdiff1d(changed, self._active)
-        if self._active.size + new.size > MAX_ACTIVE:
-            self._factorise(c, k)
-        elif new.size:
-            self._extend(new)
-        y = self._solve_ref(f)
-        nodes, G = self._active, self._G
-        if nodes.size == 0:
-            return y
-        D = (k - self.k_ref)[nodes] + self.s[:, None] * (c - self.c_ref)[nodes]   # (n, P)
-        P = nodes.size
-        lhs = np.eye(P) + D[:, :, None] * G[:, nodes, :]
-        corr = np.linalg.solve(lhs, (D * y[:, nodes])[..., None])[..., 0]
-        return y - np.einsum('fmp,fp->fm', G, corr)
+        a, b = self.window
+        if changed.size and (changed[0] < a or changed[-1] > b):
+            lo, hi = changed[0], changed[-1]
+            pad = max(MARGIN, hi - lo)
+            a, b = max(0, lo - pad), min(self.M - 1, hi + pad)
+            self._split(a, b)
+        middle = self._middle(c, k)
+        rev = f[::-1]
+        self.top.forward(f)
+        self.bottom.forward(rev)
+        mid = f[a:b + 1]
+        middle.forward(mid)
+        middle.back(mid)
+        self.top.back(f)
+        self.bottom.back(rev)
+        return f

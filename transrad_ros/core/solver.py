@@ -25,7 +25,7 @@ from .interval import Coefficients, Interval, solve_interval
 from .params import Params
 from .track import Track
 
-CHUNK, MAX_CHUNK = 8, 4096  # samples scanned for events at once: after a restart, at most
+CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
 

@@ -65,6 +65,13 @@ class Track:
         self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k)
         self.factors = Factorised(lambda c, k: self.op.band(c, k, sc.rho), self.grid.s,
                                   self.c, self.k['A'])
+        self._delays = (None, None)
+
+    def node_delays(self, v: float) -> np.ndarray:
+        """exp(-s m dx / v) for m = 0..M-1 (M, n): the load's arrival delays between nodes."""
+        if self._delays[0] != v:
+            self._delays = (v, np.exp(-np.multiply.outer(self.x / v, self.grid.s)))
+        return self._delays[1]
 
     def _check_spatial_resolution(self, f_max: float) -> None:
         """Refuse frequencies whose bending waves the grid cannot carry.
