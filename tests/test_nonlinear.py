@@ -54,16 +54,6 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
     assert jumps[:, 2].max() < 3e-3 * np.abs(res.w).max()     # measured: 2.4e-3 near the load
 
 
-@pytest.mark.xfail(strict=True, reason='open issue: a restart loses velocity content the '
-                   'band-limited interval cannot carry (the precursor of the next nodal '
-                   'impulse of Eq. 25 near the load; modes above f_max elsewhere). Max jump / '
-                   'max |w_dot| at dx 0.1 m: 7.0 % at 500 Hz, 2.3 % at 1000, 1.3 % at 2000 Hz. '
-                   'Linear restarts without a branch change jump by 1.5 % (500 Hz, dx 0.2 m)')
-def test_w_dot_is_continuous_at_every_event(soft_to_stiff):
-    sim, res = soft_to_stiff
-    assert np.array(sim.jumps)[:, 3].max() < 2e-2 * np.abs(res.w_dot).max()
-
-
 @pytest.fixture(scope='module')
 def converged():
     """The resolution at which A_pl converges (dx 0.1 m, 2000 Hz: config/soft_to_stiff.yaml)."""
@@ -71,12 +61,31 @@ def converged():
     return sim, sim.run()
 
 
-def test_w_dot_jump_at_events_is_smaller_at_2000_than_at_500_hz(soft_to_stiff, converged):
-    """Measured at dx 0.1 m, max jump / max |w_dot|: 7.0 % at 500 Hz, 2.3 % at 1000 Hz, 1.3 %
-    at 2000 Hz (19, 17 and 2.2 % before w_ddot0 stopped reaching before an interval's start)."""
-    def worst_jump(run):
-        sim, res = run
-        return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
+@pytest.fixture(scope='module')
+def converged_hat():
+    """The same case with the load shared linearly between nodes (numerics.load = hat)."""
+    sim = Recording(load_params('config/soft_to_stiff.yaml', ['numerics.load=hat']))
+    return sim, sim.run()
+
+
+def worst_jump(run):
+    sim, res = run
+    return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
+
+
+def test_w_dot_is_continuous_at_every_event(converged_hat):
+    """Measured, max jump / max |w_dot|: 0.26 % (hat load, dx 0.1 m, 2000 Hz); w: 4e-5."""
+    sim, res = converged_hat
+    assert len(sim.events) > 50
+    assert worst_jump(converged_hat) < 5e-3
+    assert np.array(sim.jumps)[:, 2].max() < 2e-4 * np.abs(res.w).max()
+
+
+def test_w_dot_jump_at_events_falls_with_resolution(soft_to_stiff, converged):
+    """With the paper's nodal impulses (Eq. 25) a restart cuts through the band-limited
+    response to the impulses next to the load. Measured at dx 0.1 m, max jump / max |w_dot|:
+    7.0 % at 500 Hz, 2.3 % at 1000 Hz, 1.3 % at 2000 Hz (19, 17 and 2.2 % before w_ddot0
+    stopped reaching before an interval's start)."""
     assert worst_jump(converged) < 0.25 * worst_jump(soft_to_stiff)
 
 
@@ -140,25 +149,39 @@ def test_energy_balance_of_the_linear_run():
     assert abs(rel) < 5e-3
 
 
-def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(converged):
+@pytest.mark.parametrize('run', ['converged', 'converged_hat'])
+def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(run, request):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
-    + flux out of [5, 45] m. Measured: -0.06 % at 2000 Hz (5.4 % at 500, 1.1 % at 1000 Hz,
-    the velocity lost at restarts)."""
-    terms, rel = balance(*converged)
+    + flux out of [5, 45] m. Measured at 2000 Hz: -0.06 % (impulses; 5.4 % at 500 Hz, 1.1 % at
+    1000 Hz, the velocity lost at restarts), 0.33 % (hat load)."""
+    terms, rel = balance(*request.getfixturevalue(run))
     assert terms['foundation'] > 0                        # the foundation took energy
     assert abs(rel) < 1e-2
 
 
-def test_plastic_area_agrees_with_newmark_time_stepping(converged):
-    """An independent integrator of the same beam and law (core/newmark.py: no frequency band,
-    no restarts, a hat-shaped load). Measured, Newmark: -7.360e-5 m^2 at dx 0.1 m and
-    -7.503e-5 at 0.05 m (dt 1e-5 s; 2.5e-6 s changes them by 2e-4), -7.55e-5 extrapolated as
-    dx^2 (-7.65e-5 as dx); the Laplace solver: -7.610e-5, 0.8 % off. Dropping the w_ddot0 term
-    of the restarts gives -8.15e-5 instead, 8 % off."""
+@pytest.fixture(scope='module')
+def newmark():
+    """A_pl of an independent integrator of the same beam and law (core/newmark.py: no
+    frequency band, no restarts, the load shared linearly between nodes) at dx 0.1, 0.05 m."""
     from transrad_ros.core.newmark import plastic_area
+    return [plastic_area(load_params('config/soft_to_stiff.yaml', [f'domain.dx={dx}']),
+                         dt=1e-5) for dx in (0.1, 0.05)]
+
+
+def test_plastic_area_agrees_with_newmark_time_stepping(converged, newmark):
+    """Measured, Newmark: -7.360e-5 m^2 at dx 0.1 m and -7.503e-5 at 0.05 m (dt 1e-5 s;
+    2.5e-6 s changes them by 2e-4), -7.55e-5 extrapolated as dx^2 (-7.65e-5 as dx); the
+    Laplace solver: -7.610e-5, 0.8 % off. Dropping the w_ddot0 term of the restarts gives
+    -8.15e-5 instead, 8 % off."""
     sim, _ = converged
-    coarse, fine = (plastic_area(load_params('config/soft_to_stiff.yaml', [f'domain.dx={dx}']),
-                                 dt=1e-5) for dx in (0.1, 0.05))
+    coarse, fine = newmark
     reference = fine + (fine - coarse) / 3.0
     assert fine < coarse < 0
     assert abs(sim.w_pl.sum() * sim.track.dx / reference - 1.0) < 0.015
+
+
+def test_hat_load_agrees_with_newmark_on_the_same_grid(converged_hat, newmark):
+    """The same discrete model (stencil, law, load shared between nodes) integrated two ways:
+    measured, Laplace -7.340e-5 m^2 against Newmark -7.360e-5 at dx 0.1 m, 0.27 % apart."""
+    sim, _ = converged_hat
+    assert abs(sim.w_pl.sum() * sim.track.dx / newmark[0] - 1.0) < 0.01

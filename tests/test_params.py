@@ -21,6 +21,7 @@ def test_defaults_are_table_1_and_c_min():
     ('foundation.q', 0.9, 'foundation.q'),
     ('domain.dx', 0.0, 'domain.dx'),
     ('transition.direction', 'up', 'transition.direction'),
+    ('numerics.load', 'spline', 'numerics.load'),
     ('numerics.f_max', float('nan'), 'numerics.f_max'),
     ('beam.EI', 'abc', 'beam.EI'),
     ('nonsense.x', 1.0, 'nonsense.x'),

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 
 DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
 DAMPING_MODELS = ('ratio', 'constant')
+LOAD_MODELS = ('impulse', 'hat')
 SPEED_UNITS = ('c_min', 'm/s')
 
 
@@ -143,6 +144,9 @@ class Numerics:
     given), and sigma = ``sigma_window`` / (window * duration) unless sigma > 0 is given:
     the wrap-around of the trapezoidal rule is damped by exp(-sigma_window).
     t_end [s] is the end of the run (0: until the load is ``tail`` metres past x = L).
+    ``load`` is how the point load reaches the nodes: 'impulse', one impulse F0/v per node
+    as it passes (Eq. 25), or 'hat', shared linearly between the two nodes around it (the
+    same impulse spread over 2 dx/v; see :func:`core.interval.add_moving_load`).
     """
 
     f_max: float = 1000.0
@@ -152,9 +156,11 @@ class Numerics:
     sigma_window: float = 10.0
     t_end: float = 0.0
     tail: float = 10.0
+    load: str = 'impulse'
 
     def validate(self) -> None:
         _positive('numerics.f_max', self.f_max)
+        _choice('numerics.load', self.load, LOAD_MODELS)
         _non_negative('numerics.df', self.df)
         _non_negative('numerics.sigma', self.sigma)
         if not (math.isfinite(self.window) and self.window >= 2.0):
