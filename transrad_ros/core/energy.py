@@ -32,9 +32,14 @@ def power_input(F0: float, w_dot_under: np.ndarray) -> np.ndarray:
     return -F0 * w_dot_under
 
 
-def _derivative(w: np.ndarray, j: int, order: int, dx: float) -> np.ndarray:
-    """d^order w / dx^order at node j of fields (time, node): central 9-point stencil."""
-    return w[:, j - 4:j + 5] @ fornberg(range(-4, 5), order) / dx ** order
+def _derivative(w: np.ndarray, j, order: int, dx: float) -> np.ndarray:
+    """d^order w / dx^order at node(s) j of fields (time, node): central 9-point stencil.
+
+    ``j`` is a node or a slice of nodes (time, nodes), at least 4 nodes from either end.
+    """
+    nodes = np.arange(w.shape[-1])[j]
+    windows = np.lib.stride_tricks.sliding_window_view(w, 9, axis=-1)[..., nodes - 4, :]
+    return windows @ fornberg(range(-4, 5), order) / dx ** order
 
 
 def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b) -> dict:
@@ -51,10 +56,9 @@ def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b) -> di
     seg = slice(ja, jb + 1)
     wq = np.full(jb - ja + 1, dx)
     wq[[0, -1]] *= 0.5
-    d2 = fornberg(range(-4, 5), 2) / dx ** 2
 
     def energy(k):
-        curv = np.array([w[k, j - 4:j + 5] @ d2 for j in range(ja, jb + 1)])
+        curv = _derivative(w[k:k + 1], seg, 2, dx)[0]
         return np.sum(wq * (0.5 * rho * w_dot[k, seg] ** 2 + 0.5 * curv ** 2))
 
     starts = np.array([c[0] for c in coefficient_log])
