@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench convergence clean
 
 $(STAMP): setup.py package.xml
 	$(PY) -m venv $(VENV)
@@ -18,6 +18,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/run.py
+
+convergence: $(STAMP)
+	$(VENV)/bin/python benchmarks/convergence.py
 
 clean:
 	rm -rf out build install log

@@ -1,7 +1,7 @@
 """The event-driven nonlinear solver on the paper's cases (Sects. 4.2, Figs. 8 and 9).
 
 A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the convergence of A_pl is
-measured by benchmarks/convergence.py and reported in the README.
+measured by benchmarks/convergence.py (`make convergence`) and reported in the README.
 """
 import numpy as np
 import pytest
