@@ -81,12 +81,12 @@ def test_w_dot_is_continuous_at_every_event(converged_hat):
     assert np.array(sim.jumps)[:, 2].max() < 2e-4 * np.abs(res.w).max()
 
 
-def test_w_dot_jump_at_events_falls_with_resolution(soft_to_stiff, converged):
+def test_w_dot_jump_with_nodal_impulses(soft_to_stiff, converged):
     """With the paper's nodal impulses (Eq. 25) a restart cuts through the band-limited
-    response to the impulses next to the load. Measured at dx 0.1 m, max jump / max |w_dot|:
-    7.0 % at 500 Hz, 2.3 % at 1000 Hz, 1.3 % at 2000 Hz (19, 17 and 2.2 % before w_ddot0
-    stopped reaching before an interval's start)."""
-    assert worst_jump(converged) < 0.25 * worst_jump(soft_to_stiff)
+    response to the impulses next to the load: linear restarts without a branch change jump
+    by 0.5-1.0 % at 2000 Hz. Measured at dx 0.1 m, max jump / max |w_dot|: 1.98 % at 500 Hz,
+    1.31 % at 2000 Hz (7.0 % at 500 Hz while a young interval kept its own w_ddot0)."""
+    assert worst_jump(converged) < min(0.015, worst_jump(soft_to_stiff))
 
 
 def test_events_are_located_between_samples(soft_to_stiff):

@@ -102,6 +102,7 @@ class Simulation:
         self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
         self._returned = 0                  # chunks already handed out by advance()
         self._last_t, self._last_w_dot = self.T, self.w_dot
+        self._recent: list[Interval] = []      # earlier intervals a restart may reach
         self.interval = self._solve()
 
     @property
@@ -245,6 +246,8 @@ class Simulation:
 
         def fn(t):
             tl = np.array([t - iv.T])
+            if abs(tl[0]) < 1e-12:       # the transform gives the mean of the jump there
+                return -a0 - offset
             Ia, Ib = tr.grid.correction(tl)
             value = tr.grid.inverse_at(spectrum, tl)[0, 0] + Ia[0] * a0 + Ib[0] * a1
             return -value - offset
@@ -252,16 +255,19 @@ class Simulation:
 
     def _restart_here(self, t: float, u_peak=None) -> None:
         """Restart at t: state from the current interval, switch branches, solve anew."""
+        w, v = self.interval.state_at(self.track, np.array([t]))
         h = 0.25 / self.track.params.numerics.f_max
-        if t - self.T >= h:
-            w, v = self.interval.state_at(self.track, np.array([t - h, t]))
-            self.w_ddot = (v[1] - v[0]) / h
-        else:
-            # the difference would reach before this interval's start, where its transform
-            # stands for nothing: keep its initial acceleration. Differencing there fed each
-            # clustered event's error into the next; at 1.05 c_min the energy residual then
-            # grew tenfold every 5 ms and yielding swept to the left boundary.
-            w, v = self.interval.state_at(self.track, np.array([t]))
+        # w_ddot0 (Eq. 29) as the velocity's difference over h, taken from the interval that
+        # held the solution at t - h: each interval's transform stands for nothing before its
+        # start. Keeping a young interval's own w_ddot0 instead moved A_pl by 2 % when events
+        # came closer than h; differencing one interval across its start made clustered
+        # events feed each other's errors until yielding swept to the boundary (1.05 c_min).
+        earlier = [iv for iv in (self._recent + [self.interval]) if iv.T <= t - h]
+        if earlier:
+            _, v_back = earlier[-1].state_at(self.track, np.array([t - h]))
+            self.w_ddot = (v[0] - v_back[0]) / h
+        self._recent = [iv for iv in self._recent + [self.interval] if iv.T > t - h
+                        or iv is (earlier[-1] if earlier else None)]
         self.w, self.w_dot = w[-1], v[-1]
         self.T = t
         self.restarts.append(t)
