@@ -152,7 +152,7 @@ def test_energy_balance_of_the_linear_run():
 @pytest.mark.parametrize('run', ['converged', 'converged_hat'])
 def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(run, request):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
-    + flux out of [5, 45] m. Measured at 2000 Hz: -0.06 % (impulses; 5.4 % at 500 Hz, 1.1 % at
+    + flux out of [5, 45] m. Measured at 2000 Hz: -0.06 % (impulses; 4.8 % at 500 Hz, 1.2 % at
     1000 Hz, the velocity lost at restarts), 0.33 % (hat load)."""
     terms, rel = balance(*request.getfixturevalue(run))
     assert terms['foundation'] > 0                        # the foundation took energy
