@@ -48,5 +48,14 @@ def test_a_frequency_band_the_grid_cannot_carry_is_refused():
 def test_a_load_passing_the_nodes_within_the_band_is_refused():
     """f_max <= 0.6 v/dx: at 0.95 c_min (394 m/s) dx 0.2 m carries 1000 Hz, not 2000 Hz."""
     Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 1000.0}))
-    with pytest.raises(ParameterError, match=r'load\.speed = 394\.4 m/s.*domain\.dx <= 0\.118'):
+    with pytest.raises(ParameterError, match=r'load\.speed = 394\.4 m/s.*domain\.dx <= 0\.118'
+                       r'.*numerics\.load = hat'):
         Track(from_flat({'domain.dx': 0.2, 'numerics.f_max': 2000.0}))
+
+
+def test_the_hat_load_may_pass_the_nodes_within_the_band():
+    """f_max <= 2 v/dx with numerics.load = hat: its spectrum vanishes at v/dx."""
+    hat = {'numerics.load': 'hat', 'numerics.f_max': 2000.0}
+    Track(from_flat({**hat, 'domain.dx': 0.2}))
+    with pytest.raises(ParameterError, match=r'load\.speed = 197\.2 m/s.*numerics\.load = hat'):
+        Track(from_flat({**hat, 'domain.dx': 0.2, 'load.speed': 0.475}))

@@ -31,7 +31,8 @@ from .solver import PlasticAtBoundary, Simulation
 
 # A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough. dx 0.2 m
 # would be 2.5 times faster but puts v/dx near f_max (Track.check_speed): P_max 7 % high,
-# Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz.
+# Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz, or the
+# hat load (numerics.load), whose spectrum vanishes at v/dx: down to 0.24 c_min.
 STUDY_DEFAULTS = {'domain.dx': 0.1, 'numerics.f_max': 2000.0}
 SCHEMA = 3          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)

@@ -18,7 +18,7 @@ from .stencil import fornberg
 
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
 KAPPA_DX_MAX = 2.0          # highest bending wavenumber x dx the grid must carry at f_max
-PASSING_RATIO_MAX = 0.6     # f_max / (v / dx): the load's nodal impulses are dx / v apart
+PASSING_RATIO_MAX = {'impulse': 0.6, 'hat': 2.0}   # f_max / (v / dx), by numerics.load
 
 
 class Track:
@@ -98,16 +98,21 @@ class Track:
         it. Measured (linear, l_t = 0, 0.95 c_min, dx 0.2 m): f_max / (v/dx) = 0.51, 0.71,
         0.81, 1.01, 2.03 gives P_max errors of -0.7, +1.7, +2.9, +7.4, +31 % and a steady-
         state power ripple of 2.6, 10, 28, 39, 115 % of P_soft; Delta E^in changes sign.
+        The hat load's spectrum vanishes at v/dx: at dx 0.2 m the ripple is 2.3, 3.6, 4.4,
+        4.4 % for ratios 0.51..1.01 and P_max moves by 0.4 %; at dx 0.1 m 2.3, 3.1, 3.6,
+        3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %.
         """
         f_max = self.params.numerics.f_max
-        if f_max > PASSING_RATIO_MAX * v / self.dx:
+        load = self.params.numerics.load
+        ratio = PASSING_RATIO_MAX[load]
+        if f_max > ratio * v / self.dx:
             raise ParameterError(
                 f'load.speed = {v:.1f} m/s passes the nodes at v / domain.dx = '
-                f'{v / self.dx:.0f} Hz, too close to numerics.f_max = {f_max:g} Hz (the '
-                'response would carry the ripple of the nodal load impulses): need f_max <= '
-                f'{PASSING_RATIO_MAX * v / self.dx:.0f} Hz, domain.dx <= '
-                f'{PASSING_RATIO_MAX * v / f_max:.3g} m or load.speed >= '
-                f'{f_max * self.dx / PASSING_RATIO_MAX:.1f} m/s')
+                f'{v / self.dx:.0f} Hz, too close to numerics.f_max = {f_max:g} Hz for '
+                f'numerics.load = {load} (the response would carry a ripple locked to the '
+                f'nodes): need f_max <= {ratio * v / self.dx:.0f} Hz, domain.dx <= '
+                f'{ratio * v / f_max:.3g} m or load.speed >= {f_max * self.dx / ratio:.1f} m/s'
+                + ('' if load == 'hat' else ', or numerics.load = hat'))
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
         """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
