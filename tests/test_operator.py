@@ -53,3 +53,16 @@ def test_solve_matches_pivoted_lapack(track, where):
     assert nodes.size == 0 or fac.window[0] <= nodes.min() <= nodes.max() <= fac.window[1]
     err = np.abs(got - expected).max(axis=0) / np.abs(expected).max(axis=0)
     assert err.max() < 1e-10
+
+
+def test_a_zero_pivot_is_refused_with_its_place():
+    """No pivoting: a vanishing pivot must stop the factorisation, not divide by it."""
+    from transrad_ros.core.operator import _Sweep
+    rng = np.random.default_rng(2)
+    R = rng.standard_normal((20, 2 * BAND + 1, 3)) + 0j
+    R[:, BAND] += 50.0                            # diagonally dominant ...
+    R[7, BAND, 1] = 0.0                           # ... but one row's own pivot
+    R[7, :BAND, 1] = 0.0                          # that no earlier row changes
+    R[1:7, BAND + 1:, 1] = 0.0
+    with pytest.raises(np.linalg.LinAlgError, match='row 7, frequency index 1'):
+        _Sweep(R, 20)

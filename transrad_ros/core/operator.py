@@ -135,20 +135,21 @@ class _Sweep:
         self.stop = stop
         self.L = np.zeros((stop, BAND, R.shape[2]), dtype=complex)
         s0, s1, s2 = R.strides
-        for j in range(stop):
-            h = min(BAND, m - 1 - j)
-            if h == 0:
-                break
-            # rows j+1+a, a < h, hold Z[j+1+a, j] at d = BAND-1-a and Z[j+1+a, j+1+b] at
-            # d = BAND-a+b: both are regular strided views (one row down, one column left)
-            column = as_strided(R[j + 1, BAND - 1], (h, R.shape[2]), (s0 - s1, s2))
-            block = as_strided(R[j + 1, BAND], (h, BAND, R.shape[2]), (s0 - s1, s1, s2))
-            mult = column / R[j, BAND]
-            column[...] = 0.0
-            block -= mult[:, None] * R[j, BAND + 1:]
-            self.L[j, :h] = mult
+        with np.errstate(divide='ignore', invalid='ignore'):    # a zero pivot: see below
+            for j in range(stop):
+                h = min(BAND, m - 1 - j)
+                if h == 0:
+                    break
+                # rows j+1+a, a < h, hold Z[j+1+a, j] at d = BAND-1-a and Z[j+1+a, j+1+b] at
+                # d = BAND-a+b: both are regular strided views (one row down, one column left)
+                column = as_strided(R[j + 1, BAND - 1], (h, R.shape[2]), (s0 - s1, s2))
+                block = as_strided(R[j + 1, BAND], (h, BAND, R.shape[2]), (s0 - s1, s1, s2))
+                mult = column / R[j, BAND]
+                column[...] = 0.0
+                block -= mult[:, None] * R[j, BAND + 1:]
+                self.L[j, :h] = mult
         pivot = R[:stop, BAND]
-        small = np.abs(pivot) <= 1e-12 * np.abs(R[:stop]).max(axis=1)
+        small = ~(np.abs(pivot) > 1e-12 * np.abs(R[:stop]).max(axis=1))     # or not finite
         if np.any(small):
             j, f = np.argwhere(small)[0]
             raise np.linalg.LinAlgError(
