@@ -49,6 +49,10 @@ class Interval:
         v = g.inverse_at(self.V, tl) + np.outer(Ia, self.v0) + np.outer(Ib, self.a0)
         return self._initial(tl, w, v)
 
+    def drop_samples(self) -> None:
+        """Free the cached FFT samples (n_fft/2 x M x 2, 0.5 GB at dx 0.025 m, 8000 Hz)."""
+        self._fft = None
+
     def _initial(self, tl, w, v):
         """At t' = 0 the inverse transform gives the mean of the jump; the state is known."""
         at0 = np.abs(tl) < 1e-12

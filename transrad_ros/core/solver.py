@@ -266,6 +266,7 @@ class Simulation:
         if earlier:
             _, v_back = earlier[-1].state_at(self.track, np.array([t - h]))
             self.w_ddot = (v[0] - v_back[0]) / h
+        self.interval.drop_samples()            # from here on it is only looked back at
         self._recent = [iv for iv in self._recent + [self.interval] if iv.T > t - h
                         or iv is (earlier[-1] if earlier else None)]
         self.w, self.w_dot = w[-1], v[-1]
