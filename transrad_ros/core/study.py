@@ -29,7 +29,7 @@ from .energy import (free_field_flux, power_input, spectral_energy_density, spec
 from .params import Params, from_flat, to_flat
 from .solver import PlasticAtBoundary, Simulation
 
-# A_pl converges to 0.2 % at this resolution (README); 500 or 1000 Hz is not enough. dx 0.2 m
+# A_pl is within 0.5 % of dx 0.025 m at this resolution (README); 1000 Hz is not enough. dx 0.2 m
 # would be 2.5 times faster but puts v/dx near f_max (Track.check_speed): P_max 7 % high,
 # Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz, or the
 # hat load (numerics.load), whose spectrum vanishes at v/dx: down to 0.24 c_min.
