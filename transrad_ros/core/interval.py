@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .load import KERNELS
 from .track import Track
 
 
@@ -91,24 +92,23 @@ def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> Non
     """Add the Laplace-domain moving load at the nodes ahead of it to F (M, n).
 
     'impulse' (Eq. 25): node i receives -(F0/v) exp(-s t_i) at its arrival time t_i.
-    'hat': node i carries F0/dx times its hat function at the load, phi((x_load - x_i)/dx),
-    the same impulse spread over the 2 dx/v around the passage. Its transform is Eq. (25)
-    times H(s dx/v) = (sinh(z/2) / (z/2))^2, zero at the node-passing frequency v/dx and its
-    multiples, so a restart no longer cuts through a band-limited impulse: ẇ then jumps
-    0.26 % at events instead of 1.3 % (dx 0.1 m, 2000 Hz), but the spreading lowers the peak
-    settlement and A_pl by 3.6 % at dx 0.1 m (README). A node whose hat the load is crossing
-    at the interval's start takes the exact transform of the part still to come.
-    Nodes fully ahead, t_i = t_first + m dx/v, scale the track's table of exp(-s m dx/v).
+    'hat', 'cubic': the same impulse spread by a kernel (core/load.py), Eq. (25) times the
+    kernel's transform at s dx/v, zero at the node-passing frequency v/dx; a restart then no
+    longer cuts through a band-limited impulse (w_dot jumps 0.26 % at events with the hat
+    instead of 1.3 %, dx 0.1 m, 2000 Hz; README). A node the kernel covers at the interval's
+    start takes the exact transform of the part still to come. Nodes fully ahead, t_i =
+    t_first + m dx/v, scale the track's table of exp(-s m dx/v).
     """
     s = track.grid.s
     u = (track.x - x_load) / v                   # arrival at each node, local time
-    if track.params.numerics.load == 'hat':
+    kernel = KERNELS.get(track.params.numerics.load)
+    if kernel is not None:
         tau = track.dx / v
-        z = 0.5 * s * tau
-        spread = (np.sinh(z) / z) ** 2
-        for i in np.flatnonzero(np.abs(u) < tau):
-            F[i] -= (track.F0 / track.dx) * _remaining_hat(s, u[i], tau)
-        ahead = np.flatnonzero(u >= tau)
+        reach = kernel.support * tau
+        for i in np.flatnonzero(np.abs(u) < reach):
+            F[i] -= (track.F0 / v) * np.exp(-s * u[i]) * kernel.transform(s * tau, -u[i] / tau)
+        spread = kernel.transform(s * tau, -kernel.support)
+        ahead = np.flatnonzero(u >= reach)
     else:
         # a node under the load (to round-off) takes half its impulse: the other half is in
         # the band-limited state the interval starts from. Deciding this by the sign of a
@@ -121,17 +121,6 @@ def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> Non
         i1 = ahead[0]
         scale = -(track.F0 / v) * spread * np.exp(-s * u[i1])
         F[i1:] += track.node_delays(v)[:track.M - i1] * scale
-
-
-def _remaining_hat(s: np.ndarray, u: float, tau: float) -> np.ndarray:
-    """int_0^inf phi((t - u) / tau) exp(-s t) dt for the unit hat phi centred at t = u.
-
-    The hat is (r(t - u + tau) - 2 r(t - u) + r(t - u - tau)) / tau with the ramp r; each
-    ramp transforms over t >= 0 to exp(-s c)/s^2 (delay c >= 0) or 1/s^2 - c/s (c < 0).
-    """
-    def ramp(c):
-        return np.exp(-s * c) / s ** 2 if c >= 0 else 1.0 / s ** 2 - c / s
-    return (ramp(u - tau) - 2.0 * ramp(u) + ramp(u + tau)) / tau
 
 
 def solve_interval(track: Track, T: float, w0: np.ndarray, v0: np.ndarray, a0: np.ndarray,

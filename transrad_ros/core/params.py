@@ -12,7 +12,7 @@ from typing import Any, Mapping
 
 DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
 DAMPING_MODELS = ('ratio', 'constant')
-LOAD_MODELS = ('impulse', 'hat')
+LOAD_MODELS = ('impulse', 'hat', 'cubic')
 SPEED_UNITS = ('c_min', 'm/s')
 
 
@@ -145,8 +145,8 @@ class Numerics:
     the wrap-around of the trapezoidal rule is damped by exp(-sigma_window).
     t_end [s] is the end of the run (0: until the load is ``tail`` metres past x = L).
     ``load`` is how the point load reaches the nodes: 'impulse', one impulse F0/v per node
-    as it passes (Eq. 25), or 'hat', shared linearly between the two nodes around it (the
-    same impulse spread over 2 dx/v; see :func:`core.interval.add_moving_load`).
+    as it passes (Eq. 25); 'hat', shared linearly between the two nodes around it, or
+    'cubic', among four nodes by Keys' kernel (the same impulse spread; see core/load.py).
     """
 
     f_max: float = 1000.0

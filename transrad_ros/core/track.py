@@ -18,7 +18,7 @@ from .stencil import fornberg
 
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
 KAPPA_DX_MAX = 2.0          # highest bending wavenumber x dx the grid must carry at f_max
-PASSING_RATIO_MAX = {'impulse': 0.6, 'hat': 2.0}   # f_max / (v / dx), by numerics.load
+PASSING_RATIO_MAX = {'impulse': 0.6, 'hat': 2.0, 'cubic': 2.0}   # f_max / (v/dx), by load
 
 
 class Track:
@@ -112,7 +112,7 @@ class Track:
                 f'numerics.load = {load} (the response would carry a ripple locked to the '
                 f'nodes): need f_max <= {ratio * v / self.dx:.0f} Hz, domain.dx <= '
                 f'{ratio * v / f_max:.3g} m or load.speed >= {f_max * self.dx / ratio:.1f} m/s'
-                + ('' if load == 'hat' else ', or numerics.load = hat'))
+                + ('' if load != 'impulse' else ', or numerics.load = hat'))
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
         """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
