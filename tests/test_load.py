@@ -17,7 +17,7 @@ def test_kernel_shares_the_load_out_exactly(kernel):
     for r in np.linspace(0.0, 1.0, 7):
         assert sum(phi(kernel, r - i) for i in range(-3, 4)) == pytest.approx(1.0, abs=1e-14)
     assert [phi(kernel, float(i)) for i in range(-2, 3)] == [0.0, 0.0, 1.0, 0.0, 0.0]
-    moments = kernel.moments(-5.0, 2)
+    moments = kernel.moments(-5.0)
     assert moments[0] == pytest.approx(1.0) and moments[1] == pytest.approx(0.0, abs=1e-15)
     z = 2j * np.pi * np.arange(1, 4)                     # the node-passing frequency, harmonics
     assert np.abs(kernel.transform(z, -kernel.support)).max() < 1e-12
@@ -25,8 +25,8 @@ def test_kernel_shares_the_load_out_exactly(kernel):
 
 def test_cubic_kernel_has_no_second_moment():
     """Why 'cubic' exists: the hat's second moment 1/6 lowers the peak under the load."""
-    assert HAT.moments(-5.0, 2)[2] == pytest.approx(1 / 6)
-    assert CUBIC.moments(-5.0, 2)[2] == pytest.approx(0.0, abs=1e-14)
+    assert HAT.moments(-5.0)[2] == pytest.approx(1 / 6)
+    assert CUBIC.moments(-5.0)[2] == pytest.approx(0.0, abs=1e-14)
 
 
 @pytest.mark.parametrize('kernel', [HAT, CUBIC], ids=['hat', 'cubic'])

@@ -38,18 +38,20 @@ class Kernel:
         for k, r_k in enumerate(self.knots):
             jump = (padded[k + 1] - padded[k])(Polynomial([r_k, 1.0]))
             self.terms += [(r_k, p, a) for p, a in enumerate(jump.coef) if abs(a) > 1e-14]
-
-    def moments(self, r0: float, m_max: int) -> np.ndarray:
-        """int_r0^inf r^m phi(r) dr for m = 0..m_max."""
-        out = np.zeros(m_max + 1)
+        # antiderivatives of r^m phi on each piece, as coefficients (piece, m, power)
+        width = max(len(P.coef) for P in self.pieces) + SERIES_TERMS + 1
+        self._antiderivative = np.zeros((len(self.pieces), SERIES_TERMS + 1, width))
         for j, P in enumerate(self.pieces):
-            lo, hi = max(self.knots[j], r0), self.knots[j + 1]
-            if hi <= lo:
-                continue
-            for m in range(m_max + 1):
-                Q = (P * Polynomial([0.0] * m + [1.0])).integ()
-                out[m] += Q(hi) - Q(lo)
-        return out
+            for m in range(SERIES_TERMS + 1):
+                c = (P * Polynomial([0.0] * m + [1.0])).integ().coef
+                self._antiderivative[j, m, :c.size] = c
+
+    def moments(self, r0: float) -> np.ndarray:
+        """int_r0^inf r^m phi(r) dr for m = 0..SERIES_TERMS."""
+        lo = np.clip(np.maximum(self.knots[:-1], r0), None, self.knots[1:])
+        powers = np.arange(self._antiderivative.shape[2])
+        ends = np.stack([self.knots[1:], lo])[..., None] ** powers        # (2, piece, power)
+        return np.einsum('jmk,jk->m', self._antiderivative, ends[0] - ends[1])
 
     def transform(self, z: np.ndarray, r0: float) -> np.ndarray:
         """int_r0^inf phi(r) exp(-z r) dr for complex z (..., ); r0 <= -support: the whole.
@@ -60,7 +62,7 @@ class Kernel:
         z = np.asarray(z, dtype=complex)
         out = np.empty_like(z)
         small = np.abs(z) <= 1.0
-        M = self.moments(r0, SERIES_TERMS)
+        M = self.moments(r0)
         zs = z[small]
         out[small] = sum(M[m] * (-zs) ** m / factorial(m) for m in range(SERIES_TERMS + 1))
         zl = z[~small]
