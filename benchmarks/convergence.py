@@ -1,4 +1,4 @@
-"""A_pl of the soft-to-stiff case (Fig. 8) as dx and f_max are refined, for both load models.
+"""A_pl of the soft-to-stiff case (Fig. 8) as dx and f_max are refined, for each load model.
 
 Run with ``.venv/bin/python benchmarks/convergence.py``; prints a Markdown table. Resolutions
 the track refuses (the stencil or the load's passing frequency, see core/track.py) are
@@ -19,7 +19,7 @@ RUNS = [(0.1, 500.0), (0.1, 1000.0), (0.1, 2000.0), (0.1, 4000.0),
 def main():
     print('| load | dx [m] | f_max [Hz] | A_pl [m^2] | events | wall [s] |')
     print('| --- | ---: | ---: | ---: | ---: | ---: |')
-    for load in ('impulse', 'hat'):
+    for load in ('impulse', 'hat', 'cubic'):
         for dx, f_max in RUNS:
             sets = [f'domain.dx={dx}', f'numerics.f_max={f_max}', f'numerics.load={load}']
             t0 = time.perf_counter()

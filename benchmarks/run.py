@@ -27,6 +27,8 @@ CASES = [
     ('soft-to-stiff, nonlinear, dx 0.2 m, 1000 Hz', ['domain.dx=0.2', 'numerics.f_max=1000.0'],
      NONLINEAR),
     ('soft-to-stiff, nonlinear, hat load, dx 0.1 m, 2000 Hz', ['numerics.load=hat'], NONLINEAR),
+    ('soft-to-stiff, nonlinear, cubic load, dx 0.1 m, 2000 Hz', ['numerics.load=cubic'],
+     NONLINEAR),
     ('soft-to-stiff, nonlinear, dx 0.1 m, 2000 Hz', [], NONLINEAR),
 ]
 # parts of a run: (name, (file, function) pairs whose cumulative time it is, pairs subtracted)
