@@ -100,7 +100,8 @@ class Track:
         state power ripple of 2.6, 10, 28, 39, 115 % of P_soft; Delta E^in changes sign.
         The hat load's spectrum vanishes at v/dx: at dx 0.2 m the ripple is 2.3, 3.6, 4.4,
         4.4 % for ratios 0.51..1.01 and P_max moves by 0.4 %; at dx 0.1 m 2.3, 3.1, 3.6,
-        3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %.
+        3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %. The cubic kernel: 2.5, 4.3 %
+        at dx 0.2 m (ratios 0.51, 1.01), 3.0, 2.9 % at dx 0.1 m (1.0, 2.0), P_max within 0.5 %.
         """
         f_max = self.params.numerics.f_max
         load = self.params.numerics.load
