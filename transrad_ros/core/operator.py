@@ -186,8 +186,9 @@ class Factorised:
 
     Without pivoting the elimination is safe here: for omega > 0 the diagonal's imaginary
     part omega (c + 2 rho sigma) is positive, and at omega = 0 the operator is positive
-    definite. Measured against LAPACK with partial pivoting, the solutions agree to 5e-12
-    with a growth factor of 1.0 (tests/test_operator.py). When changed nodes fall outside
+    definite. Measured against LAPACK with partial pivoting, the solutions agreed to 5e-12
+    with a growth factor of 1.0; tests/test_operator.py holds them to 1e-10, with separated
+    nodes and a moved middle block. When changed nodes fall outside
     the middle block it is moved, with margins, and the outer sweeps redone.
     """
 
