@@ -71,7 +71,7 @@ class SemiInfinite:
     # -- forcing from the free-field state at the restart -----------------------------------
     def history_forcing(self, T: float, history: 'TraceTransform', f_T: float, fx_T: float,
                         df_T: float, dfx_T: float) -> np.ndarray:
-        """W_p - K w_p from the free-field boundary history f(t), f'(t) on 0 <= t < T.
+        """W_p - K w_p from the free-field boundary history f(t), f'(t) since the run's start.
 
         (f_T, fx_T) are the values at T and (df_T, dfx_T) their rates, used for the smooth
         continuation past T that keeps the transform free of the truncation's high

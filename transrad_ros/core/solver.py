@@ -83,8 +83,8 @@ class Simulation:
         tr = self.track
         self.v = tr.v
         self.x0 = 0.0                       # load at x = 0 at t = 0 (entry)
-        self.T = 0.0
-        self.w, self.w_dot = tr.initial_state(self.x0)
+        self.T = tr.t_start                 # < 0: the load starts in the left domain
+        self.w, self.w_dot = tr.initial_state(float(self.load_position(self.T)))
         self.w_ddot = np.zeros(tr.M)         # only shapes the spectrum's decay (Eq. 29)
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
@@ -92,11 +92,12 @@ class Simulation:
                                           switch_ratio=fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.coef = self._coefficients()
-        self.coefficient_log = [(0.0, self.coef)]      # (from time, foundation law) pairs
+        self.coefficient_log = [(self.T, self.coef)]   # (from time, foundation law) pairs
         self.history = [TraceTransform(tr.grid.s, tr.grid.dt, 2) for _ in (0, 1)]
         # each semi-infinite domain's reference: an eigenfield and its load's x at t = 0
         self.references = [(end.reference, self.x0) for end in tr.ends]
-        self.k_next = 0                     # next global grid index to output
+        # next global grid index to solve; the lead-in (t < 0) feeds the boundary history only
+        self.k_start = self.k_next = int(np.ceil(self.T / tr.grid.dt - 1e-9))
         self.restarts: list[float] = []
         self.events: list[Event] = []
         self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
@@ -130,7 +131,7 @@ class Simulation:
         for i, end in enumerate(tr.ends):
             ref, x0 = self.references[i]
             ri = end.eigen_forcing(x0 + ref.v * self.T, ref)
-            if self.T > 0:
+            if self.T > self.track.t_start:
                 ri = ri + self._history_forcing(i, end)
             r.append(ri)
         return solve_interval(tr, self.T, self.w, self.w_dot, self.w_ddot, xT, self.v,
@@ -189,11 +190,13 @@ class Simulation:
             self._restart_here(t_r, u_peak)
 
     def _commit(self, t, w, v, k_end) -> None:
+        out = t >= 0.0
+        if out.any():
+            self._frames_t.append(t[out])
+            self._frames_w.append(w[out])
+            self._frames_v.append(v[out])
+            self._frames_x.append(self.load_position(t[out]))
         if t.size:
-            self._frames_t.append(t)
-            self._frames_w.append(w)
-            self._frames_v.append(v)
-            self._frames_x.append(self.load_position(t))
             for i in (0, 1):
                 f, fx, _, _ = self._end_values(i, w, v, t)
                 self.history[i].add(t, np.stack([f, fx], axis=-1))
@@ -342,7 +345,7 @@ class Simulation:
         end = self.track.ends[1]
         old = self.references[1]
         new = (Eigenfield(end.rho, end.c, end.k_d, self.track.F0, v), self.x0)
-        past = np.arange(self.k_next) * self.track.grid.dt
+        past = np.arange(self.k_start, self.k_next) * self.track.grid.dt
         if past.size:
             xi_old = end.x_end - (old[1] + old[0].v * past)
             xi_new = end.x_end - (new[1] + new[0].v * past)

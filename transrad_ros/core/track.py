@@ -19,6 +19,7 @@ from .stencil import fornberg
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
 KAPPA_DX_MAX = 2.0          # highest bending wavenumber x dx the grid must carry at f_max
 PASSING_RATIO_MAX = {'impulse': 0.6, 'hat': 2.0, 'cubic': 2.0}   # f_max / (v/dx), by load
+LEAD_EFOLDS = 5.0           # the run starts with the eigenfield ahead of the load this small
 
 
 class Track:
@@ -43,18 +44,20 @@ class Track:
         kA_ends = profile.stiffness(end_shape, sc.k_soft['A'], tr.p)
         c_ends = profile.damping(kA_ends, sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
         self.duration = params.duration()
+        self._check_spatial_resolution(params.numerics.f_max)
+        self.check_speed(sc.v)
+        self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
+        self.t_start = -self.lead(self.eigen[0]) / sc.v
+        span = self.duration - self.t_start
         num = params.numerics
-        window = num.window * self.duration
+        window = num.window * span
         df = num.df if num.df > 0 else 1.0 / window
         sigma = num.sigma if num.sigma > 0 else num.sigma_window / window
         self.grid = FrequencyGrid(num.f_max, df, sigma)
-        if self.grid.period < 2.0 * self.duration:
+        if self.grid.period < 2.0 * span:
             raise ParameterError(
-                f'numerics.df = {df} Hz cannot resolve a run of {self.duration:.3f} s: '
-                f'need df <= {0.5 / self.duration:.4g} Hz')
-        self._check_spatial_resolution(num.f_max)
-        self.check_speed(sc.v)
-        self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
+                f'numerics.df = {df} Hz cannot resolve a run of {span:.3f} s (its '
+                f'{-self.t_start:.4f} s of lead-in included): need df <= {0.5 / span:.4g} Hz')
         soft = 0 if tr.direction == 'soft_to_stiff' else 1
         # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
         self.u_el = fnd.q * abs(self.eigen[soft].peak()[1])
@@ -115,8 +118,29 @@ class Track:
                 f'{ratio * v / f_max:.3g} m or load.speed >= {f_max * self.dx / ratio:.1f} m/s'
                 + ('' if load != 'impulse' else ', or numerics.load = hat'))
 
+    @staticmethod
+    def lead(eigen: Eigenfield) -> float:
+        """Distance [m] the load starts inside the left semi-infinite domain.
+
+        The run starts at t_start = -lead / v from the entry side's eigenfield (Eqs. 35-37),
+        which is then the exact state of the left domain and, at the nodes, only the tail
+        ahead of the load: exp(-LEAD_EFOLDS) of its size under the load. The boundary's
+        reference eigenfield carries the load in (Sect. 2.3.2), so the discrete track
+        builds its own steady state on its own stencil before t = 0.
+
+        Starting with the load at x = 0 instead cut the first node's band-limited impulse in
+        half, with no earlier interval to hold the other half. That start radiated a
+        transient of first order in dx (homogeneous track, 0.95 c_min, 2000 Hz, e of Eq. 75
+        at x = 5 m: 3.4e-3, 1.7e-3 at dx 0.1, 0.05 m); see docs/convergence.md.
+        """
+        return LEAD_EFOLDS / float(-eigen.ahead.imag.max())
+
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
-        """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
+        """The entry side's eigenfield (w, w_dot) at the nodes for the load at x_load <= 0.
+
+        The input initial conditions (Eqs. 35-37) at t_start, with x_load = -lead, and the
+        field of a load that has not reached the domain yet.
+        """
         xi = self.x - x_load
         return self.eigen[0](xi), self.eigen[0].velocity(xi)
 
