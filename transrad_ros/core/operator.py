@@ -21,11 +21,12 @@ from typing import Callable
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
-from .stencil import CENTRAL_D4, END_DERIVS, HYBRID_D4_NODE1, HYBRID_D4_NODE2
+from .stencil import CENTRAL_D4, END_DERIVS, HYBRID_D4_NODE1, HYBRID_D4_NODE2, fornberg
 
 BAND = 6            # sub/super-diagonals after ghost elimination
 NEAR = 7            # interior nodes reached by the end stencils
 MARGIN = 8          # free nodes kept on each side of the changed ones in the middle block
+JUMP_ORDERS = range(4, 8)   # derivatives whose jumps the interface correction removes
 
 
 def d4_extended(M: int, dx: float) -> np.ndarray:
@@ -38,6 +39,63 @@ def d4_extended(M: int, dx: float) -> np.ndarray:
     E[M - 1, -9:] = HYBRID_D4_NODE1[::-1]                # Eq. (83)
     E[M - 2, -9:] = HYBRID_D4_NODE2[::-1]                # Eq. (82)
     return E / dx ** 4
+
+
+def interface_correction(M: int, dx: float, x_j: float) -> tuple[np.ndarray, ...]:
+    """Correction of the central D4 (Eq. 79) for a jump of k and c at x_j (immersed interface).
+
+    Across a jump of the foundation w is C^3, and each side solves w'''' = -Z w + f with
+    Z = rho s^2 + c s + k and a load f that is continuous in x (Eq. 25), so the derivatives
+    jump by [w^(m)] = -Delta(s) w^(m-4)(x_j), Delta = [k] + [c] s. A row whose nine points
+    straddle x_j reads its own side's w'''' once the jump polynomial
+    J(x) = sum_m [w^(m)] (x - x_j)^m / m! (m = 4..7) is taken off the points across; a node
+    on x_j takes the mean of both sides' equations, with the mean Z. The w^(n)(x_j), n <= 3,
+    come from the five nodes nearest x_j, exact to O(dx^(4 - n)) on a C^3 field: every
+    corrected row is then consistent to O(dx^4).
+
+    Without it the stencil reads a blend of both sides' w'''' near x_j: on the abrupt jump
+    of Fig. 7 (cubic load, 4000 Hz) max e(x) fell at second order only (7.5e-3, 1.9e-3,
+    5.3e-4 at dx 0.1, 0.05, 0.025 m); see docs/convergence.md.
+
+    Parameters
+    ----------
+    M : int
+        Nodes of the grid x_i = i dx.
+    dx : float
+        Node spacing [m].
+    x_j : float
+        Position of the jump [m], at least 7 nodes from either end.
+
+    Returns
+    -------
+    rows, cols, weights : numpy.ndarray
+        Row i of Z(s) gains ``weights * Delta(s)`` in column ``cols``; |i - col| <= BAND.
+    """
+    r0 = x_j / dx
+    on_node = abs(r0 - round(r0)) < 1e-9
+    first = int(round(r0)) if on_node else int(np.floor(r0))    # last node at or left of x_j
+    start = first - 2 if on_node or r0 - first < 0.5 else first - 1
+    near = np.arange(start, start + 5)
+    if first < 7 or first > M - 9:
+        raise ValueError(f'a jump at x = {x_j:g} m is too close to an end of the grid')
+    derivs = np.array([fornberg(near - r0, n) for n in range(4)])      # (4, 5), unit spacing
+    factorial = np.cumprod(np.arange(1.0, JUMP_ORDERS[-1] + 1))
+    rows, cols, weights = [], [], []
+    for i in range(first - 3, first + 4 + (not on_node)):
+        r = np.arange(i - 4, i + 5) - r0                              # the row's points
+        if i < r0 - 1e-9:
+            a = np.where(r > 0, -CENTRAL_D4, 0.0)       # left row: take J off the right points
+        elif i > r0 + 1e-9:
+            a = np.where(r < 0, CENTRAL_D4, 0.0)        # right row: add J to the left points
+        else:
+            a = 0.5 * np.where(r > 0, -CENTRAL_D4, CENTRAL_D4)   # on x_j: the mean of both
+        # J at the row's points per unit Delta: -sum_m r^m / m! w^(m-4)(x_j)
+        poly = np.array([-r ** m / factorial[m - 1] for m in JUMP_ORDERS])   # (4, 9)
+        w = a @ poly.T @ derivs
+        rows += [i] * len(near)
+        cols += list(near)
+        weights += list(w)
+    return np.array(rows), np.array(cols), np.array(weights)
 
 
 def dynamic_stiffness(k: np.ndarray, side: str) -> np.ndarray:
@@ -79,12 +137,19 @@ class BeamOperator:
     """Z(s) = D4(s) + diag(rho s^2 + c s + k) for every frequency of a grid, by rows.
 
     Ghost columns of the extended D4 are folded into the corners through :class:`End`;
-    :class:`Factorised` solves with it.
+    :class:`Factorised` solves with it. ``interface`` = (x_j, [k], [c]) adds the correction
+    of :func:`interface_correction` for a jump of the foundation at x_j (scaled by EI).
     """
 
     def __init__(self, M: int, dx: float, s: np.ndarray, k_left: np.ndarray,
-                 k_right: np.ndarray):
+                 k_right: np.ndarray, interface: tuple[float, float, float] | None = None):
         self.M, self.dx, self.s = M, dx, s
+        self._interface = None
+        if interface is not None:
+            x_j, dk, dc = interface
+            rows, cols, weights = interface_correction(M, dx, x_j)
+            self._interface = (rows, cols - rows + BAND,
+                               np.multiply.outer(weights, dk + dc * s))
         E = d4_extended(M, dx)
         self.left = End(k_left, dx, 'left')
         self.right = End(k_right, dx, 'right')
@@ -113,6 +178,9 @@ class BeamOperator:
         R[:, BAND] += rho * self.s ** 2 + np.multiply.outer(c, self.s) + k[:, None]
         R[:4] += self._corners[0]
         R[-4:] += self._corners[1]
+        if self._interface is not None:
+            rows, diagonals, terms = self._interface
+            np.add.at(R, (rows, diagonals), terms)
         return R
 
     def add_boundary_rhs(self, f: np.ndarray, rL: np.ndarray, rR: np.ndarray) -> None:

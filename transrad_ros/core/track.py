@@ -36,13 +36,24 @@ class Track:
         self.dx = dom.dx
         self.L = dom.dx * (self.M - 1)
         self.x = np.arange(self.M) * self.dx
-        shape = profile.shape_cells(self.x, self.dx, params)
-        self.k = {h: profile.stiffness(shape, sc.k_soft[h], tr.p) for h in 'ABCD'}
-        self.c = profile.damping(self.k['A'], sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
         # semi-infinite domains: the profile's end values, homogeneous beyond
         end_shape = profile.shape_point(np.array([-1.0, self.L + 1.0]), params)
         kA_ends = profile.stiffness(end_shape, sc.k_soft['A'], tr.p)
         c_ends = profile.damping(kA_ends, sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
+        interface = None
+        if tr.l_t == 0.0 and tr.p != 1.0:
+            # an abrupt jump: each node takes its own side's foundation (a node on x_tc the
+            # mean of both), and the stencil is corrected across it (interface_correction)
+            shape = profile.shape_point(self.x, params)
+            on = np.abs(self.x - tr.x_tc) < 1e-9 * self.dx
+            shape[on] = 0.5
+            interface = (tr.x_tc, kA_ends[1] - kA_ends[0], c_ends[1] - c_ends[0])
+        else:
+            shape = profile.shape_cells(self.x, self.dx, params)
+        self.k = {h: profile.stiffness(shape, sc.k_soft[h], tr.p) for h in 'ABCD'}
+        self.c = profile.damping(self.k['A'], sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
+        if interface is not None:
+            self.c[on] = c_ends.mean()
         self.duration = params.duration()
         self._check_spatial_resolution(params.numerics.f_max)
         self.check_speed(sc.v)
@@ -65,7 +76,8 @@ class Track:
         self.ends = [SemiInfinite(side, x_end, sc.rho, c_ends[i], kA_ends[i], self.grid,
                                   self.eigen[i], rate)
                      for i, (side, x_end) in enumerate((('left', 0.0), ('right', self.L)))]
-        self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k)
+        self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k,
+                               interface)
         self.factors = Factorised(lambda c, k: self.op.band(c, k, sc.rho), self.grid.s,
                                   self.c, self.k['A'])
         self._delays = (None, None)
