@@ -17,6 +17,7 @@ from ..config import load_params
 from ..core.benchmark import benchmark_for
 from ..core.error import relative_error
 from ..core.params import with_overrides
+from . import refusing
 from .simulate import run_case
 
 DEFAULT_CASE = Path(__file__).resolve().parents[2] / 'config' / 'fig7.yaml'
@@ -74,6 +75,11 @@ def main(argv=None) -> int:
     ap.add_argument('--f-resolved', type=float, default=8000.0)
     ap.add_argument('-o', '--output', default='out/fig7')
     args = ap.parse_args(argv)
+    return refusing('transrad-fig7', lambda: run(args))
+
+
+def run(args) -> int:
+    """Run the study of parsed arguments and write fig7.png, fig7.json and fig7.md."""
     params = load_params(args.case, args.set)
     rows, curves = study(params, args.f_max, args.events, args.f_resolved)
     out = Path(args.output)

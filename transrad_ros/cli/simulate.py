@@ -13,8 +13,8 @@ import numpy as np
 from ..config import load_params
 from ..core import law
 from ..core.energy import power_input, under_load
-from ..core.params import ParameterError
-from ..core.solver import PlasticAtBoundary, Simulation
+from ..core.solver import Simulation
+from . import refusing
 
 
 def parse(argv=None):
@@ -61,16 +61,13 @@ def outputs(params, res, sim) -> tuple[dict, dict]:
 
 def main(argv=None) -> int:
     args = parse(argv)
-    try:
-        params = load_params(args.case, args.set)
-    except (ParameterError, OSError) as exc:
-        print(f'transrad-simulate: {exc}', file=sys.stderr)
-        return 2
-    try:
-        res, wall, sim = run_case(params, args.artificial_events, simulation=True)
-    except PlasticAtBoundary as exc:
-        print(f'transrad-simulate: {exc}', file=sys.stderr)
-        return 3
+    return refusing('transrad-simulate', lambda: simulate(args))
+
+
+def simulate(args) -> int:
+    """Run the case of parsed arguments and write its outputs."""
+    params = load_params(args.case, args.set)
+    res, wall, sim = run_case(params, args.artificial_events, simulation=True)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     arrays, numbers = outputs(params, res, sim)

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..config import load_params
 from ..core.params import with_overrides
+from . import refusing
 from .simulate import outputs, run_case
 
 
@@ -26,6 +27,11 @@ def main(argv=None) -> int:
                     help='load positions [m] of the panels (default: around x_tc)')
     ap.add_argument('-o', '--output', default='out/snapshots')
     args = ap.parse_args(argv)
+    return refusing('transrad-snapshots', lambda: draw(args))
+
+
+def draw(args) -> int:
+    """Run the case of parsed arguments twice and draw snapshots.png."""
     params = load_params(args.case, args.set)
     res, wall, sim = run_case(params, simulation=True)
     lin, wall_lin = run_case(with_overrides(params, foundation={'plastic': False}))

@@ -27,6 +27,7 @@ from ..config import load_params
 from ..core.params import ParameterError, to_flat
 from ..core.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, case, grid,
                           run_sweep, shortest_transition)
+from . import refusing
 
 LT, V, ZETA, P = 'transition.l_t', 'load.speed', 'foundation.zeta', 'transition.p'
 LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'}
@@ -331,14 +332,15 @@ def design(args, base: dict, cache: Cache, compute, out: Path) -> tuple:
 
 def main(argv=None) -> int:
     args = parse(argv)
+    return refusing('transrad-study', lambda: run(args))
+
+
+def run(args) -> int:
+    """Run the study of parsed arguments and write its summary."""
     defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
-    try:
-        base = to_flat(load_params(args.case, defaults + args.set))
-        if args.name in STUDIES:
-            axes = sweep_axes(STUDIES[args.name], args.grid, args.axis, base)
-    except (ParameterError, OSError, yaml.YAMLError) as exc:
-        print(f'transrad-study: {exc}', file=sys.stderr)
-        return 2
+    base = to_flat(load_params(args.case, defaults + args.set))
+    if args.name in STUDIES:
+        axes = sweep_axes(STUDIES[args.name], args.grid, args.axis, base)
     out = Path(args.output) / args.name
     out.mkdir(parents=True, exist_ok=True)
     cache = Cache(args.cache)

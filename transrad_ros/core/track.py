@@ -148,7 +148,7 @@ class Track:
         return LEAD_EFOLDS / float(-eigen.ahead.imag.max())
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
-        """The entry side's eigenfield (w, w_dot) at the nodes for the load at x_load <= 0.
+        """Return the entry side's eigenfield (w, w_dot) at the nodes, the load at x_load <= 0.
 
         The input initial conditions (Eqs. 35-37) at t_start, with x_load = -lead, and the
         field of a load that has not reached the domain yet.
