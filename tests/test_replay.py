@@ -82,8 +82,9 @@ def test_summary(recorded, capsys):
     (passage,) = summary['passages']
     assert passage['frames'] == res.t.size
     i, j = np.unravel_index(np.argmin(res.w), res.w.shape)
-    assert passage['peak']['down'] == pytest.approx(
-        {'w_m': res.w[i, j], 'x_m': res.x[j], 't_s': T_ENTRY + res.t[i]}, rel=1e-9)
+    down = passage['peak']['down']
+    assert (down['w_m'], down['x_m']) == pytest.approx((res.w[i, j], res.x[j]), rel=1e-9)
+    assert down['t_s'] == pytest.approx(T_ENTRY + res.t[i], abs=0.5e-9)   # ns stamps
     assert passage['energy_input_J'] == 2.5   # the node's, from its last status
     assert passage['w_under_load_min_m'] == pytest.approx(
         np.nanmin(under_load(res.x, res.w, res.x_load)), rel=1e-6)   # ns-rounded times

@@ -115,9 +115,12 @@ def test_fig14_writes_spectra_that_integrate_to_the_radiated_energies(tmp_path):
     f = np.array([float(r['f_Hz']) for r in rows])
     weights = np.full(len(f), f[1] - f[0])
     weights[0] /= 2                                  # omega = 0 stands for itself only
-    for name in ('left', 'left_lin', 'right', 'right_lin'):
+    nyquist = weights.copy()                         # an even number of samples: the last
+    nyquist[-1] /= 2                                 # frequency is Nyquist's (the CSV does
+    for name in ('left', 'left_lin', 'right', 'right_lin'):   # not say which)
         E_s = np.array([float(r[f'Es_{name}']) for r in rows])
-        assert weights @ E_s == pytest.approx(summary[f'E_{name}'], rel=1e-6)
+        assert summary[f'E_{name}'] in (pytest.approx(weights @ E_s, rel=1e-6),
+                                         pytest.approx(nyquist @ E_s, rel=1e-6))
     assert summary['identity_rel_err'] < 1e-9
     assert summary['E_left_lin'] > 10 * summary['E_right_lin'] > 0     # most of it goes left
 
