@@ -85,3 +85,44 @@ def test_fig7_converges_against_the_resolved_benchmark():
                                        f_bench=8000.0) for h in dx])
     assert observed_order(dx, errors[:, 0]) > 3.0
     assert errors[1, 0] < 1e-3
+
+
+def interface_residual(dx: float, corrected: bool) -> float:
+    """Largest residual of Z(s) w = f near the jump, relative to |k w|, w the exact field.
+
+    w is the benchmark's Fourier-domain field at 300 Hz (s = i omega); rows within 8 nodes of
+    x_j = 25 m.
+    """
+    from transrad_ros.core.benchmark import frequency_response
+    from transrad_ros.core.boundary import wavenumber
+    from transrad_ros.core.operator import BAND, BeamOperator
+    from transrad_ros.core.params import scaled
+    params = load_params(DEFAULT_CASE, [f'domain.dx={dx}'])
+    sc = scaled(params)
+    k_l, k_r = sc.k_soft['A'], params.transition.p * sc.k_soft['A']
+    c_l, c_r = (2 * params.foundation.zeta * np.sqrt(sc.rho * k) for k in (k_l, k_r))
+    M, x_j, omega = params.nodes(), params.transition.x_tc, 2 * np.pi * 300.0
+    x = np.arange(M) * dx
+    w = frequency_response(x, [omega], rho=sc.rho, F0=sc.F0, v=sc.v, k_left=k_l, c_left=c_l,
+                           k_right=k_r, c_right=c_r, x_j=x_j)[0]
+    s = np.array([1j * omega])
+    ends = [wavenumber(s, sc.rho, c, k) for c, k in ((c_l, k_l), (c_r, k_r))]
+    op = BeamOperator(M, dx, s, *ends, (x_j, k_r - k_l, c_r - c_l) if corrected else None)
+    side = np.sign(np.round((x - x_j) / dx))
+    k = np.where(side < 0, k_l, np.where(side > 0, k_r, 0.5 * (k_l + k_r)))
+    c = np.where(side < 0, c_l, np.where(side > 0, c_r, 0.5 * (c_l + c_r)))
+    R = op.band(c, k, sc.rho)[..., 0]
+    rows = np.flatnonzero(np.abs(x - x_j) < 8 * dx)
+    Zw = [R[i] @ w[i - BAND:i + BAND + 1] for i in rows]
+    f = -(sc.F0 / sc.v) * np.exp(-1j * omega * x[rows] / sc.v)
+    return float(np.abs(Zw - f).max() / np.abs(k[rows] * w[rows]).max())
+
+
+def test_interface_correction_makes_the_rows_at_the_jump_consistent():
+    """Against the benchmark's exact field: measured 5.4e-4, 1.4e-5, 5.3e-7 at dx 0.1, 0.05,
+    0.025 m with the correction (order 5.0), 4.0e-2 at each without (no convergence)."""
+    dx = np.array([0.1, 0.05, 0.025])
+    corrected = [interface_residual(h, True) for h in dx]
+    assert observed_order(dx, corrected) > 4.0
+    assert corrected[-1] < 1.5e-6
+    assert min(interface_residual(h, False) for h in dx) > 0.02

@@ -119,8 +119,8 @@ def test_fig14_writes_spectra_that_integrate_to_the_radiated_energies(tmp_path):
     nyquist[-1] /= 2                                 # frequency is Nyquist's (the CSV does
     for name in ('left', 'left_lin', 'right', 'right_lin'):   # not say which)
         E_s = np.array([float(r[f'Es_{name}']) for r in rows])
-        assert summary[f'E_{name}'] in (pytest.approx(weights @ E_s, rel=1e-6),
-                                         pytest.approx(nyquist @ E_s, rel=1e-6))
+        sums = (weights @ E_s, nyquist @ E_s)
+        assert summary[f'E_{name}'] in [pytest.approx(e, rel=1e-6) for e in sums]
     assert summary['identity_rel_err'] < 1e-9
     assert summary['E_left_lin'] > 10 * summary['E_right_lin'] > 0     # most of it goes left
 
