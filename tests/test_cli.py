@@ -1,0 +1,41 @@
+"""Every batch command refuses a bad parameter in one line and an exit code.
+
+A refusal names the command and the parameter on one line of stderr: a value out of range
+(caught when the case is read) and one the track refuses (a grid too coarse for f_max,
+caught when the solver is set up, which printed a traceback from transrad-fig7 before).
+"""
+import pytest
+
+from transrad_ros.cli import fig7, simulate, snapshots, study
+
+COARSE = ['--set', 'domain.dx=0.1', '--set', 'numerics.f_max=4000']
+
+
+def refusal(capsys, main, argv):
+    """Run a command's main; return (exit code, stderr lines)."""
+    code = main(argv)
+    return code, capsys.readouterr().err.strip().splitlines()
+
+
+@pytest.mark.parametrize('prog, main, argv', [
+    ('transrad-simulate', simulate.main, ['config/fig7.yaml']),
+    ('transrad-fig7', fig7.main, ['--f-max', '500']),
+    ('transrad-snapshots', snapshots.main, ['config/fig7.yaml']),
+    ('transrad-study', study.main, ['fig13']),
+])
+def test_a_value_out_of_range_is_refused_in_one_line(capsys, tmp_path, prog, main, argv):
+    code, err = refusal(capsys, main, argv + ['--set', 'domain.dx=-1', '-o', str(tmp_path)])
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith(f'{prog}: ') and 'domain.dx' in err[0]
+
+
+@pytest.mark.parametrize('prog, main, argv', [
+    ('transrad-simulate', simulate.main, ['config/fig7.yaml']),
+    ('transrad-fig7', fig7.main, ['--f-max', '4000']),
+    ('transrad-snapshots', snapshots.main, ['config/fig7.yaml']),
+])
+def test_a_grid_the_track_refuses_is_refused_in_one_line(capsys, tmp_path, prog, main, argv):
+    code, err = refusal(capsys, main, argv + COARSE[:2] + ['-o', str(tmp_path)]
+                        + (COARSE[2:] if prog != 'transrad-fig7' else []))
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith(f'{prog}: ') and 'numerics.f_max' in err[0]
