@@ -158,20 +158,22 @@ class _Sweep:
         self.U = R[:stop, BAND + 1:] * self.dinv[:, None]
 
     def forward(self, f: np.ndarray) -> None:
-        """Apply L^-1 to f (m, n) in place: eliminate the pivot rows from the rows below."""
+        """Apply L^-1 to f (m, ..., n) in place: eliminate the pivot rows from the rows below."""
         m = f.shape[0]
+        extra = (slice(None),) + (None,) * (f.ndim - 2)         # right-hand sides between
         for j in range(self.stop):
             h = min(BAND, m - 1 - j)
-            f[j + 1:j + 1 + h] -= self.L[j, :h] * f[j]
+            f[j + 1:j + 1 + h] -= self.L[j, :h][extra] * f[j]
 
     def back(self, x: np.ndarray) -> None:
         """Solve the pivot rows of U in place, bottom up; the rows below them hold x already."""
         m = x.shape[0]
+        extra = (slice(None),) + (None,) * (x.ndim - 2)
         for j in range(self.stop - 1, -1, -1):
             h = min(BAND, m - 1 - j)
             x[j] *= self.dinv[j]
             if h:
-                x[j] -= (self.U[j, :h] * x[j + 1:j + 1 + h]).sum(axis=0)
+                x[j] -= (self.U[j, :h][extra] * x[j + 1:j + 1 + h]).sum(axis=0)
 
 
 class Factorised:
@@ -222,7 +224,7 @@ class Factorised:
         return self._middle_sweep
 
     def solve(self, f: np.ndarray, c: np.ndarray, k: np.ndarray) -> np.ndarray:
-        """Z^-1 f for f (M, n) and nodal damping c and stiffness k; f is overwritten."""
+        """Z^-1 f for f (M, n) or (M, K, n) and nodal damping c and stiffness k, in place."""
         changed = np.flatnonzero((c != self.c_ref) | (k != self.k_ref))
         a, b = self.window
         if changed.size and (changed[0] < a or changed[-1] > b):

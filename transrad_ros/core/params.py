@@ -13,6 +13,7 @@ from typing import Any, Mapping
 DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
 DAMPING_MODELS = ('ratio', 'constant')
 LOAD_MODELS = ('impulse', 'hat', 'cubic')
+METHODS = ('sequential', 'superposition')
 SPEED_UNITS = ('c_min', 'm/s')
 
 
@@ -147,6 +148,10 @@ class Numerics:
     ``load`` is how the point load reaches the nodes: 'impulse', one impulse F0/v per node
     as it passes (Eq. 25); 'hat', shared linearly between the two nodes around it, or
     'cubic', among four nodes by Keys' kernel (the same impulse spread; see core/load.py).
+    ``method`` is how the nonlinear track is solved: 'sequential', a new Laplace interval of
+    the whole domain at every event (the paper's), or 'superposition', the elastic track's
+    response plus its Green's functions driven by the yielding nodes' reaction corrections,
+    stepped at h = dt / ``substeps`` with dt the output step of the frequency grid.
     """
 
     f_max: float = 1000.0
@@ -157,10 +162,17 @@ class Numerics:
     t_end: float = 0.0
     tail: float = 10.0
     load: str = 'impulse'
+    method: str = 'sequential'
+    substeps: int = 2
 
     def validate(self) -> None:
         _positive('numerics.f_max', self.f_max)
         _choice('numerics.load', self.load, LOAD_MODELS)
+        _choice('numerics.method', self.method, METHODS)
+        if not (isinstance(self.substeps, int) and not isinstance(self.substeps, bool)
+                and 1 <= self.substeps <= 64):
+            raise ParameterError(
+                f'numerics.substeps must be an integer in [1, 64], got {self.substeps!r}')
         _non_negative('numerics.df', self.df)
         _non_negative('numerics.sigma', self.sigma)
         if not (math.isfinite(self.window) and self.window >= 2.0):
@@ -230,6 +242,14 @@ def _coerce(name: str, value: Any, like: Any) -> Any:
         if isinstance(value, bool):
             return value
         raise ParameterError(f'{name} must be true or false, got {value!r}')
+    if isinstance(like, int):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f'{name} must be an integer, got {value!r}') from None
+        if not number.is_integer():
+            raise ParameterError(f'{name} must be an integer, got {value!r}')
+        return int(number)
     if isinstance(like, float):
         try:
             return float(value)

@@ -1,0 +1,136 @@
+"""Green's functions of the all-elastic track and their step-grid convolution weights.
+
+G_j(s) = Z_A(s)^-1 e_j is the Laplace-domain response of every node to a unit force density
+at node j, for the track with every node on branch A and the semi-infinite ends: the
+columns of the elastic operator's inverse. It does not depend on the load's speed and needs
+no boundary history (the track is at rest before the force). In time it is inverted on the
+frequency grid of the track (Sect. 2.2) with the high-frequency correction of its 1/(rho s^2)
+asymptote at node j (Eqs. 30-33), exactly as an interval's initial velocity e_j / rho.
+
+A force g_j(t) that is piecewise linear between the steps t_m = m h, g = sum_m g_m phi_m with
+hat functions phi_m, gives the displacement sum_m g_m (G * phi_m)(t). On the step grid these
+are convolution weights of the lag n - m (:class:`Kernels`), and the Laplace transforms of
+the hats are exact (:func:`hat_transforms`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .track import Track
+
+SERIES_BELOW = 0.5          # |s h| below which the half hats' transforms use their series
+QUADRATURE = np.polynomial.legendre.leggauss(8)
+
+
+def _half_hat(x: np.ndarray) -> np.ndarray:
+    """(e^x - 1 - x) / x^2 for complex x, with its Taylor series near 0."""
+    out = np.empty_like(x)
+    small = np.abs(x) < SERIES_BELOW
+    xs = x[small]
+    term = np.full_like(xs, 0.5)
+    total = term.copy()
+    for k in range(3, 20):
+        term = term * xs / k
+        total += term
+    out[small] = total
+    xl = x[~small]
+    out[~small] = (np.exp(xl) - 1.0 - xl) / xl ** 2
+    return out
+
+
+def hat_transforms(s: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Laplace transforms of the hats about t = 0: whole, left half, right half.
+
+    The whole hat is 1 - |t|/h on [-h, h]; its left half lives on [-h, 0] (the newest step's
+    force, seen at its own time), its right half on [0, h] (the first step's).
+    """
+    z = 0.5 * s * h
+    whole = h * (np.sinh(z) / z) ** 2
+    return whole, h * _half_hat(s * h), h * _half_hat(-s * h)
+
+
+@dataclass
+class Kernels:
+    """Weights of g_m in w and w_dot at step n, by lag l = n - m (rows i, columns j).
+
+    ``w[l, i, j]``, ``v[l, i, j]`` for l = 0..L: lag 0 is the left half hat (the step's own
+    force), lags >= 1 the whole hat; ``w_first``, ``v_first`` the right half hat of m = 0.
+    """
+
+    w: np.ndarray
+    v: np.ndarray
+    w_first: np.ndarray
+    v_first: np.ndarray
+
+
+class Green:
+    """The elastic track's Green's functions, one column per node, computed when first asked."""
+
+    def __init__(self, track: Track):
+        self.track = track
+        self._columns: dict[int, np.ndarray] = {}
+
+    def spectra(self, nodes: np.ndarray) -> np.ndarray:
+        """G(s) of the given source nodes at every node: (n, M, len(nodes)) complex."""
+        tr = self.track
+        new = [int(j) for j in nodes if int(j) not in self._columns]
+        for start in range(0, len(new), 8):
+            batch = new[start:start + 8]
+            F = np.zeros((tr.M, len(batch), tr.grid.n), dtype=complex)
+            F[batch, np.arange(len(batch))] = 1.0
+            X = tr.factors.solve(F, tr.c, tr.k['A'])
+            for q, j in enumerate(batch):
+                self._columns[j] = X[:, q]
+        return np.stack([self._columns[int(j)] for j in nodes], axis=-1).transpose(1, 0, 2)
+
+    def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int) -> Kernels:
+        """Step-grid weights among ``nodes`` up to ``lags``, from their ``spectra`` (n, Y, Y)."""
+        g = self.track.grid
+        whole, left, right = hat_transforms(g.s, h)
+        t = h * np.arange(lags + 1)
+        E = np.exp(np.outer(t, g.s)) * (g.weights * g.domega / np.pi)     # (L + 1, n)
+        Y = len(nodes)
+        flat = spectra.reshape(g.n, Y * Y)
+
+        def invert(factor, times=slice(None)):
+            F = flat * factor[:, None]
+            Et = E[times]
+            return (Et.real @ F.real - Et.imag @ F.imag).reshape(-1, Y, Y)
+
+        w = invert(whole)
+        v = invert(whole * g.s)
+        w[0] = invert(left, slice(0, 1))[0]
+        v[0] = invert(left * g.s, slice(0, 1))[0]
+        w_first = invert(right)
+        v_first = invert(right * g.s)
+        # the 1/(rho s^2) asymptote beyond omega_max, at the source node (Eqs. 30-33)
+        tw, tv, tw_first, tv_first = self._tails(h, lags)
+        diag = np.arange(Y)
+        rho = self.track.rho
+        w[:, diag, diag] += tw[:, None] / rho
+        v[:, diag, diag] += tv[:, None] / rho
+        w_first[:, diag, diag] += tw_first[:, None] / rho
+        v_first[:, diag, diag] += tv_first[:, None] / rho
+        return Kernels(w, v, w_first, v_first)
+
+    def _tails(self, h: float, lags: int):
+        """Hat-weighted integrals of I_b (displacement) and I_a (velocity) by lag."""
+        nodes, weights = QUADRATURE
+        g = self.track.grid
+        # on [l h, (l + 1) h] for l = 0..lags: the falling and the rising side of the hats
+        a = h * np.arange(lags + 1)
+        tau = a[:, None] + 0.5 * h * (nodes + 1.0)[None]                 # (L + 1, q)
+        theta = (tau - a[:, None]) / h
+        Ia, Ib = g.correction(tau.ravel())
+        Ia, Ib = Ia.reshape(tau.shape), Ib.reshape(tau.shape)
+        wq = 0.5 * h * weights
+        fall = [((1.0 - theta) * f) @ wq for f in (Ib, Ia)]             # hat of lag l, right
+        rise = [(theta * f) @ wq for f in (Ib, Ia)]                      # hat of lag l + 1, left
+        whole = [f.copy() for f in fall]                        # lag 0: the left half only
+        first = [np.zeros_like(f) for f in fall]                # m = 0: the right half only
+        for f, r, wh in zip(first, rise, whole):
+            wh[1:] += r[:-1]
+            f[1:] = r[:-1]
+        return whole[0], whole[1], first[0], first[1]

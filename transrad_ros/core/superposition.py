@@ -1,0 +1,240 @@
+"""The superposition solver: the nonlinear track as the elastic one plus nodal corrections.
+
+For a piecewise-linear foundation the displacement is exactly
+
+    w = w_A + sum_j G_j * g_j,
+
+with w_A the all-elastic track's response to the load (one linear Laplace interval per
+speed, semi-infinite ends included: a linear :class:`~.solver.Simulation`), G_j the elastic
+track's Green's functions (green.py, independent of the speed) and g_j the reaction
+corrections of the nodes that leave branch A (zone.py). Only the candidate nodes Y are
+stepped in time; the full field is assembled for the frames that are asked for.
+
+Y holds the nodes whose elastic settlement comes within half the gap between the steady
+state and u_el (settlement >= u_el (1 + 1/q) / 2), the nodes that are already deformed, and
+``MARGIN`` metres on either side. A node outside Y whose settlement reaches that level in
+the frames is added and the passage solved again (:meth:`Superposition.run`); while
+streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
+
+It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
+``set_velocity``, ``done``, ``foundation``, ``events``, ``coefficient_log``.
+"""
+from __future__ import annotations
+
+import copy
+import weakref
+
+import numpy as np
+
+from . import law
+from .green import Green
+from .interval import Coefficients
+from .params import Params, with_overrides
+from .solver import Frames, Result, Simulation
+from .track import Track
+from .zone import Zone
+
+MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
+REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
+_GREEN: 'weakref.WeakKeyDictionary[Track, Green]' = weakref.WeakKeyDictionary()
+
+
+class ZoneExceeded(RuntimeError):
+    """A node outside the candidate set came close to yielding while streaming."""
+
+
+def green_of(track: Track) -> Green:
+    """The track's Green's functions, shared by every passage and speed on it."""
+    if track not in _GREEN:
+        _GREEN[track] = Green(track)
+    return _GREEN[track]
+
+
+class Superposition:
+    """A passage of the load solved by superposition on the elastic track (module doc)."""
+
+    def __init__(self, params: Params, track: Track | None = None,
+                 foundation: law.Foundation | None = None):
+        """Set up a passage; ``foundation`` is the state a previous passage left."""
+        self.track = track or Track(params)
+        tr = self.track
+        self.params = params
+        self.elastic = Simulation(with_overrides(params, foundation={'plastic': False}),
+                                  track=tr)
+        fnd = params.foundation
+        self.foundation = (copy.deepcopy(foundation) if foundation is not None else
+                           law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
+                                          switch_ratio=fnd.switch_ratio))
+        self._initial = copy.deepcopy(self.foundation)
+        self.plastic = fnd.plastic
+        self.h = tr.grid.dt / params.numerics.substeps
+        self.steps = int(np.ceil(tr.duration / self.h)) + 2
+        self.level = tr.u_el * (1.0 + 1.0 / fnd.q) / 2.0
+        self.green = green_of(tr)
+        self._elastic_cache = None
+        self.zone = self._zone(self._candidates())
+        self._frames: list[Frames] = []
+
+    # -- set-up -----------------------------------------------------------------------------
+    @property
+    def v(self) -> float:
+        """The load's current velocity [m/s]."""
+        return self.elastic.v
+
+    def _candidates(self, extra=()) -> np.ndarray:
+        tr = self.track
+        count = int(np.ceil(tr.duration / tr.grid.dt)) + 1
+        w, _ = self.elastic.interval.sample(tr, 0, count)
+        near = -w.min(axis=0) >= self.level
+        fnd = self.foundation
+        near |= (fnd.branch != law.A) | (fnd.R_m > 0)
+        near[list(extra)] = True
+        if not self.plastic:
+            near[:] = False
+        reach = int(np.ceil(MARGIN / tr.dx))
+        hits = np.flatnonzero(near)
+        chosen = np.zeros(tr.M, dtype=bool)
+        for j in hits:
+            chosen[max(0, j - reach):j + reach + 1] = True
+        return np.flatnonzero(chosen)
+
+    def _elastic_at(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """w_A and its rate at the zone's nodes on the steps n0..n0+count-1."""
+        iv, nodes = self.elastic.interval, self.zone_nodes
+        if self._elastic_cache is None or self._elastic_cache[0] is not iv:
+            self._elastic_cache = (iv, iv.W[:, nodes], iv.V[:, nodes])
+        _, W, V = self._elastic_cache
+        tl = (n0 + np.arange(count)) * self.h - iv.T
+        g = self.track.grid
+        Ia, Ib = g.correction(tl)
+        w = g.inverse_at(W, tl) + np.outer(Ia, iv.w0[nodes]) + np.outer(Ib, iv.v0[nodes])
+        v = g.inverse_at(V, tl) + np.outer(Ia, iv.v0[nodes]) + np.outer(Ib, iv.a0[nodes])
+        at0 = np.abs(tl) < 1e-12
+        w[at0], v[at0] = iv.w0[nodes], iv.v0[nodes]
+        return w, v
+
+    @property
+    def zone_nodes(self) -> np.ndarray:
+        """The candidate nodes Y being stepped."""
+        return self._nodes
+
+    def _zone(self, nodes: np.ndarray) -> Zone:
+        self._nodes = np.asarray(nodes)
+        self._elastic_cache = None
+        zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
+                    self._elastic_at)
+        zone.start(self.elastic.w[self._nodes], self.elastic.w_dot[self._nodes])
+        return zone
+
+    # -- state --------------------------------------------------------------------------------
+    @property
+    def w_pl(self) -> np.ndarray:
+        """Plastic deformation [m] (<= 0)."""
+        return self.foundation.w_pl
+
+    @property
+    def branch(self) -> np.ndarray:
+        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
+        return self.foundation.branch
+
+    @property
+    def events(self):
+        return self.zone.events
+
+    @property
+    def restarts(self) -> list[float]:
+        return self.elastic.restarts
+
+    @property
+    def done(self) -> bool:
+        """The passage is over: the load is numerics.tail metres past x = L."""
+        return self.elastic.done
+
+    @property
+    def coefficient_log(self) -> list[tuple[float, Coefficients]]:
+        """(from time, foundation law) pairs: the start and every event."""
+        fnd = copy.deepcopy(self._initial)
+        nodes = self.zone.nodes
+        log = []
+        for t, (branch, u_m, R_m) in [(0.0, None)] + self.zone.states:
+            if branch is not None:
+                fnd.branch[nodes], fnd.u_m[nodes], fnd.R_m[nodes] = branch, u_m, R_m
+            k, c, R_h = fnd.coefficients()
+            log.append((t, Coefficients(k=k, c=c, R_h=R_h)))
+        return log
+
+    def load_position(self, t):
+        return self.elastic.load_position(t)
+
+    # -- advancing ----------------------------------------------------------------------------
+    def set_velocity(self, t: float, v: float) -> bool:
+        """Change the load's velocity at (about) time t: w_A restarts from its own state.
+
+        The corrections' history stays valid, as G does not depend on the speed. Returns
+        False where the change is not followed (as :meth:`Simulation.set_velocity`).
+        """
+        self.track.check_speed(v)
+        t_r = self.elastic.restart_time(t)
+        self.zone.advance(int(np.floor(t_r / self.h + 1e-9)))
+        followed = self.elastic.set_velocity(t, v)
+        if followed:
+            self._elastic_cache = None
+            self.zone.refresh_elastic(self.elastic.T)
+        return followed
+
+    def _corrected(self, frames: Frames, check: bool) -> Frames:
+        """Add the corrections' field to elastic frames; at Y take the zone's own values."""
+        zone, tr = self.zone, self.track
+        if frames.t.size == 0:
+            return frames
+        steps = np.rint(frames.t / self.h).astype(int)
+        zone.advance(int(steps[-1]))
+        zone.write_back(self.foundation)
+        if zone.active.any():
+            act = np.flatnonzero(zone.active)
+            ghat = zone.hats()[:, act]
+            Wc = np.einsum('kma,ka->km', zone.G[:, :, act], ghat)
+            g = tr.grid
+            k0 = int(np.rint(frames.t[0] / g.dt))
+            frames.w += g.inverse_uniform(Wc, k0 * g.dt, frames.t.size)
+            frames.w_dot += g.inverse_uniform(Wc * g.s[:, None], k0 * g.dt, frames.t.size)
+        nodes = zone.nodes
+        frames.w[:, nodes] = zone.w[steps]
+        frames.w_dot[:, nodes] = zone.v[steps]
+        if check and self.plastic:
+            outside = np.ones(tr.M, dtype=bool)
+            outside[nodes] = False
+            near = outside & (-frames.w.min(axis=0) >= self.level)
+            if near.any():
+                return np.flatnonzero(near)
+        return frames
+
+    def advance(self, t: float) -> Frames:
+        """Solve up to time t (capped at the passage's end) and return the new samples."""
+        frames = self._corrected(self.elastic.advance(t), check=True)
+        if not isinstance(frames, Frames):
+            x = self.track.x[frames]
+            raise ZoneExceeded(
+                f'the settlement at x = {x.min():.2f}..{x.max():.2f} m came within '
+                f'{(1 - self.level / self.track.u_el) * 100:.0f} % of u_el outside the '
+                'candidate nodes the elastic run selected')
+        return frames
+
+    def run(self, t_end: float | None = None, restarts=()) -> Result:
+        """Advance to t_end (default: the case's duration); ``restarts`` are meaningless here.
+
+        A node outside Y that comes close to yielding joins Y and the passage is solved again.
+        """
+        t_end = self.track.duration if t_end is None else t_end
+        elastic = self.elastic.advance(t_end + 0.5 * self.track.grid.dt)
+        for _ in range(REGROWTH + 1):
+            frames = self._corrected(copy.deepcopy(elastic), check=True)
+            if isinstance(frames, Frames):
+                break
+            self.foundation = copy.deepcopy(self._initial)
+            self.zone = self._zone(self._candidates(extra=frames))
+        else:
+            raise ZoneExceeded('the candidate set kept growing: the foundation yields '
+                               'beyond what the elastic run predicts')
+        return Result(x=self.track.x, t=frames.t, w=frames.w, w_dot=frames.w_dot,
+                      x_load=frames.x_load, restarts=list(self.elastic.restarts))
