@@ -55,14 +55,21 @@ def hat_transforms(s: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.
 class Kernels:
     """Weights of g_m in w and w_dot at step n, by lag l = n - m (rows i, columns j).
 
-    ``w[l, i, j]``, ``v[l, i, j]`` for l = 0..L: lag 0 is the left half hat (the step's own
-    force), lags >= 1 the whole hat; ``w_first``, ``v_first`` the right half hat of m = 0.
+    ``w[l, i, j]``, ``v[l, i, j]`` for l = 0..L: the band-limited inverse of G_ij times the
+    hat's transform; lag 0 is the left half hat (the step's own force), lags >= 1 the whole
+    hat; ``w_first``, ``v_first`` the right half hat of m = 0. ``tail_w``, ``tail_v`` (by lag
+    up to the run's last step) and ``tail_w_first``, ``tail_v_first`` are the same for the
+    asymptote's part beyond omega_max, I_b / rho and I_a / rho, on the diagonal only.
     """
 
     w: np.ndarray
     v: np.ndarray
     w_first: np.ndarray
     v_first: np.ndarray
+    tail_w: np.ndarray
+    tail_v: np.ndarray
+    tail_w_first: np.ndarray
+    tail_v_first: np.ndarray
 
 
 class Green:
@@ -85,8 +92,12 @@ class Green:
                 self._columns[j] = X[:, q]
         return np.stack([self._columns[int(j)] for j in nodes], axis=-1).transpose(1, 0, 2)
 
-    def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int) -> Kernels:
-        """Step-grid weights among ``nodes`` up to ``lags``, from their ``spectra`` (n, Y, Y)."""
+    def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,
+                steps: int) -> Kernels:
+        """Step-grid weights among ``nodes`` from their ``spectra`` (n, Y, Y).
+
+        The band part up to ``lags``, the tails up to ``steps``.
+        """
         g = self.track.grid
         whole, left, right = hat_transforms(g.s, h)
         t = h * np.arange(lags + 1)
@@ -103,17 +114,8 @@ class Green:
         v = invert(whole * g.s)
         w[0] = invert(left, slice(0, 1))[0]
         v[0] = invert(left * g.s, slice(0, 1))[0]
-        w_first = invert(right)
-        v_first = invert(right * g.s)
-        # the 1/(rho s^2) asymptote beyond omega_max, at the source node (Eqs. 30-33)
-        tw, tv, tw_first, tv_first = self._tails(h, lags)
-        diag = np.arange(Y)
-        rho = self.track.rho
-        w[:, diag, diag] += tw[:, None] / rho
-        v[:, diag, diag] += tv[:, None] / rho
-        w_first[:, diag, diag] += tw_first[:, None] / rho
-        v_first[:, diag, diag] += tv_first[:, None] / rho
-        return Kernels(w, v, w_first, v_first)
+        tails = [a / self.track.rho for a in self._tails(h, steps)]
+        return Kernels(w, v, invert(right), invert(right * g.s), *tails)
 
     def _tails(self, h: float, lags: int):
         """Hat-weighted integrals of I_b (displacement) and I_a (velocity) by lag."""

@@ -11,7 +11,8 @@ corrections of the nodes that leave branch A (zone.py). Only the candidate nodes
 stepped in time; the full field is assembled for the frames that are asked for.
 
 Y holds the nodes whose elastic settlement comes within half the gap between the steady
-state and u_el (settlement >= u_el (1 + 1/q) / 2), the nodes that are already deformed, and
+state and u_el (settlement >= u_el (1 + 1/q) / 2), the nodes that are already deformed or
+whose foundation differs from the track's branch A (a foundation passed in), and
 ``MARGIN`` metres on either side. A node outside Y whose settlement reaches that level in
 the frames is added and the passage solved again (:meth:`Superposition.run`); while
 streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
@@ -32,10 +33,11 @@ from .interval import Coefficients
 from .params import Params, with_overrides
 from .solver import Frames, Result, Simulation
 from .track import Track
-from .zone import Zone
+from .zone import ElasticPart, Zone
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
+WINDOW = 0.01               # [s] of frames assembled at once, with the hats up to its end
 _GREEN: 'weakref.WeakKeyDictionary[Track, Green]' = weakref.WeakKeyDictionary()
 
 
@@ -67,7 +69,9 @@ class Superposition:
                                           switch_ratio=fnd.switch_ratio))
         self._initial = copy.deepcopy(self.foundation)
         self.plastic = fnd.plastic
-        self.h = tr.grid.dt / params.numerics.substeps
+        self.substeps = params.numerics.substeps
+        self.h = tr.grid.dt / self.substeps
+        self._window = max(1, int(round(WINDOW / tr.grid.dt)))      # frames per window
         self.steps = int(np.ceil(tr.duration / self.h)) + 2
         self.level = tr.u_el * (1.0 + 1.0 / fnd.q) / 2.0
         self.green = green_of(tr)
@@ -88,6 +92,7 @@ class Superposition:
         near = -w.min(axis=0) >= self.level
         fnd = self.foundation
         near |= (fnd.branch != law.A) | (fnd.R_m > 0)
+        near |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)
         near[list(extra)] = True
         if not self.plastic:
             near[:] = False
@@ -98,20 +103,14 @@ class Superposition:
             chosen[max(0, j - reach):j + reach + 1] = True
         return np.flatnonzero(chosen)
 
-    def _elastic_at(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """w_A and its rate at the zone's nodes on the steps n0..n0+count-1."""
-        iv, nodes = self.elastic.interval, self.zone_nodes
+    def _elastic_part(self) -> ElasticPart:
+        """The elastic interval that holds w_A now, at the zone's nodes."""
+        iv, nodes = self.elastic.interval, self._nodes
         if self._elastic_cache is None or self._elastic_cache[0] is not iv:
-            self._elastic_cache = (iv, iv.W[:, nodes], iv.V[:, nodes])
-        _, W, V = self._elastic_cache
-        tl = (n0 + np.arange(count)) * self.h - iv.T
-        g = self.track.grid
-        Ia, Ib = g.correction(tl)
-        w = g.inverse_at(W, tl) + np.outer(Ia, iv.w0[nodes]) + np.outer(Ib, iv.v0[nodes])
-        v = g.inverse_at(V, tl) + np.outer(Ia, iv.v0[nodes]) + np.outer(Ib, iv.a0[nodes])
-        at0 = np.abs(tl) < 1e-12
-        w[at0], v[at0] = iv.w0[nodes], iv.v0[nodes]
-        return w, v
+            part = ElasticPart(T=iv.T, W=iv.W[:, nodes], V=iv.V[:, nodes], w0=iv.w0[nodes],
+                               v0=iv.v0[nodes], a0=iv.a0[nodes])
+            self._elastic_cache = (iv, part)
+        return self._elastic_cache[1]
 
     @property
     def zone_nodes(self) -> np.ndarray:
@@ -122,7 +121,7 @@ class Superposition:
         self._nodes = np.asarray(nodes)
         self._elastic_cache = None
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
-                    self._elastic_at)
+                    self._elastic_part)
         zone.start(self.elastic.w[self._nodes], self.elastic.w_dot[self._nodes])
         return zone
 
@@ -155,12 +154,10 @@ class Superposition:
         """(from time, foundation law) pairs: the start and every event."""
         fnd = copy.deepcopy(self._initial)
         nodes = self.zone.nodes
-        log = []
-        for t, (branch, u_m, R_m) in [(0.0, None)] + self.zone.states:
-            if branch is not None:
-                fnd.branch[nodes], fnd.u_m[nodes], fnd.R_m[nodes] = branch, u_m, R_m
-            k, c, R_h = fnd.coefficients()
-            log.append((t, Coefficients(k=k, c=c, R_h=R_h)))
+        log = [(0.0, Coefficients(*fnd.coefficients()))]
+        for t, branch, u_m, R_m in self.zone.states:
+            fnd.branch[nodes], fnd.u_m[nodes], fnd.R_m[nodes] = branch, u_m, R_m
+            log.append((t, Coefficients(*fnd.coefficients())))
         return log
 
     def load_position(self, t):
@@ -182,26 +179,36 @@ class Superposition:
             self.zone.refresh_elastic(self.elastic.T)
         return followed
 
-    def _corrected(self, frames: Frames, check: bool) -> Frames:
-        """Add the corrections' field to elastic frames; at Y take the zone's own values."""
-        zone, tr = self.zone, self.track
+    def _corrected(self, frames: Frames) -> Frames | np.ndarray:
+        """Add the corrections' field to elastic frames; at Y take the zone's own values.
+
+        Frames are assembled by windows of ``WINDOW`` seconds, each with the hats up to its
+        own end, so that the result does not depend on how the run was sliced. Returns the
+        nodes outside Y that came near yielding instead, if any.
+        """
+        zone, tr, g = self.zone, self.track, self.track.grid
         if frames.t.size == 0:
             return frames
-        steps = np.rint(frames.t / self.h).astype(int)
-        zone.advance(int(steps[-1]))
+        k = np.rint(frames.t / g.dt).astype(int)
+        steps = k * self.substeps
+        for j in np.unique(k // self._window):
+            rows = np.flatnonzero(k // self._window == j)
+            zone.advance((j + 1) * self._window * self.substeps)
+            if zone.active.any():
+                act = np.flatnonzero(zone.active)
+                ghat = zone.hats()
+                Wc = np.zeros((g.n, tr.M), dtype=complex)
+                for a in act:                  # column by column: no copy of G's columns
+                    Wc += zone.G[:, :, a] * ghat[:, a, None]
+                k0 = int(k[rows[0]])
+                frames.w[rows] += g.inverse_uniform(Wc, k0 * g.dt, rows.size)
+                frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], k0 * g.dt,
+                                                        rows.size)
         zone.write_back(self.foundation)
-        if zone.active.any():
-            act = np.flatnonzero(zone.active)
-            ghat = zone.hats()[:, act]
-            Wc = np.einsum('kma,ka->km', zone.G[:, :, act], ghat)
-            g = tr.grid
-            k0 = int(np.rint(frames.t[0] / g.dt))
-            frames.w += g.inverse_uniform(Wc, k0 * g.dt, frames.t.size)
-            frames.w_dot += g.inverse_uniform(Wc * g.s[:, None], k0 * g.dt, frames.t.size)
         nodes = zone.nodes
         frames.w[:, nodes] = zone.w[steps]
         frames.w_dot[:, nodes] = zone.v[steps]
-        if check and self.plastic:
+        if self.plastic:
             outside = np.ones(tr.M, dtype=bool)
             outside[nodes] = False
             near = outside & (-frames.w.min(axis=0) >= self.level)
@@ -210,8 +217,16 @@ class Superposition:
         return frames
 
     def advance(self, t: float) -> Frames:
-        """Solve up to time t (capped at the passage's end) and return the new samples."""
-        frames = self._corrected(self.elastic.advance(t), check=True)
+        """Solve up to time t and return the new samples, by whole windows (``WINDOW``).
+
+        Samples come out once their window is complete (at most ``WINDOW`` late), all of
+        them once t reaches the passage's end.
+        """
+        g = self.track.grid
+        if t < self.track.duration:
+            complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
+            t = (complete - 1) * g.dt
+        frames = self._corrected(self.elastic.advance(t))
         if not isinstance(frames, Frames):
             x = self.track.x[frames]
             raise ZoneExceeded(
@@ -228,7 +243,7 @@ class Superposition:
         t_end = self.track.duration if t_end is None else t_end
         elastic = self.elastic.advance(t_end + 0.5 * self.track.grid.dt)
         for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic), check=True)
+            frames = self._corrected(copy.deepcopy(elastic))
             if isinstance(frames, Frames):
                 break
             self.foundation = copy.deepcopy(self._initial)

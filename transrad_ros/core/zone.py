@@ -11,8 +11,8 @@ g, stepped on the grid t_n = n h with g piecewise linear between steps:
 
     w_Y(t_n) = w_A,Y(t_n) + sum_{m <= n} K_{n-m} g_m,
 
-implicit in g_n through the lag-0 weight (a fixed-point iteration, contracting by about
-h^2 k / (6 rho) << 1). Branch switches happen inside the step as the law defines them
+implicit in g_n through the lag-0 weight: on fixed branches g is affine in (w, w_dot), so a
+step is one small linear solve, repeated while the branches it leads to change. Switches happen inside the step as the law defines them
 (law.Foundation.switch_branches on the state at t_n); the reaction is continuous in u at
 every threshold, so a switch needs no location in time, except for a peak on B, whose
 settlement u_m is located on the cubic Hermite interpolant of (u, u_dot) over the step.
@@ -23,6 +23,8 @@ the weights (the near part, at most 2 B lags).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from threadpoolctl import threadpool_limits
 
@@ -32,8 +34,8 @@ from .solver import EDGE_NODES, Event, PlasticAtBoundary
 from .track import Track
 
 BLOCK = 32                  # steps per block of the far history
-ITERATIONS = 12             # fixed-point iterations of a step, at most
-TOLERANCE = 1e-12           # on g, relative to k_A u_el
+ITERATIONS = 8              # solves of a step while its branches settle, at most
+TOLERANCE = 1e-12           # on a settled peak's R_h, relative to k_A u_el
 
 
 def hermite_peak(u0, u1, ud0, ud1, h):
@@ -52,10 +54,23 @@ def hermite_peak(u0, u1, ud0, ud1, h):
     return np.maximum(values.max(axis=0), np.maximum(u0, u1))
 
 
+@dataclass
+class ElasticPart:
+    """An elastic interval (interval.Interval) at the zone's nodes: spectra (n, Y), state."""
+
+    T: float
+    W: np.ndarray
+    V: np.ndarray
+    w0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+
+
 class Zone:
     """The candidate nodes Y, their foundation state and the history of their corrections.
 
-    ``elastic(n0, count)`` returns w_A and w_A_dot at Y on the steps n0..n0+count-1.
+    ``elastic()`` returns the elastic interval that holds w_A now, restricted to Y
+    (:class:`ElasticPart`).
     """
 
     def __init__(self, track: Track, green: Green, nodes: np.ndarray,
@@ -66,19 +81,26 @@ class Zone:
         self.G = green.spectra(self.nodes)                       # (n, M, Y)
         self.GY = np.ascontiguousarray(self.G[:, self.nodes, :])  # (n, Y, Y)
         self.lags = 2 * BLOCK - 1
-        kern = green.kernels(self.nodes, self.GY, h, self.lags)
+        kern = green.kernels(self.nodes, self.GY, h, self.lags, steps)
         # near sums as one product: rev[q] = K[lags - q].T, so that g[m_lo:n] meets lags n-m
         self._rev_w = np.ascontiguousarray(kern.w[::-1].transpose(0, 2, 1))
         self._rev_v = np.ascontiguousarray(kern.v[::-1].transpose(0, 2, 1))
-        self._k0w, self._k0v = kern.w[0], kern.v[0]
+        eye = np.eye(Y)
+        self._k0w = kern.w[0] + kern.tail_w[0] * eye
+        self._k0v = kern.v[0] + kern.tail_v[0] * eye
         self._first = (kern.w_first - kern.w, kern.v_first - kern.v)
+        # the tails over every lag: one scalar kernel on the diagonal, reversed likewise
+        self._tail_rev = np.stack([kern.tail_w[::-1], kern.tail_v[::-1]], axis=1)  # (N+1, 2)
+        self._tail_first = (kern.tail_w_first - kern.tail_w, kern.tail_v_first - kern.tail_v)
+        self._since = None                                     # first step with g != 0
         self.sub = law.Foundation(k={b: foundation.k[b][self.nodes] for b in 'ABCD'},
                                   c=foundation.c[self.nodes], c_S=foundation.c_S,
                                   u_el=foundation.u_el, switch_ratio=foundation.switch_ratio)
         self.sub.branch = foundation.branch[self.nodes].copy()
         self.sub.u_m = foundation.u_m[self.nodes].copy()
         self.sub.R_m = foundation.R_m[self.nodes].copy()
-        self.kA, self.cA = self.sub.k['A'], self.sub.c
+        # the reference is the track's elastic operator, which G belongs to
+        self.kA, self.cA = track.k['A'][self.nodes], track.c[self.nodes]
         self.scale = TOLERANCE * float(np.max(self.kA)) * foundation.u_el
         self.w = np.zeros((steps + 1, Y))
         self.v = np.zeros((steps + 1, Y))
@@ -105,6 +127,7 @@ class Zone:
         self.w[0], self.v[0] = w0, v0
         self.g[0] = (self.kA - k) * w0 + (self.cA - c) * v0 + R_h
         self.active |= self.g[0] != 0
+        self._since = 0 if self.active.any() else None
 
     # -- history ---------------------------------------------------------------------------
     def _hats(self, m_a: int, m_b: int) -> np.ndarray:
@@ -139,14 +162,22 @@ class Zone:
         return self.ghat_far + self._hats(self.folded, self.n + 1)
 
     def _far(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """The far part and w_A at Y on the steps n0..n0+count-1."""
+        """The far part plus w_A at Y on the steps n0..n0+count-1 (one product each)."""
         s = self.track.grid.s
-        F = self.S * np.exp(s * n0 * self.h)[:, None]
-        Fv = F * s[:, None]
+        iv = self.elastic()
+        t0 = n0 * self.h
+        lift = np.exp(s * (t0 - iv.T))[:, None]
+        F = self.S * np.exp(s * t0)[:, None]
+        Fw = F + iv.W * lift
+        Fv = F * s[:, None] + iv.V * lift
         E = self._E[:count]
-        wA, vA = self.elastic(n0, count)
-        return (E.real @ F.real - E.imag @ F.imag + wA,
-                E.real @ Fv.real - E.imag @ Fv.imag + vA)
+        tl = t0 + self.h * np.arange(count) - iv.T
+        Ia, Ib = self.track.grid.correction(tl)
+        w = E.real @ Fw.real - E.imag @ Fw.imag + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
+        v = E.real @ Fv.real - E.imag @ Fv.imag + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
+        at0 = np.abs(tl) < 1e-12            # the transform gives the mean of the jump there
+        w[at0], v[at0] = iv.w0, iv.v0
+        return w, v
 
     def _start_block(self, b: int) -> None:
         self.block, self.n0 = b, b * BLOCK
@@ -206,15 +237,29 @@ class Zone:
         Y = self.nodes.size
         a_w = self.base_w[q] + hist @ self._rev_w[self.lags - lag:self.lags].reshape(-1, Y)
         a_v = self.base_v[q] + hist @ self._rev_v[self.lags - lag:self.lags].reshape(-1, Y)
-        if m_lo == 0 and np.any(self.g[0]):
-            a_w += self._first[0][n] @ self.g[0]
-            a_v += self._first[1][n] @ self.g[0]
+        if self._since is not None:
+            m0 = self._since
+            top = self._tail_rev.shape[0] - 1
+            tail = self._tail_rev[top - (n - m0):top].T @ self.g[m0:n]          # (2, Y)
+            a_w += tail[0]
+            a_v += tail[1]
+        if np.any(self.g[0]):
+            if m_lo == 0:
+                a_w += self._first[0][n] @ self.g[0]
+                a_v += self._first[1][n] @ self.g[0]
+            a_w += self._tail_first[0][n] * self.g[0]
+            a_v += self._tail_first[1][n] * self.g[0]
         sub = self.sub
         saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
         u0, ud0 = -self.w[n - 1], -self.v[n - 1]
         on_b = saved[0] == law.B
-        g_n = self.g[n - 1].copy()
+        k, c, R_h = sub.coefficients()
+        eye = np.eye(Y)
         for _ in range(ITERATIONS):
+            # g is affine in (w, w_dot) on fixed branches: solve the step's system exactly
+            dk, dc = self.kA - k, self.cA - c
+            system = eye - dk[:, None] * self._k0w - dc[:, None] * self._k0v
+            g_n = np.linalg.solve(system, dk * a_w + dc * a_v + R_h)
             w = a_w + self._k0w @ g_n
             v = a_v + self._k0v @ g_n
             sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
@@ -225,16 +270,25 @@ class Zone:
                 peaks[peaking] = hermite_peak(u0[peaking], -w[peaking], ud0[peaking],
                                               -v[peaking], self.h)
             changes = sub.switch_branches(-w, -v, peaks)
-            k, c, R_h = sub.coefficients()
-            g_new = (self.kA - k) * w + (self.cA - c) * v + R_h
-            done = np.max(np.abs(g_new - g_n)) <= self.scale
-            g_n = g_new
-            if done:
+            if not changes:
                 break
+            k2, c2, R_h2 = sub.coefficients()
+            settled = (np.array_equal(k, k2) and np.array_equal(c, c2)
+                       and np.max(np.abs(R_h2 - R_h)) <= self.scale)
+            k, c, R_h = k2, c2, R_h2
+            if settled:
+                break
+        k2, c2, R_h2 = sub.coefficients()
+        if not (np.array_equal(k, k2) and np.array_equal(c, c2) and np.array_equal(R_h, R_h2)):
+            dk, dc = self.kA - k2, self.cA - c2      # the branches chattered: theirs rule
+            system = eye - dk[:, None] * self._k0w - dc[:, None] * self._k0v
+            g_n = np.linalg.solve(system, dk * a_w + dc * a_v + R_h2)
         self.w[n] = a_w + self._k0w @ g_n
         self.v[n] = a_v + self._k0v @ g_n
         self.g[n] = g_n
         self.active |= g_n != 0
+        if self._since is None and np.any(g_n):
+            self._since = n
         self.n = n
         if changes:
             moves = [(int(self.nodes[i]), a, b) for i, a, b in changes]

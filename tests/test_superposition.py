@@ -1,0 +1,217 @@
+"""The superposition solver against the sequential one, Newmark and its own limits.
+
+Two methods for the same discrete model (core/solver.py restarts a Laplace interval of the
+whole domain at every event; core/superposition.py steps only the yielding nodes' reaction
+corrections on the elastic track's Green's functions), so they must agree where both are
+resolved; the sequential method needs 2000 Hz at dx 0.1 m for that (at 1000 Hz its A_pl is
+7 % short, the superposition's within 0.02 % of its 2000 Hz value).
+"""
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from transrad_ros.config import load_params
+from transrad_ros.core import law, newmark, zone
+from transrad_ros.core.green import hat_transforms
+from transrad_ros.core.solver import Simulation
+from transrad_ros.core.superposition import Superposition, ZoneExceeded
+from transrad_ros.core.track import Track
+
+CASE = 'config/soft_to_stiff.yaml'              # Fig. 8 at dx 0.1 m, 2000 Hz
+COARSE = ['numerics.f_max=500.0']
+
+
+def plastic_area(sim):
+    return float(np.trapezoid(sim.w_pl, sim.track.x))
+
+
+@pytest.fixture(scope='module')
+def converged_track():
+    return Track(load_params(CASE, ['numerics.load=hat']))
+
+
+@pytest.fixture(scope='module')
+def coarse():
+    params = load_params(CASE, COARSE + ['numerics.load=hat'])
+    track = Track(params)
+    sim = Superposition(params, track=track)
+    return sim, sim.run()
+
+
+def test_hat_transforms_match_quadrature():
+    """The hats' Laplace transforms (whole, left and right halves) against quadrature."""
+    h = 3.7e-5
+    s = np.array([20.0 + 0j, 20.0 + 5e3j, 15.0 + 1.2e4j, 1.0 + 9e4j])
+    whole, left, right = hat_transforms(s, h)
+    for k, z in enumerate(s):
+        def part(f, a, b):
+            re = quad(lambda t: f(t) * np.exp(-z * t).real, a, b, epsabs=1e-16)[0]
+            im = quad(lambda t: f(t) * np.exp(-z * t).imag, a, b, epsabs=1e-16)[0]
+            return re + 1j * im
+        expect_left = part(lambda t: 1 + t / h, -h, 0.0)
+        expect_right = part(lambda t: 1 - t / h, 0.0, h)
+        assert abs(left[k] - expect_left) < 1e-12 * h
+        assert abs(right[k] - expect_right) < 1e-12 * h
+        assert abs(whole[k] - expect_left - expect_right) < 1e-12 * h
+
+
+def test_hermite_peak_finds_the_maximum_of_a_cubic():
+    """A cubic is its own Hermite interpolant: the located peak is exact."""
+    h = 2.0
+    u = np.poly1d([-0.3, 0.2, 1.0, 0.5])       # rises at 0, falls at h
+    du = u.deriv()
+    t_peak = max(r.real for r in du.roots if 0 < r.real < h)
+    got = zone.hermite_peak(np.array([u(0)]), np.array([u(h)]), np.array([du(0)]),
+                            np.array([du(h)]), h)
+    assert abs(got[0] - u(t_peak)) < 1e-13
+
+
+def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
+    """Branch A halved on 8 nodes: a linear track that both methods solve exactly.
+
+    The sequential solver solves the softened operator; the superposition solver the
+    elastic one plus the corrections (k_A - k) w of the 8 nodes. Measured at 2000 Hz:
+    w 3.8e-5 of max|w| apart (the band limit, not the step), w_dot 1.7e-3 of max|w_dot|.
+    Without the Green's functions' tails beyond omega_max (green.Green._tails returning
+    zeros) w_dot is 6.1e-3 apart and w 3.9e-5.
+    """
+    tr = converged_track
+    params = tr.params
+    soft = law.Foundation(k={h: tr.k[h].copy() for h in 'ABCD'}, c=tr.c, c_S=tr.sc.c_S,
+                          u_el=1e3)                       # never yields: linear
+    soft.k['A'][336:344] *= 0.5                           # x = 33.6..34.3 m
+    a = Simulation(params, track=tr, foundation=soft).run()
+    sim = Superposition(params, track=tr, foundation=soft)
+    b = sim.run()
+    scale = np.abs(a.w).max()
+    assert np.abs(a.w - b.w).max() < 1e-4 * scale
+    assert np.abs(a.w_dot - b.w_dot).max() < 3e-3 * np.abs(a.w_dot).max()
+    elastic = Simulation(params, track=tr).run()
+    assert np.abs(a.w - elastic.w).max() > 30 * 1e-4 * scale     # the change is visible
+
+
+@pytest.mark.slow
+def test_hat_load_a_pl_matches_newmark(converged_track):
+    """Fig. 8 with the hat load: A_pl against the Newmark check on the same grid.
+
+    Measured: superposition -7.3622e-5 m^2, Newmark -7.3597e-5 (dt 1e-5 s; -7.3663e-5 at
+    2e-5): 0.03 % apart; the issue asks for 0.1 %.
+    """
+    sim = Superposition(converged_track.params, track=converged_track)
+    sim.run()
+    reference = newmark.plastic_area(converged_track.params, 1e-5)
+    assert abs(plastic_area(sim) / reference - 1) < 1e-3
+
+
+@pytest.mark.slow
+def test_a_pl_converges_as_the_step_falls(converged_track):
+    """A_pl for h = dt / r, r = 1, 2, 4, 8: the changes shrink.
+
+    Measured: -7.36140, -7.36218, -7.36222, -7.36223e-5 m^2 (changes 1.1e-4, 5.7e-6,
+    2.3e-6 relative).
+    """
+    values = []
+    for r in (1, 2, 4, 8):
+        params = load_params(CASE, ['numerics.load=hat', f'numerics.substeps={r}'])
+        sim = Superposition(params, track=converged_track)
+        sim.run()
+        values.append(plastic_area(sim))
+    changes = np.abs(np.diff(values)) / abs(values[-1])
+    assert np.all(np.diff(changes) < 0)
+    assert changes[0] < 3e-4 and changes[-1] < 7e-6
+
+
+@pytest.mark.slow
+def test_second_passage_agrees_with_the_sequential_solver(converged_track):
+    """A second load over the deformed foundation (g non-zero from t = 0), both methods.
+
+    Measured: A_pl after two passages -8.4215e-5 (superposition) and -8.4501e-5 m^2
+    (sequential): 0.34 % apart; the first passage 0.31 %.
+    """
+    tr = converged_track
+    out = []
+    for method in (Simulation, Superposition):
+        first = method(tr.params, track=tr)
+        first.run()
+        second = method(tr.params, track=tr, foundation=first.foundation)
+        second.run()
+        out.append((plastic_area(first), plastic_area(second)))
+    (seq1, seq2), (sup1, sup2) = out
+    assert sup2 < 1.1 * sup1 < 0                          # the second passage deforms further
+    assert abs(sup1 / seq1 - 1) < 1e-2
+    assert abs(sup2 / seq2 - 1) < 1e-2
+
+
+@pytest.mark.slow
+def test_speed_change_agrees_with_the_sequential_solver(converged_track):
+    """3 % faster from t = 0.07 s (before the transition): w_A restarts, g's memory stays."""
+    tr = converged_track
+    values = []
+    for method in (Simulation, Superposition):
+        sim = method(tr.params, track=tr)
+        sim.advance(0.07)
+        assert sim.set_velocity(0.07, 1.03 * sim.v)
+        sim.advance(1.0)
+        values.append(plastic_area(sim))
+    assert abs(values[1] / values[0] - 1) < 1e-2
+
+
+def test_far_history_equals_the_near_sum(monkeypatch):
+    """The history's split (spectral far part, weights near) does not change the answer.
+
+    Blocks of 8 and of 64 steps put the split at different lags; measured: A_pl equal to
+    1e-12 relative, w to 1e-10 of max|w|.
+    """
+    params = load_params(CASE, COARSE + ['numerics.load=hat'])
+    track = Track(params)
+    runs = []
+    for block in (8, 64):
+        monkeypatch.setattr(zone, 'BLOCK', block)
+        sim = Superposition(params, track=track)
+        runs.append((sim, sim.run()))
+    (a, ra), (b, rb) = runs
+    assert len(a.events) > 20
+    assert abs(plastic_area(a) / plastic_area(b) - 1) < 1e-10
+    assert np.abs(ra.w - rb.w).max() < 1e-9 * np.abs(ra.w).max()
+
+
+def test_soft_to_stiff_yields_just_left_of_the_transition(coarse):
+    """Fig. 8's finding, and the events' bookkeeping."""
+    sim, res = coarse
+    x = sim.track.x
+    yielded = x[sim.w_pl < 0]
+    assert yielded.size and yielded.max() < 35.0 and yielded.min() > 32.0
+    assert np.all(np.isin(np.flatnonzero(sim.branch != law.A), sim.zone.nodes))
+    assert sum(len(e.changes) for e in sim.events) >= np.sum(sim.branch != law.A)
+    assert len(sim.coefficient_log) == len(sim.events) + 1
+
+
+def test_streaming_equals_the_batch_run(coarse):
+    """advance() in 20 ms slices gives the batch run's frames."""
+    sim, res = coarse
+    stream = Superposition(sim.track.params, track=sim.track)
+    parts = []
+    while not stream.done:
+        parts.append(stream.advance(0.02 * (len(parts) + 1)))
+    w = np.concatenate([p.w for p in parts])
+    assert w.shape == res.w.shape
+    assert np.abs(w - res.w).max() < 1e-9 * np.abs(res.w).max()
+    assert plastic_area(stream) == pytest.approx(plastic_area(sim), rel=1e-12)
+
+
+def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
+    """With no margin the elastic run's candidates miss yielding neighbours.
+
+    The batch run adds them and solves again, to the same answer; streaming refuses.
+    """
+    sim, _ = coarse
+    monkeypatch.setattr('transrad_ros.core.superposition.MARGIN', 0.0)
+    narrow = Superposition(sim.track.params, track=sim.track)
+    first = narrow.zone.nodes.size
+    narrow.run()
+    assert narrow.zone.nodes.size > first
+    assert plastic_area(narrow) == pytest.approx(plastic_area(sim), rel=1e-3)
+    streaming = Superposition(sim.track.params, track=sim.track)
+    with pytest.raises(ZoneExceeded, match='outside the candidate nodes'):
+        while not streaming.done:
+            streaming.advance(streaming.track.duration)
