@@ -1,8 +1,10 @@
-"""Timings of the solver: case, wall time, events, intervals, real-time factor.
+"""Timings of the solvers: case, method, set-up, run, events, real-time factor.
 
-Run with ``make bench``. Real-time factor = simulated seconds per wall second. The last
-table profiles the converged nonlinear case and splits its run time into the parts of the
-cost model (docs: ../shared/notes/performance.md).
+Run with ``make bench``. Real-time factor = simulated seconds per wall second. The first
+table puts the two methods (numerics.method) side by side on the same track in one run;
+the second streams the superposition solver in 20 ms slices as the node does; the last
+tables time the sequential method on more cases and profile it by the parts of the cost
+model (docs: ../shared/notes/performance.md).
 """
 import cProfile
 import pstats
@@ -13,6 +15,8 @@ import numpy as np
 from transrad_ros.cli.fig7 import DEFAULT_CASE
 from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
+from transrad_ros.core.superposition import Superposition
+from transrad_ros.core.track import Track
 
 NONLINEAR = 'config/soft_to_stiff.yaml'
 CASES = [
@@ -51,7 +55,85 @@ def case_params(sets, nonlinear):
     return load_params(NONLINEAR if nonlinear else DEFAULT_CASE, sets)
 
 
+METHOD_CASES = [
+    ('Fig. 8, impulse load', []),
+    ('Fig. 8, hat load', ['numerics.load=hat']),
+    ('Fig. 8, zeta 0.20', ['foundation.zeta=0.2']),
+    ('supercritical, 1.05 c_min', ['load.speed=1.05']),
+]
+SLICE = 0.02                # [s] of simulated time per call while streaming
+
+
+def area(sim):
+    return np.trapezoid(sim.w_pl, sim.track.x)
+
+
+def methods():
+    """Both methods on one track per case, with the superposition's set-up split."""
+    print('| case | method | set-up per track [s] | set-up per speed [s] | run [s] | events '
+          '| candidates | real-time factor (run) | A_pl [m^2] | run time ratio |')
+    print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    for name, sets in METHOD_CASES + [('Fig. 8, second passage', [])]:
+        second = name.endswith('second passage')
+        params = load_params(NONLINEAR, sets)
+        t0 = time.perf_counter()
+        track = Track(params)
+        t_track = time.perf_counter() - t0
+        rows = []
+        for method in (Simulation, Superposition):
+            foundation = None
+            if second:
+                first = method(params, track=track)
+                first.run()
+                foundation = first.foundation
+            t0 = time.perf_counter()
+            sim = method(params, track=track, foundation=foundation)
+            t1 = time.perf_counter()
+            sim.run()
+            t2 = time.perf_counter()
+            rows.append((method.__name__, t1 - t0, t2 - t1, sim))
+        if not second:      # the Green's functions were computed above: per speed alone now
+            t0 = time.perf_counter()
+            Superposition(params, track=track)
+            per_speed = time.perf_counter() - t0
+        else:
+            per_speed = rows[1][1]
+        green = rows[1][1] - per_speed
+        base = rows[0][2]
+        for label, setup, run, sim in rows:
+            per_track = t_track + (green if label == 'Superposition' else 0.0)
+            speed = per_speed if label == 'Superposition' else setup
+            Y = sim.zone.nodes.size if label == 'Superposition' else ''
+            print(f'| {name} | {label} | {per_track:.2f} | {speed:.2f} | {run:.2f} '
+                  f'| {len(sim.events)} | {Y} | {sim.track.duration / run:.3f} '
+                  f'| {area(sim):.4e} | {base / run:.1f} |', flush=True)
+
+
+def streaming():
+    """The superposition solver advanced in 20 ms slices, each returning its frames."""
+    print(f'\n| case | slices | frames | whole passage real-time factor '
+          f'| worst slice real-time factor | A_pl [m^2] |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: |')
+    for name, sets in METHOD_CASES:
+        params = load_params(NONLINEAR, sets)
+        track = Track(params)
+        Superposition(params, track=track)            # the track's set-up, not timed
+        sim = Superposition(params, track=track)
+        walls, frames, t = [], 0, 0.0
+        while not sim.done:
+            t += SLICE
+            t0 = time.perf_counter()
+            frames += sim.advance(t).t.size
+            walls.append(time.perf_counter() - t0)
+        simulated = min(t, track.duration)
+        print(f'| {name} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
+              f'| {SLICE / max(walls):.2f} | {area(sim):.4e} |', flush=True)
+
+
 def main():
+    methods()
+    streaming()
+    print()
     print('| case | nodes | frequencies | events | intervals | set-up [s] | run [s] '
           '| simulated [s] | real-time factor | A_pl [m^2] |')
     print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')

@@ -200,17 +200,22 @@ def test_streaming_equals_the_batch_run(coarse):
 
 
 def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
-    """With no margin the elastic run's candidates miss yielding neighbours.
+    """A candidate set that misses yielding nodes is grown, never silently kept.
 
-    The batch run adds them and solves again, to the same answer; streaming refuses.
+    Started from 2 of the 8 nodes that yield, the batch run adds the others and solves again,
+    to the same answer; streaming refuses instead.
     """
     sim, _ = coarse
-    monkeypatch.setattr('transrad_ros.core.superposition.MARGIN', 0.0)
-    narrow = Superposition(sim.track.params, track=sim.track)
-    first = narrow.zone.nodes.size
-    narrow.run()
-    assert narrow.zone.nodes.size > first
-    assert plastic_area(narrow) == pytest.approx(plastic_area(sim), rel=1e-3)
+    chosen = Superposition._candidates
+
+    def narrow(self, extra=()):
+        return np.array([344, 345]) if len(extra) == 0 else chosen(self, extra)
+
+    monkeypatch.setattr(Superposition, '_candidates', narrow)
+    grown = Superposition(sim.track.params, track=sim.track)
+    grown.run()
+    assert grown.zone.nodes.size > 2
+    assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
     streaming = Superposition(sim.track.params, track=sim.track)
     with pytest.raises(ZoneExceeded, match='outside the candidate nodes'):
         while not streaming.done:

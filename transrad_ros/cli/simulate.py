@@ -14,7 +14,7 @@ from ..config import load_params
 from ..core import law
 from ..core.energy import power_input, under_load
 from ..core.params import ParameterError
-from ..core.solver import PlasticAtBoundary, Simulation
+from ..core import method
 
 
 def parse(argv=None):
@@ -31,7 +31,7 @@ def parse(argv=None):
 def run_case(params, artificial_events: int = 0, simulation: bool = False):
     """Run a case; returns (Result, seconds), or (Result, seconds, Simulation)."""
     t0 = time.perf_counter()
-    sim = Simulation(params)
+    sim = method.simulation(params, restarts=artificial_events > 0)
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
     wall = time.perf_counter() - t0
@@ -68,7 +68,10 @@ def main(argv=None) -> int:
         return 2
     try:
         res, wall, sim = run_case(params, args.artificial_events, simulation=True)
-    except PlasticAtBoundary as exc:
+    except ParameterError as exc:
+        print(f'transrad-simulate: {exc}', file=sys.stderr)
+        return 2
+    except (method.PlasticAtBoundary, method.ZoneExceeded) as exc:
         print(f'transrad-simulate: {exc}', file=sys.stderr)
         return 3
     out = Path(args.output)

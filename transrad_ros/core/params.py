@@ -162,7 +162,7 @@ class Numerics:
     t_end: float = 0.0
     tail: float = 10.0
     load: str = 'impulse'
-    method: str = 'sequential'
+    method: str = 'superposition'
     substeps: int = 2
 
     def validate(self) -> None:

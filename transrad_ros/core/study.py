@@ -27,7 +27,8 @@ import numpy as np
 from .energy import (free_field_flux, power_input, spectral_energy_density, spectral_integral,
                      under_load)
 from .params import Params, from_flat, to_flat
-from .solver import PlasticAtBoundary, Simulation
+from .method import PlasticAtBoundary, simulation
+from .solver import Simulation
 
 # A_pl is within 0.5 % of dx 0.025 m at this resolution (README); 1000 Hz is not enough. dx 0.2 m
 # would be 2.5 times faster but puts v/dx near f_max (Track.check_speed): P_max 7 % high,
@@ -143,17 +144,17 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     t0 = time.perf_counter()
     params = case(overrides)
     linear = case({**overrides, 'foundation.plastic': False})
-    lin = Simulation(linear)
+    lin = simulation(linear)
     P_soft = soft_power(lin)
     t, P_lin, radiated_lin = _power(linear, lin, spectra)
     out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
            **{f'{k}_lin': v for k, v in radiated_lin.items()}}
     names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in', 'E_left', 'E_right')
     try:
-        first = Simulation(params, track=lin.track)      # the same case: reuse its operators
+        first = simulation(params, track=lin.track)      # the same case: reuse its operators
         out.update(_passage(params, first, t, P_lin, P_soft, spectra))
         if passages == 2:
-            second = Simulation(params, track=first.track, foundation=first.foundation)
+            second = simulation(params, track=first.track, foundation=first.foundation)
             out.update({f'{k}_2': v for k, v in
                         _passage(params, second, t, P_lin, P_soft, spectra).items()})
         out['status'] = 'ok'

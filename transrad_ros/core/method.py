@@ -1,0 +1,34 @@
+"""The solver of a passage, as ``numerics.method`` names it.
+
+Both methods solve the same discrete model and share one interface (``advance``, ``run``,
+``set_velocity``, ``done``, ``foundation``, ``events``): 'sequential' restarts a Laplace
+interval of the whole domain at every event (:class:`~.solver.Simulation`, the paper's);
+'superposition' steps the yielding nodes' corrections on the elastic track's Green's
+functions (:class:`~.superposition.Superposition`). A linear track needs neither: both are
+then the one elastic interval, and the sequential object is returned.
+"""
+from __future__ import annotations
+
+from . import law
+from .params import ParameterError, Params
+from .solver import PlasticAtBoundary, Simulation
+from .superposition import Superposition, ZoneExceeded
+from .track import Track
+
+__all__ = ['PlasticAtBoundary', 'ZoneExceeded', 'simulation']
+
+
+def simulation(params: Params, track: Track | None = None,
+               foundation: law.Foundation | None = None, restarts: bool = False):
+    """A passage of the load over ``track`` (built from params if None) and ``foundation``.
+
+    ``restarts=True`` asks for forced restarts (artificial events, Sect. 4.1), which only
+    the sequential method has.
+    """
+    method = params.numerics.method
+    if restarts and method != 'sequential':
+        raise ParameterError('artificial events need numerics.method = sequential, '
+                             f'got {method!r}')
+    if method == 'sequential' or not params.foundation.plastic:
+        return Simulation(params, track=track, foundation=foundation)
+    return Superposition(params, track=track, foundation=foundation)
