@@ -13,7 +13,7 @@ import numpy as np
 from ..config import load_params
 from ..core import law
 from ..core.energy import power_input, under_load
-from ..core.solver import Simulation
+from ..core import method
 from . import refusing
 
 
@@ -31,7 +31,7 @@ def parse(argv=None):
 def run_case(params, artificial_events: int = 0, simulation: bool = False):
     """Run a case; returns (Result, seconds), or (Result, seconds, Simulation)."""
     t0 = time.perf_counter()
-    sim = Simulation(params)
+    sim = method.simulation(params, restarts=artificial_events > 0)
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
     wall = time.perf_counter() - t0
