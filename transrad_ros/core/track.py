@@ -19,7 +19,9 @@ from .stencil import fornberg
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)
 KAPPA_DX_MAX = 2.0          # highest bending wavenumber x dx the grid must carry at f_max
 PASSING_RATIO_MAX = {'impulse': 0.6, 'hat': 2.0, 'cubic': 2.0}   # f_max / (v/dx), by load
-LEAD_EFOLDS = 5.0           # the run starts with the eigenfield ahead of the load this small
+LEAD_EFOLDS = 5.0           # the load starts this many decay lengths of its eigenfield's
+#                             front inside the left domain (Track.lead)
+JUMP_MARGIN = 8             # cells an abrupt jump keeps from each end (its correction)
 
 
 class Track:
@@ -42,6 +44,11 @@ class Track:
         c_ends = profile.damping(kA_ends, sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
         interface = None
         if tr.l_t == 0.0 and tr.p != 1.0:
+            if not JUMP_MARGIN * self.dx <= tr.x_tc <= self.L - JUMP_MARGIN * self.dx:
+                raise ParameterError(
+                    f'transition.x_tc = {tr.x_tc:g} m: an abrupt jump (transition.l_t = 0) '
+                    f'must lie {JUMP_MARGIN} cells ({JUMP_MARGIN * self.dx:g} m) or more '
+                    f'inside [0, domain.L = {self.L:g}] m')
             # an abrupt jump: each node takes its own side's foundation (a node on x_tc the
             # mean of both), and the stencil is corrected across it (interface_correction)
             shape = profile.shape_point(self.x, params)
