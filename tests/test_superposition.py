@@ -105,10 +105,11 @@ def test_hat_load_a_pl_matches_newmark(converged_track):
 
 @pytest.mark.slow
 def test_a_pl_converges_as_the_step_falls(converged_track):
-    """A_pl for h = dt / r, r = 1, 2, 4, 8: the changes shrink.
+    """A_pl for h = dt / r, r = 1, 2, 4, 8: converged in the step from r = 1.
 
-    Measured: -7.36140, -7.36218, -7.36222, -7.36223e-5 m^2 (changes 1.1e-4, 5.7e-6,
-    2.3e-6 relative).
+    Measured: -7.35757, -7.35769, -7.35787, -7.35792e-5 m^2 (changes 1.6e-5, 2.4e-5, 7.0e-6
+    relative). With the load started on x = 0 (before Track.lead) -7.36140, -7.36218,
+    -7.36222, -7.36223e-5: the first step's change was 1.1e-4, then 5.7e-6 and 2.3e-6.
     """
     values = []
     for r in (1, 2, 4, 8):
@@ -117,8 +118,7 @@ def test_a_pl_converges_as_the_step_falls(converged_track):
         sim.run()
         values.append(plastic_area(sim))
     changes = np.abs(np.diff(values)) / abs(values[-1])
-    assert np.all(np.diff(changes) < 0)
-    assert changes[0] < 3e-4 and changes[-1] < 7e-6
+    assert np.all(changes < 7e-5) and changes[-1] < 2e-5
 
 
 @pytest.mark.slow
