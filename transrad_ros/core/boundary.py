@@ -132,26 +132,36 @@ class SemiInfinite:
 class TraceTransform:
     """Laplace transform over global time of a boundary trace, accumulated as it is sampled.
 
-    The samples lie on the uniform output grid; each is transformed once when it arrives,
-    and :meth:`upto` closes the trapezoidal rule at any restart time T.
+    The samples lie on the uniform output grid; they are transformed when first needed (a
+    restart: :meth:`upto`, :meth:`shift`), so a run without restarts never pays for it, and
+    :meth:`upto` closes the trapezoidal rule at any restart time T.
     """
 
     def __init__(self, s: np.ndarray, dt: float, width: int):
         self.s, self.dt = s, dt
         self.sum = np.zeros((width, len(s)), dtype=complex)
         self.first = self.last = None
+        self._pending: list[tuple[np.ndarray, np.ndarray]] = []
 
     def add(self, t: np.ndarray, values: np.ndarray) -> None:
         """Add samples (K, width) at grid times t (K,) that follow those already added."""
         if t.size == 0:
             return
-        self.sum += (np.exp(-np.outer(self.s, t)) @ values).T
+        self._pending.append((t, values))
         if self.first is None:
             self.first = (t[0], values[0])
         self.last = (t[-1], values[-1])
 
+    def _transform(self) -> None:
+        if self._pending:
+            t = np.concatenate([p[0] for p in self._pending])
+            values = np.concatenate([p[1] for p in self._pending])
+            self._pending = []
+            self.sum += (np.exp(-np.outer(self.s, t)) @ values).T
+
     def shift(self, t: np.ndarray, delta: np.ndarray) -> None:
         """Add delta (K, width) to the samples already added at the grid times t (K,)."""
+        self._transform()
         self.sum += (np.exp(-np.outer(self.s, t)) @ delta).T
         self.first = (self.first[0], self.first[1] + delta[0])
         self.last = (self.last[0], self.last[1] + delta[-1])
@@ -162,6 +172,7 @@ class TraceTransform:
         eT = np.exp(-s * T)
         if self.first is None:
             return np.zeros_like(self.sum)
+        self._transform()
         (t0, v0), (tK, vK) = self.first, self.last
         e0, eK = np.exp(-s * t0), np.exp(-s * tK)
         grid = self.dt * (self.sum - 0.5 * np.outer(v0, e0) - 0.5 * np.outer(vK, eK))

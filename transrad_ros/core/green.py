@@ -79,8 +79,8 @@ class Green:
         self.track = track
         self._columns: dict[int, np.ndarray] = {}
 
-    def spectra(self, nodes: np.ndarray) -> np.ndarray:
-        """G(s) of the given source nodes at every node: (n, M, len(nodes)) complex."""
+    def columns(self, nodes: np.ndarray) -> list[np.ndarray]:
+        """G_j(s) at every node for each source node j: (M, n) complex arrays, cached."""
         tr = self.track
         new = [int(j) for j in nodes if int(j) not in self._columns]
         for start in range(0, len(new), 8):
@@ -89,8 +89,12 @@ class Green:
             F[batch, np.arange(len(batch))] = 1.0
             X = tr.factors.solve(F, tr.c, tr.k['A'])
             for q, j in enumerate(batch):
-                self._columns[j] = X[:, q]
-        return np.stack([self._columns[int(j)] for j in nodes], axis=-1).transpose(1, 0, 2)
+                self._columns[j] = np.ascontiguousarray(X[:, q])
+        return [self._columns[int(j)] for j in nodes]
+
+    def among(self, nodes: np.ndarray) -> np.ndarray:
+        """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j."""
+        return np.stack([col[nodes] for col in self.columns(nodes)], axis=-1).transpose(1, 0, 2)
 
     def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,
                 steps: int) -> Kernels:

@@ -48,9 +48,12 @@ class FrequencyGrid:
         # C order whatever F's layout, so that the samples come out time-major and contiguous
         G = np.multiply(F, (self.weights * np.exp(1j * self.omega * delta)).reshape(shape),
                         order='C')
-        out = np.fft.ifft(G, n=self.n_fft, axis=0)[:count] * self.n_fft
+        # Re sum_j G_j exp(2 pi i j k / N) by a real inverse FFT: doubling the mean term
+        # makes it the Hermitian extension's (the Nyquist bin is zero-padding, n < N / 2)
+        G[0] *= 2.0
+        out = np.fft.irfft(G, n=self.n_fft, axis=0)[:count] * (0.5 * self.n_fft)
         t = delta + self.dt * np.arange(count)
-        return np.real(out) * (self.domega / np.pi
+        return out * (self.domega / np.pi
                                * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
 
     def inverse_at(self, F: np.ndarray, t: np.ndarray) -> np.ndarray:

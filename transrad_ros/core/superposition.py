@@ -179,33 +179,32 @@ class Superposition:
             self.zone.refresh_elastic(self.elastic.T)
         return followed
 
-    def _corrected(self, frames: Frames) -> Frames | np.ndarray:
+    def _corrected(self, frames: Frames, window: int) -> Frames | np.ndarray:
         """Add the corrections' field to elastic frames; at Y take the zone's own values.
 
-        Frames are assembled by windows of ``WINDOW`` seconds, each with the hats up to its
-        own end, so that the result does not depend on how the run was sliced. Returns the
-        nodes outside Y that came near yielding instead, if any.
+        Frames are assembled by windows of ``window`` samples on the global grid, each with
+        the hats up to its own end (the field at nodes outside Y sees the next hats of its
+        window through the band limit's precursor only). Returns the nodes outside Y that
+        came near yielding instead, if any.
         """
         zone, tr, g = self.zone, self.track, self.track.grid
         if frames.t.size == 0:
             return frames
         k = np.rint(frames.t / g.dt).astype(int)
-        steps = k * self.substeps
-        for j in np.unique(k // self._window):
-            rows = np.flatnonzero(k // self._window == j)
-            zone.advance((j + 1) * self._window * self.substeps)
+        for j in np.unique(k // window):
+            rows = np.flatnonzero(k // window == j)
+            zone.advance((j + 1) * window * self.substeps)
             if zone.active.any():
-                act = np.flatnonzero(zone.active)
                 ghat = zone.hats()
-                Wc = np.zeros((g.n, tr.M), dtype=complex)
-                for a in act:                  # column by column: no copy of G's columns
-                    Wc += zone.G[:, :, a] * ghat[:, a, None]
-                k0 = int(k[rows[0]])
-                frames.w[rows] += g.inverse_uniform(Wc, k0 * g.dt, rows.size)
-                frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], k0 * g.dt,
-                                                        rows.size)
+                Wc = np.zeros((tr.M, g.n), dtype=complex)      # node-major, as the columns
+                for a in np.flatnonzero(zone.active):
+                    Wc += zone.columns[a] * ghat[:, a]
+                t0 = k[rows[0]] * g.dt
+                frames.w[rows] += g.inverse_uniform(Wc.T, t0, rows.size)
+                frames.w_dot[rows] += g.inverse_uniform(Wc.T * g.s[:, None], t0, rows.size)
         zone.write_back(self.foundation)
         nodes = zone.nodes
+        steps = k * self.substeps
         frames.w[:, nodes] = zone.w[steps]
         frames.w_dot[:, nodes] = zone.v[steps]
         if self.plastic:
@@ -226,7 +225,7 @@ class Superposition:
         if t < self.track.duration:
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
-        frames = self._corrected(self.elastic.advance(t))
+        frames = self._corrected(self.elastic.advance(t), self._window)
         if not isinstance(frames, Frames):
             x = self.track.x[frames]
             raise ZoneExceeded(
@@ -238,12 +237,15 @@ class Superposition:
     def run(self, t_end: float | None = None, restarts=()) -> Result:
         """Advance to t_end (default: the case's duration); ``restarts`` are meaningless here.
 
-        A node outside Y that comes close to yielding joins Y and the passage is solved again.
+        The frames are one window (see :meth:`_corrected`): they differ from streamed ones
+        at nodes outside Y by the band limit's precursor of later hats (about 1e-4 of
+        max|w|). A node outside Y that comes close to yielding joins Y and the passage is
+        solved again.
         """
         t_end = self.track.duration if t_end is None else t_end
         elastic = self.elastic.advance(t_end + 0.5 * self.track.grid.dt)
         for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic))
+            frames = self._corrected(copy.deepcopy(elastic), elastic.t.size + 1)
             if isinstance(frames, Frames):
                 break
             self.foundation = copy.deepcopy(self._initial)

@@ -78,8 +78,8 @@ class Zone:
         self.track, self.h, self.elastic = track, h, elastic
         self.nodes = np.asarray(nodes)
         Y = self.nodes.size
-        self.G = green.spectra(self.nodes)                       # (n, M, Y)
-        self.GY = np.ascontiguousarray(self.G[:, self.nodes, :])  # (n, Y, Y)
+        self.columns = green.columns(self.nodes)                 # Y x (M, n)
+        self.GY = np.ascontiguousarray(green.among(self.nodes))  # (n, Y, Y)
         self.lags = 2 * BLOCK - 1
         kern = green.kernels(self.nodes, self.GY, h, self.lags, steps)
         # near sums as one product: rev[q] = K[lags - q].T, so that g[m_lo:n] meets lags n-m
@@ -123,7 +123,8 @@ class Zone:
 
     def start(self, w0: np.ndarray, v0: np.ndarray) -> None:
         """Take the state at t = 0 (at Y) and its correction under the current branches."""
-        k, c, R_h = self.sub.coefficients()
+        k, c, R_h = self._coefficients = self.sub.coefficients()
+        self._system = (None, None)
         self.w[0], self.v[0] = w0, v0
         self.g[0] = (self.kA - k) * w0 + (self.cA - c) * v0 + R_h
         self.active |= self.g[0] != 0
@@ -253,13 +254,11 @@ class Zone:
         saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
         u0, ud0 = -self.w[n - 1], -self.v[n - 1]
         on_b = saved[0] == law.B
-        k, c, R_h = sub.coefficients()
-        eye = np.eye(Y)
+        k, c, R_h = self._coefficients
         for _ in range(ITERATIONS):
             # g is affine in (w, w_dot) on fixed branches: solve the step's system exactly
             dk, dc = self.kA - k, self.cA - c
-            system = eye - dk[:, None] * self._k0w - dc[:, None] * self._k0v
-            g_n = np.linalg.solve(system, dk * a_w + dc * a_v + R_h)
+            g_n = self._inverse(k, c) @ (dk * a_w + dc * a_v + R_h)
             w = a_w + self._k0w @ g_n
             v = a_v + self._k0v @ g_n
             sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
@@ -278,11 +277,13 @@ class Zone:
             k, c, R_h = k2, c2, R_h2
             if settled:
                 break
-        k2, c2, R_h2 = sub.coefficients()
-        if not (np.array_equal(k, k2) and np.array_equal(c, c2) and np.array_equal(R_h, R_h2)):
-            dk, dc = self.kA - k2, self.cA - c2      # the branches chattered: theirs rule
-            system = eye - dk[:, None] * self._k0w - dc[:, None] * self._k0v
-            g_n = np.linalg.solve(system, dk * a_w + dc * a_v + R_h2)
+        if changes:
+            k2, c2, R_h2 = sub.coefficients()
+            if not (np.array_equal(k, k2) and np.array_equal(c, c2)
+                    and np.array_equal(R_h, R_h2)):
+                dk, dc = self.kA - k2, self.cA - c2      # the branches chattered: theirs rule
+                g_n = self._inverse(k2, c2) @ (dk * a_w + dc * a_v + R_h2)
+            self._coefficients = k2, c2, R_h2
         self.w[n] = a_w + self._k0w @ g_n
         self.v[n] = a_v + self._k0v @ g_n
         self.g[n] = g_n
@@ -303,6 +304,15 @@ class Zone:
                     f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
                     'where the non-reflective boundaries assume a linear foundation: '
                     'lengthen domain.L or move transition.x_tc')
+
+    def _inverse(self, k: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step, kept while k, c hold."""
+        key = (k.tobytes(), c.tobytes())
+        if self._system[0] != key:
+            dk, dc = self.kA - k, self.cA - c
+            system = np.eye(k.size) - dk[:, None] * self._k0w - dc[:, None] * self._k0v
+            self._system = (key, np.linalg.inv(system))
+        return self._system[1]
 
     def write_back(self, foundation: law.Foundation) -> None:
         """Copy the zone's foundation state into the track-wide one."""
