@@ -110,9 +110,9 @@ def methods():
 
 
 def streaming():
-    """The superposition solver advanced in 20 ms slices, each returning its frames."""
-    print(f'\n| case | slices | frames | whole passage real-time factor '
-          f'| worst slice real-time factor | A_pl [m^2] |')
+    """Time the superposition solver advanced in 20 ms slices, each returning its frames."""
+    print('\n| case | slices | frames | whole passage real-time factor '
+          '| worst slice real-time factor | A_pl [m^2] |')
     print('| --- | ---: | ---: | ---: | ---: | ---: |')
     for name, sets in METHOD_CASES:
         params = load_params(NONLINEAR, sets)

@@ -54,7 +54,7 @@ class FrequencyGrid:
         out = np.fft.irfft(G, n=self.n_fft, axis=0)[:count] * (0.5 * self.n_fft)
         t = delta + self.dt * np.arange(count)
         return out * (self.domega / np.pi
-                               * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
+                      * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
 
     def inverse_at(self, F: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...)."""

@@ -20,7 +20,7 @@ __all__ = ['PlasticAtBoundary', 'ZoneExceeded', 'simulation']
 
 def simulation(params: Params, track: Track | None = None,
                foundation: law.Foundation | None = None, restarts: bool = False):
-    """A passage of the load over ``track`` (built from params if None) and ``foundation``.
+    """Return a passage of the load over ``track`` (from params if None) and ``foundation``.
 
     ``restarts=True`` asks for forced restarts (artificial events, Sect. 4.1), which only
     the sequential method has.

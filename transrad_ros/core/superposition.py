@@ -46,7 +46,7 @@ class ZoneExceeded(RuntimeError):
 
 
 def green_of(track: Track) -> Green:
-    """The track's Green's functions, shared by every passage and speed on it."""
+    """Return the track's Green's functions, shared by every passage and speed on it."""
     if track not in _GREEN:
         _GREEN[track] = Green(track)
     return _GREEN[track]
@@ -104,7 +104,7 @@ class Superposition:
         return np.flatnonzero(chosen)
 
     def _elastic_part(self) -> ElasticPart:
-        """The elastic interval that holds w_A now, at the zone's nodes."""
+        """Return the elastic interval that holds w_A now, at the zone's nodes."""
         iv, nodes = self.elastic.interval, self._nodes
         if self._elastic_cache is None or self._elastic_cache[0] is not iv:
             part = ElasticPart(T=iv.T, W=iv.W[:, nodes], V=iv.V[:, nodes], w0=iv.w0[nodes],

@@ -12,8 +12,9 @@ g, stepped on the grid t_n = n h with g piecewise linear between steps:
     w_Y(t_n) = w_A,Y(t_n) + sum_{m <= n} K_{n-m} g_m,
 
 implicit in g_n through the lag-0 weight: on fixed branches g is affine in (w, w_dot), so a
-step is one small linear solve, repeated while the branches it leads to change. Switches happen inside the step as the law defines them
-(law.Foundation.switch_branches on the state at t_n); the reaction is continuous in u at
+step is one small linear solve, repeated while the branches it leads to change. Switches
+happen inside the step as the law defines them (law.Foundation.switch_branches on the
+state at t_n); the reaction is continuous in u at
 every threshold, so a switch needs no location in time, except for a peak on B, whose
 settlement u_m is located on the cubic Hermite interpolant of (u, u_dot) over the step.
 
@@ -159,11 +160,11 @@ class Zone:
             self.S += np.einsum('kij,kj->ki', self.GY[:, :, cols], ghat[:, cols])
 
     def hats(self) -> np.ndarray:
-        """Transforms of every solved step's hat (the newest one whole), (n, Y)."""
+        """Return the transforms of every solved step's hat (the newest one whole), (n, Y)."""
         return self.ghat_far + self._hats(self.folded, self.n + 1)
 
     def _far(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """The far part plus w_A at Y on the steps n0..n0+count-1 (one product each)."""
+        """Return the far part plus w_A at Y on the steps n0..n0+count-1 (a product each)."""
         s = self.track.grid.s
         iv = self.elastic()
         t0 = n0 * self.h
@@ -217,7 +218,7 @@ class Zone:
             self._step(n)
 
     def _quiet(self, n: int, last: int):
-        """Steps n..last while nothing is active: w = w_A until a node would cross u_el.
+        """Take steps n..last while nothing is active: w = w_A until a node would cross u_el.
 
         Returns the first step that needs solving, or None when all of them were quiet.
         """
