@@ -62,6 +62,7 @@ METHOD_CASES = [
     ('supercritical, 1.05 c_min', ['load.speed=1.05']),
 ]
 SLICE = 0.02                # [s] of simulated time per call while streaming
+FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
 
 
 def area(sim):
@@ -110,7 +111,7 @@ def methods():
 
 
 def streaming():
-    """Time the superposition solver advanced in 20 ms slices, each returning its frames."""
+    """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz."""
     print('\n| case | slices | frames | whole passage real-time factor '
           '| worst slice real-time factor | A_pl [m^2] |')
     print('| --- | ---: | ---: | ---: | ---: | ---: |')
@@ -120,10 +121,11 @@ def streaming():
         Superposition(params, track=track)            # the track's set-up, not timed
         sim = Superposition(params, track=track)
         walls, frames, t = [], 0, 0.0
+        stride = max(1, int(round(1.0 / (FRAME_RATE * track.grid.dt))))
         while not sim.done:
             t += SLICE
             t0 = time.perf_counter()
-            frames += sim.advance(t).t.size
+            frames += sim.advance(t, stride).t.size
             walls.append(time.perf_counter() - t0)
         simulated = min(t, track.duration)
         print(f'| {name} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '

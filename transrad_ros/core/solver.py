@@ -358,8 +358,11 @@ class Simulation:
         """The passage is over: the load is numerics.tail metres past x = L."""
         return self.k_next * self.track.grid.dt > self.track.duration
 
-    def advance(self, t: float) -> Frames:
-        """Solve up to time t (capped at the passage's end) and return the new samples."""
+    def advance(self, t: float, stride: int = 1) -> Frames:
+        """Solve up to time t (capped at the passage's end) and return the new samples.
+
+        With ``stride``, only the samples of global grid index k with k % stride == 0.
+        """
         self._emit(min(t, self.track.duration) + 1e-12)
         chunks = slice(self._returned, len(self._frames_t))
         self._returned = len(self._frames_t)
@@ -367,9 +370,10 @@ class Simulation:
             M = self.track.M
             return Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))
         t_new = np.concatenate(self._frames_t[chunks])
-        return Frames(t_new, np.concatenate(self._frames_w[chunks]),
-                      np.concatenate(self._frames_v[chunks]),
-                      np.concatenate(self._frames_x[chunks]))
+        keep = np.rint(t_new / self.track.grid.dt).astype(int) % stride == 0
+        return Frames(t_new[keep], np.concatenate(self._frames_w[chunks])[keep],
+                      np.concatenate(self._frames_v[chunks])[keep],
+                      np.concatenate(self._frames_x[chunks])[keep])
 
     def run(self, t_end: float | None = None, restarts=()) -> Result:
         """Advance to t_end (default: the case's duration) with restarts at given times."""

@@ -26,6 +26,7 @@ import copy
 import weakref
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import law
 from .green import Green
@@ -187,9 +188,13 @@ class Superposition:
         window through the band limit's precursor only). Returns the nodes outside Y that
         came near yielding instead, if any.
         """
-        zone, tr, g = self.zone, self.track, self.track.grid
         if frames.t.size == 0:
             return frames
+        with threadpool_limits(limits=1, user_api='blas'):     # small products: see zone.py
+            return self._assemble(frames, window)
+
+    def _assemble(self, frames: Frames, window: int) -> Frames | np.ndarray:
+        zone, tr, g = self.zone, self.track, self.track.grid
         k = np.rint(frames.t / g.dt).astype(int)
         for j in np.unique(k // window):
             rows = np.flatnonzero(k // window == j)
@@ -199,9 +204,14 @@ class Superposition:
                 Wc = np.zeros((tr.M, g.n), dtype=complex)      # node-major, as the columns
                 for a in np.flatnonzero(zone.active):
                     Wc += zone.columns[a] * ghat[:, a]
-                t0 = k[rows[0]] * g.dt
-                frames.w[rows] += g.inverse_uniform(Wc.T, t0, rows.size)
-                frames.w_dot[rows] += g.inverse_uniform(Wc.T * g.s[:, None], t0, rows.size)
+                Wc = np.ascontiguousarray(Wc.T)
+                if np.all(np.diff(k[rows]) == 1):
+                    t0 = k[rows[0]] * g.dt
+                    frames.w[rows] += g.inverse_uniform(Wc, t0, rows.size)
+                    frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], t0, rows.size)
+                else:                                   # every stride-th sample only
+                    frames.w[rows] += g.inverse_at(Wc, k[rows] * g.dt)
+                    frames.w_dot[rows] += g.inverse_at(Wc * g.s[:, None], k[rows] * g.dt)
         zone.write_back(self.foundation)
         nodes = zone.nodes
         steps = k * self.substeps
@@ -215,17 +225,23 @@ class Superposition:
                 return np.flatnonzero(near)
         return frames
 
-    def advance(self, t: float) -> Frames:
+    def advance(self, t: float, stride: int = 1) -> Frames:
         """Solve up to time t and return the new samples, by whole windows (``WINDOW``).
 
         Samples come out once their window is complete (at most ``WINDOW`` late), all of
-        them once t reaches the passage's end.
+        them once t reaches the passage's end; with ``stride`` only those of the global
+        grid index k with k % stride == 0, the others are not assembled.
         """
         g = self.track.grid
         if t < self.track.duration:
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
-        frames = self._corrected(self.elastic.advance(t), self._window)
+        frames = self.elastic.advance(t)
+        if stride > 1:
+            keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
+            frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
+                            frames.x_load[keep])
+        frames = self._corrected(frames, self._window)
         if not isinstance(frames, Frames):
             x = self.track.x[frames]
             raise ZoneExceeded(
