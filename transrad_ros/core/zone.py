@@ -125,6 +125,7 @@ class Zone:
     def start(self, w0: np.ndarray, v0: np.ndarray) -> None:
         """Take the state at t = 0 (at Y) and its correction under the current branches."""
         k, c, R_h = self._coefficients = self.sub.coefficients()
+        self._bounds = self.sub.bounds()
         self._system = (None, None)
         self.w[0], self.v[0] = w0, v0
         self.g[0] = (self.kA - k) * w0 + (self.cA - c) * v0 + R_h
@@ -252,39 +253,42 @@ class Zone:
             a_w += self._tail_first[0][n] * self.g[0]
             a_v += self._tail_first[1][n] * self.g[0]
         sub = self.sub
-        saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
+        saved = None
         u0, ud0 = -self.w[n - 1], -self.v[n - 1]
-        on_b = saved[0] == law.B
+        on_b = sub.branch == law.B
+        lower, upper = self._bounds
         k, c, R_h = self._coefficients
+        changes = []
         for _ in range(ITERATIONS):
             # g is affine in (w, w_dot) on fixed branches: solve the step's system exactly
-            dk, dc = self.kA - k, self.cA - c
-            g_n = self._inverse(k, c) @ (dk * a_w + dc * a_v + R_h)
+            g_n = self._inverse(k, c) @ ((self.kA - k) * a_w + (self.cA - c) * a_v + R_h)
             w = a_w + self._k0w @ g_n
             v = a_v + self._k0v @ g_n
-            sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
-            peaks = None
-            peaking = on_b & (ud0 >= 0) & (-v < 0)
-            if peaking.any():
-                peaks = -w.copy()
-                peaks[peaking] = hermite_peak(u0[peaking], -w[peaking], ud0[peaking],
-                                              -v[peaking], self.h)
-            changes = sub.switch_branches(-w, -v, peaks)
-            if not changes:
-                break
-            k2, c2, R_h2 = sub.coefficients()
-            settled = (np.array_equal(k, k2) and np.array_equal(c, c2)
-                       and np.max(np.abs(R_h2 - R_h)) <= self.scale)
-            k, c, R_h = k2, c2, R_h2
+            peaking = on_b & (ud0 >= 0) & (v > 0)
+            if peaking.any() or np.any(-w > upper) or np.any(-w < lower):
+                if saved is None:
+                    saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
+                sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
+                peaks = None
+                if peaking.any():
+                    peaks = -w.copy()
+                    peaks[peaking] = hermite_peak(u0[peaking], -w[peaking], ud0[peaking],
+                                                  -v[peaking], self.h)
+                changes = sub.switch_branches(-w, -v, peaks)
+            elif changes:                       # an earlier try switched: back to the start
+                sub.branch, sub.u_m, sub.R_m = saved
+                changes = []
+            new = sub.coefficients() if changes else self._coefficients
+            settled = (np.array_equal(k, new[0]) and np.array_equal(c, new[1])
+                       and np.max(np.abs(new[2] - R_h)) <= self.scale)
+            k, c, R_h = new
             if settled:
                 break
         if changes:
-            k2, c2, R_h2 = sub.coefficients()
-            if not (np.array_equal(k, k2) and np.array_equal(c, c2)
-                    and np.array_equal(R_h, R_h2)):
-                dk, dc = self.kA - k2, self.cA - c2      # the branches chattered: theirs rule
-                g_n = self._inverse(k2, c2) @ (dk * a_w + dc * a_v + R_h2)
-            self._coefficients = k2, c2, R_h2
+            self._coefficients = (k, c, R_h)
+            self._bounds = sub.bounds()
+        # the step's g belongs to the branches it ends on
+        g_n = self._inverse(k, c) @ ((self.kA - k) * a_w + (self.cA - c) * a_v + R_h)
         self.w[n] = a_w + self._k0w @ g_n
         self.v[n] = a_v + self._k0v @ g_n
         self.g[n] = g_n
