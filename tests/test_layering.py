@@ -1,4 +1,4 @@
-"""The numerical core must import with ROS, MCAP and Rerun unavailable."""
+"""The numerical core and the passage state machine import with ROS, MCAP and Rerun unavailable."""
 import subprocess
 import sys
 
@@ -12,6 +12,7 @@ sys.meta_path.insert(0, Block())
 import pkgutil, importlib, transrad_ros.core as core
 for m in pkgutil.iter_modules(core.__path__):
     importlib.import_module('transrad_ros.core.' + m.name)
+importlib.import_module('transrad_ros.passage')
 print('ok')
 '''
 

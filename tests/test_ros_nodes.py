@@ -33,7 +33,7 @@ from transrad_ros.core.energy import power_input, under_load  # noqa: E402
 from transrad_ros.core.params import from_flat, with_overrides  # noqa: E402
 from transrad_ros.core.solver import Simulation  # noqa: E402
 from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
-from transrad_ros.nodes.track_response import Follower, Sample  # noqa: E402
+from transrad_ros.passage import Follower, Sample  # noqa: E402
 from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -353,8 +353,9 @@ def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
                'a frame after the burst')
     code, log = stop(node, signal.SIGINT)
     assert code == 0, log
-    for reason in bad:
-        assert f'refused odometry ({reason}' in log
+    lines = [line for line in log.splitlines() if 'refused odometry (' in line]
+    assert 'refused odometry (non-finite position or velocity, 1 so far' in lines[0]
+    assert len(lines) < sum(map(len, bad.values()))   # throttled; the counts are in the status
     total, recorded = read_mcap(tmp_path / 'bad.mcap')
     assert len(recorded['/train/odometry']) == sent + 1
     assert doctor(tmp_path / 'bad.mcap')['messages'] == total
@@ -419,3 +420,35 @@ def test_a_speed_change_restarts_the_solver_like_the_batch_one():
     n = min(len(streamed), len(reference))
     np.testing.assert_allclose(streamed[:n], reference[:n], rtol=0, atol=1e-12)
     assert res.x_load[-1] > 5.0
+
+
+def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
+    """A far-future first stamp, then a run from t = 0: nothing refused; ~/reset answers."""
+    from std_srvs.srv import Trigger
+
+    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    client = ros.node.create_client(Trigger, 'track_response/reset')
+    ros.wait_for_track_node()
+    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    v = 200.0
+    publisher.publish(odometry(1e6, -5.0, v))
+    for k in range(50):
+        publisher.publish(odometry(1e-3 * k, -5.0 + v * 1e-3 * k, v))
+    wait_until(lambda: ros.status().get('odometry_received') == 51
+               and ros.status().get('resets') == 1, 30, 'the 51 messages')
+    status = ros.status()
+    assert status['odometry_refused'] == {} and status['time_jumps'] == 1
+    assert client.wait_for_service(timeout_sec=30)
+    response = client.call_async(Trigger.Request())
+    wait_until(response.done, 30, 'the reset service')
+    assert response.result().success
+    wait_until(lambda: ros.status().get('resets') == 2, 30, 'the requested reset')
+    publisher.publish(odometry(0.2, -5.0, v))     # any stamp starts the timeline afresh
+    wait_until(lambda: ros.status().get('odometry_received') == 52, 30, 'one more message')
+    assert ros.status()['odometry_refused'] == {}
+    code, log = stop(node)
+    assert code == 0, log
+    assert 'time jump' in log and 'reset requested' in log

@@ -1,0 +1,73 @@
+"""The passage state machine without ROS: odometry checks, time jumps and resets."""
+import numpy as np
+
+from transrad_ros.core.params import Params, with_overrides
+from transrad_ros.passage import Follower, Gate, Sample
+
+CASE = with_overrides(Params(), transition={'x_tc': 10.0}, domain={'L': 20.0, 'dx': 0.1},
+                      numerics={'f_max': 250.0}, load={'speed': 0.95},
+                      foundation={'plastic': True})
+V = CASE.velocity()
+
+
+def gate():
+    return Gate(CASE.domain.L, position_tolerance=0.5, max_speed=1000.0, jump_forward=10.0,
+                jump_backward=0.1)
+
+
+def stamp(t):
+    return divmod(round(t * 1e9), 10**9)
+
+
+def run(gate, times, x0=-5.0):
+    """Check one message per time, the train at x0 + V t; return the verdicts."""
+    return [gate.check(*stamp(t), x0 + V * t, V) for t in times]
+
+
+def test_a_far_future_first_stamp_is_a_time_jump_not_a_wedge():
+    g = gate()
+    first = g.check(*stamp(1e6), -5.0, V)
+    assert first.refused is None and first.jump is None
+    verdicts = run(g, 1e-3 * np.arange(51))
+    assert [v.refused for v in verdicts] == [None] * 51
+    assert verdicts[0].jump is not None and 'behind' in verdicts[0].jump
+    assert all(v.jump is None for v in verdicts[1:])
+    assert verdicts[0].sample.train == first.sample.train + 1
+
+
+def test_a_restart_at_zero_and_a_stamp_far_ahead_are_jumps():
+    g = gate()
+    run(g, 1e-3 * np.arange(200))
+    restart = run(g, 1e-3 * np.arange(181))
+    assert [v.refused for v in restart] == [None] * 181 and restart[0].jump is not None
+    ahead = g.check(*stamp(100.0), -5.0, V)
+    assert ahead.refused is None and 'ahead' in ahead.jump
+
+
+def test_small_steps_back_are_still_refused():
+    g = gate()
+    run(g, [0.0, 0.05])
+    assert g.check(*stamp(0.04), -5.0 + 0.04 * V, V).refused == 'stamp not after the previous one'
+    assert g.check(*stamp(0.05), -5.0 + 0.05 * V, V).refused == 'stamp not after the previous one'
+
+
+def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
+    follower = Follower(CASE, 0.02)
+    first = [Sample(0.0, -1.0, V, 1, -1.0), Sample(1.0, V - 1.0, V, 1, -1.0)]
+    second = [Sample(2.0, -1.0, V, 2, -1.0), Sample(2.0 + 6.0 / V, 5.0, V, 2, -1.0)]
+    for sample in first + second:          # a whole passage, then the next train at x = 5 m
+        for _ in follower.follow(sample, 0.02):
+            pass
+    assert (follower.completed, follower.passages, follower.state) == (1, 2, 'in_domain')
+    left = follower._foundation.w_pl.copy()
+    assert left.min() < -1e-5
+    follower.reset(second[-1].t, 'time jump')
+    assert (follower.state, follower.resets, follower.reached) == ('idle', 1, None)
+    np.testing.assert_array_equal(follower.w_pl, left)      # kept across a time jump
+    assert any('train 2 abandoned' in text for _, text in follower.drain_events())
+    for sample in (Sample(0.0, -1.0, V, 3, -1.0), Sample(2.0 / V, 1.0, V, 3, -1.0)):
+        for _ in follower.follow(sample, 0.02):              # a new run from t = 0
+            pass
+    assert (follower.passages, follower.state) == (3, 'in_domain')
+    follower.reset(0.0, 'requested', undeform=True)
+    assert not follower.w_pl.any() and not follower.branch.any()

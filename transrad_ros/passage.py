@@ -1,0 +1,372 @@
+"""The passage state machine: odometry samples in, frames of the beam out; no ROS.
+
+:class:`Gate` reads each odometry message against the newest accepted one: it refuses
+implausible messages and recognises time jumps (a stamp far ahead, or a new run from
+t = 0), after which the timeline starts again. :class:`Follower` runs the passages of one
+train after another from the accepted samples. Before the load reaches x = 0 the output is
+the steady state under it; from its entry the streaming solver advances to each stamp; when
+the load is ``numerics.tail`` past x = L the passage ends and the next train starts a new
+one. The next train meets the foundation the last one left (plastic deformation and branch
+state carry over). The solver moves the load at piecewise-constant velocity: a speed change
+beyond the velocity tolerance restarts it at that stamp (not followed once the load is past
+x = L, where the right boundary's reference could no longer follow).
+
+The node (``transrad_ros.nodes.track_response``) wires these to topics, a worker thread and
+the recorder.
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from transrad_ros.core.energy import power_input, under_load
+from transrad_ros.core.params import ParameterError, with_overrides
+from transrad_ros.core.solver import Simulation
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One odometry message: stamp t [s], load position x [m], velocity v [m/s].
+
+    ``train`` counts the trains seen: a train that reappears before the domain (x < 0)
+    after the previous one left it (x > L), or the first sample after a time jump, is a new
+    train. ``x_first`` is where this train was first seen [m].
+    """
+
+    t: float
+    x: float
+    v: float
+    train: int
+    x_first: float
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What :meth:`Gate.check` made of a message.
+
+    ``refused`` says why the message is refused (None: accepted). ``jump`` describes the
+    time jump that the accepted sample starts a new timeline after (None: no jump).
+    """
+
+    sample: Sample
+    refused: str | None = None
+    jump: str | None = None
+
+
+class Gate:
+    """Check odometry messages against the newest accepted one.
+
+    A stamp more than `jump_forward` seconds after the newest accepted one, or more than
+    `jump_backward` before it, is a time jump (thresholds as in rclpy's ``JumpThreshold``):
+    the message is accepted as the first of a new timeline, a new train. A stamp less far
+    back, or equal, is refused.
+
+    Parameters
+    ----------
+    length : float
+        Domain length L [m].
+    position_tolerance : float
+        Allowed departure [m] from the position predicted by the two velocities.
+    max_speed : float
+        Highest plausible speed [m/s].
+    jump_forward, jump_backward : float
+        Time-jump thresholds [s], > 0.
+    """
+
+    def __init__(self, length, position_tolerance, max_speed, jump_forward, jump_backward):
+        self.length = length
+        self.position_tolerance = position_tolerance
+        self.max_speed = max_speed
+        self.jump_forward = jump_forward
+        self.jump_backward = jump_backward
+        self.last = None    # the newest accepted Sample of the current timeline
+        self.trains = 0     # trains seen, over all timelines
+
+    def reset(self):
+        """Forget the timeline: the next valid message is accepted as a new train."""
+        self.last = None
+
+    def check(self, sec, nanosec, x, v):
+        """Read one message; remember it if it is accepted.
+
+        Parameters
+        ----------
+        sec, nanosec : int
+            The header stamp.
+        x, v : float
+            Load position [m] and velocity [m/s].
+
+        Returns
+        -------
+        Verdict
+        """
+        t = sec + 1e-9 * nanosec
+        previous = self.last
+        jump = None
+        if previous is not None and math.isfinite(t):
+            if t > previous.t + self.jump_forward:
+                jump = f'stamp {t - previous.t:.6g} s ahead of the last one'
+            elif t < previous.t - self.jump_backward:
+                jump = f'stamp {previous.t - t:.6g} s behind the last one'
+        if jump is not None:
+            previous = None
+        new_train = previous is None or x < 0.0 < self.length < previous.x
+        sample = Sample(t, x, v, self.trains + new_train,
+                        x if new_train else previous.x_first)
+        reason = self._reason(sample, previous, sec, nanosec, new_train)
+        if reason is not None:
+            return Verdict(sample, refused=reason)
+        self.trains = sample.train
+        self.last = sample
+        return Verdict(sample, jump=jump)
+
+    def _reason(self, sample, previous, sec, nanosec, new_train):
+        if not (math.isfinite(sample.x) and math.isfinite(sample.v)):
+            return 'non-finite position or velocity'
+        if sec < 0 or not 0 <= nanosec < 10**9:
+            return 'negative or malformed stamp'
+        if previous is not None and sample.t <= previous.t:
+            return 'stamp not after the previous one'
+        if not 0.0 < sample.v <= self.max_speed:
+            return f'speed outside (0, {self.max_speed:g}] m/s'
+        if not new_train:
+            expected = previous.x + 0.5 * (previous.v + sample.v) * (sample.t - previous.t)
+            if abs(sample.x - expected) > self.position_tolerance:
+                return 'position jump'
+        return None
+
+
+class TrainRefused(ParameterError):
+    """The solver cannot follow a train (e.g. too slow for the grid); its samples are skipped."""
+
+
+@dataclass
+class Batch:
+    """Frames to publish: stamp times t [s] (K,), w and w_dot (K, M), load positions (K,).
+
+    ``index`` is the solver's sample index of each frame; None for the steady state before
+    the load's entry. ``power`` [W] is the load's power input (NaN outside the domain).
+    """
+
+    t: np.ndarray
+    w: np.ndarray
+    w_dot: np.ndarray
+    x_load: np.ndarray
+    index: np.ndarray | None
+    power: np.ndarray
+
+
+class Follower:
+    """The passages of one train after another, driven by accepted samples.
+
+    States: ``idle`` (no train in sight), ``approaching`` (steady state under the load),
+    ``in_domain`` (streaming solver), ``done`` (the load has left, or the passage was
+    abandoned), ``refused`` (the solver cannot follow this train). Each passage starts from
+    the foundation state the last completed one left. A solver for the next passage is built
+    ahead, at start-up (~1 s for the paper's grid), when a passage ends (then reusing its
+    operators) and at a reset, so that a train at the same speed finds it ready.
+
+    Parameters
+    ----------
+    params : Params
+        The case; its load velocity is replaced by the train's.
+    velocity_tolerance : float
+        Relative speed difference up to which a prepared solver is used for a train.
+    """
+
+    def __init__(self, params, velocity_tolerance):
+        self.params = params
+        self.velocity_tolerance = velocity_tolerance
+        self.state = 'idle'
+        self.train = 0
+        self.passages = 0          # passages entered
+        self.completed = 0         # passages done
+        self.failed = 0            # passages abandoned after a solver error
+        self.resets = 0            # resets (time jumps and requests)
+        self.refused_trains = 0    # trains the solver could not follow
+        self.t_end = None          # stamp time at which the last passage ended
+        self.velocity = None       # [m/s] of the approaching or running passage
+        self.t_entry = None        # stamp time at which the load is at x = 0
+        self.entry_velocity = None  # [m/s] of the last passage entered
+        self.energy = 0.0          # [J] put in by the load in the last passage entered
+        self._last_power = (np.nan, np.nan)   # (t, P) that the next batch integrates from
+        self.reached = None        # stamp time up to which output exists
+        self.sim = None
+        self._foundation = None    # state the last completed passage left; None: undeformed
+        self.w_pl = np.zeros(params.nodes())
+        self.branch = np.zeros(params.nodes(), dtype=np.int8)
+        self._spare = self._simulation(params.velocity())
+        self._events = []
+        self._seen = 0
+
+    def _simulation(self, v, track=None):
+        """Build a solver for speed v [m/s] from the last foundation state; reuse `track`."""
+        params = track.params if track is not None else with_overrides(
+            self.params, load={'speed': float(v), 'speed_unit': 'm/s'})
+        return Simulation(params, track=track, foundation=self._foundation)
+
+    def off_speed(self, v, velocity=None):
+        """Whether v departs from the passage's velocity beyond the tolerance."""
+        velocity = self.velocity if velocity is None else velocity
+        return velocity is not None and abs(v - velocity) > self.velocity_tolerance * velocity
+
+    def drain_events(self):
+        """Return the (t, text) events since the last call."""
+        events, self._events = self._events, []
+        return events
+
+    def follow(self, sample, slice_s):
+        """Bring the output up to a sample's stamp, yielding batches as they are computed.
+
+        Parameters
+        ----------
+        sample : Sample
+            An accepted sample, newer than any before on its timeline.
+        slice_s : float
+            Simulated time per solver call.
+
+        Yields
+        ------
+        Batch
+
+        Raises
+        ------
+        TrainRefused
+            Once per train, when no solver can be built for its speed; the train's later
+            samples yield nothing.
+        """
+        if sample.train != self.train:
+            if self.state == 'in_domain':   # the last train's samples stopped short
+                yield from self._advance(self.t_entry + self.sim.track.duration, slice_s)
+            self.train, self.state = sample.train, 'idle'
+        if self.state == 'refused':
+            return
+        if self.state == 'idle':
+            if sample.x_first > self.params.domain.L:
+                return                      # first seen after it had left the domain
+            self._prepare(sample)   # (a lagging worker may see it first past x = L)
+        elif self.state == 'approaching' and self.off_speed(sample.v):
+            self._prepare(sample)
+        if sample.x < 0.0:
+            w, w_dot = self.sim.track.initial_state(sample.x)
+            self.reached = sample.t
+            yield Batch(np.array([sample.t]), w[None], w_dot[None], np.array([sample.x]), None,
+                        np.array([np.nan]))
+            return
+        if self.state == 'approaching':
+            self._enter(sample)
+        if self.state == 'in_domain':
+            yield from self._advance(sample.t, slice_s)
+            if self.state == 'in_domain' and self.off_speed(sample.v):
+                self._change_speed(sample)
+
+    def reset(self, t, reason, undeform=False):
+        """Abandon the passage in progress and wait for the next train.
+
+        Parameters
+        ----------
+        t : float
+            Stamp time [s] of the event.
+        reason : str
+            Why, for the event timeline.
+        undeform : bool
+            Also forget the foundation state: the next train meets the undeformed track.
+        """
+        if self.state in ('approaching', 'in_domain'):
+            reason += f', train {self.train} abandoned'
+        self.resets += 1
+        self.state = 'idle'
+        self.sim = self.velocity = self.reached = None
+        if undeform:
+            self._foundation = None
+        if self._foundation is None:
+            self.w_pl = np.zeros(self.params.nodes())
+            self.branch = np.zeros(self.params.nodes(), dtype=np.int8)
+        else:
+            self.w_pl, self.branch = self._foundation.w_pl, self._foundation.branch
+        if undeform or self._spare is None:
+            self._spare = self._simulation(self.params.velocity())
+        self._events.append((t, f'reset: {reason}'))
+
+    def _change_speed(self, sample):
+        """Restart the solver at the sample's stamp with its velocity (piecewise constant)."""
+        followed = self.sim.set_velocity(sample.t - self.t_entry, sample.v)
+        if followed:
+            self.velocity = sample.v
+        self._events.append((sample.t, f'train {sample.train} speed {sample.v:.3f} m/s: '
+                                       + ('solver restarted' if followed else
+                                          'not followed, the load is past x = L')))
+
+    def _prepare(self, sample):
+        spare, self._spare = self._spare, None
+        if spare is None or self.off_speed(sample.v, spare.v):
+            try:
+                spare = self._simulation(sample.v)
+            except ParameterError as error:
+                self.state = 'refused'
+                self.refused_trains += 1
+                self.sim = self.velocity = None
+                text = f'train {sample.train} refused: {error}'
+                self._events.append((sample.t, text))
+                raise TrainRefused(text) from error
+        self.sim = spare
+        self.velocity = spare.v
+        what = 'approaching' if self.state == 'idle' else 'changed speed before entry'
+        self._events.append((sample.t, f'train {sample.train} {what}: solver for '
+                                       f'{spare.v:.3f} m/s'))
+        self.state = 'approaching'
+
+    def abort(self, t, error):
+        """End the passage after a solver error at stamp time t; the next train starts afresh."""
+        if self.state in ('approaching', 'in_domain'):
+            self._events.append((t, f'train {self.train} abandoned: {error}'))
+            self.failed += 1
+            self.state = 'done'
+            self.sim = self.velocity = self._spare = None   # the next train builds afresh
+
+    def _enter(self, sample):
+        self.t_entry = sample.t - sample.x / self.velocity
+        self.t_end = None
+        self.entry_velocity = self.velocity
+        self.energy = 0.0
+        self._last_power = (np.nan, np.nan)
+        self.reached = self.t_entry
+        self.passages += 1
+        self.state = 'in_domain'
+        self._seen = 0
+        self._events.append((self.t_entry, f'passage {self.passages}: load enters x = 0 '
+                                           f'at {self.velocity:.3f} m/s'))
+
+    def _batch(self, sim, frames):
+        """Frames as a Batch, adding their power input to the passage's energy."""
+        t = self.t_entry + frames.t
+        power = power_input(self.params.load.F0,
+                            under_load(sim.track.x, frames.w_dot, frames.x_load))
+        t_all, p_all = np.append(self._last_power[0], t), np.append(self._last_power[1], power)
+        ok = np.isfinite(p_all)
+        self.energy += float(np.trapezoid(p_all[ok], t_all[ok]))
+        if ok[-1]:
+            self._last_power = (t[-1], power[-1])
+        index = np.rint(frames.t / sim.track.grid.dt).astype(np.int64)
+        return Batch(t, frames.w, frames.w_dot, frames.x_load, index, power)
+
+    def _advance(self, t_stamp, slice_s):
+        sim = self.sim
+        while self.reached < t_stamp and self.state == 'in_domain':
+            target = min(t_stamp, self.reached + slice_s)
+            frames = sim.advance(target - self.t_entry)
+            self.reached = target
+            self.w_pl, self.branch = sim.w_pl, sim.branch
+            for event in sim.events[self._seen:]:
+                self._events.append((self.reached, str(event)))
+            self._seen = len(sim.events)
+            if frames.t.size:
+                yield self._batch(sim, frames)
+            if sim.done:
+                self.state = 'done'
+                self.completed += 1
+                self.t_end = self.reached
+                self._events.append((self.reached, f'passage {self.passages} done'))
+                self._foundation = sim.foundation
+                self._spare = self._simulation(sim.v, track=sim.track)
+                self.sim = self.velocity = None
