@@ -304,15 +304,15 @@ def test_forgotten_close_still_leaves_a_valid_file(tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full')
-def test_write_failure_is_reported():
-    bag = McapRecorder('/dev/full')
+def test_write_failure_stops_the_recording_without_raising_in_write():
+    errors = []
+    bag = McapRecorder('/dev/full', on_error=errors.append)
     bag.add_topic('a', 'std_msgs/msg/Float64MultiArray')
     for k in range(100):
-        try:
-            bag.write('a', bytes(100_000), k)
-        except RuntimeError:
-            break
+        bag.write('a', bytes(100_000), k)     # a write error never reaches the caller here
     with pytest.raises(RuntimeError, match='recording failed') as failure:
         bag.close()
     assert failure.value.__cause__.errno == errno.ENOSPC
+    assert [error.errno for error in errors] == [errno.ENOSPC]    # reported once
+    assert bag.dropped == 100 and bag.error is errors[0]
     bag.close()

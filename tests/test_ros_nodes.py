@@ -452,3 +452,31 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
     code, log = stop(node)
     assert code == 0, log
     assert 'time jump' in log and 'reset requested' in log
+
+
+@pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full')
+def test_a_full_disk_stops_the_recording_not_the_node(ros, tmp_path):
+    config = params_file(tmp_path / 'case.yaml', {'mcap_path': '/dev/full', 'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    ros.wait_for_track_node()
+    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    v = 200.0
+    for k in range(200):
+        publisher.publish(odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v))
+        if k == 0:   # the first frames fill the chunk that cannot be written
+            wait_until(lambda: (ros.status().get('recording') or {}).get('error'), 30,
+                       'the write error')
+    wait_until(lambda: ros.status().get('odometry_received') == 200
+               and ros.status().get('passages_done') == 1, 60, 'the passage going on')
+    status = ros.status()
+    assert 'No space left' in status['recording']['error']
+    assert status['recording']['messages_dropped'] > 0 and node.poll() is None
+    frames = status['frames_published']
+    assert frames > 100   # the steady state, then the passage
+    wait_until(lambda: len(ros.messages('track/displacement')) == frames, 30, 'every frame')
+    code, log = stop(node)
+    assert code == 0, log
+    assert [line for line in log.splitlines() if '[ERROR]' in line] == [
+        next(line for line in log.splitlines() if 'recording to /dev/full stopped' in line)]

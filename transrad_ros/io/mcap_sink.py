@@ -5,6 +5,10 @@ registries we use), so the file must carry everything rosbag2's readers, ``ros2 
 rosbags, Foxglove and Rerun expect: profile ``ros2``, ``ros2msg`` schemas in rosbag2's layout,
 ``cdr`` channels with ``offered_qos_profiles`` and ``topic_type_hash``, chunk, message and
 metadata indexes, and a ``rosbag2`` metadata record.
+
+Unlike rosbag2, chunks are small and flushed at least every ``flush_period`` seconds, so a
+process killed with SIGKILL loses at most that much; what it leaves is a truncated file
+whose complete chunks :func:`transrad_ros.io.mcap_replay.read_run` salvages.
 """
 import atexit
 import importlib.util
@@ -15,6 +19,7 @@ import queue
 import re
 import sys
 import threading
+import time
 
 from mcap.writer import CompressionType, IndexType, LIBRARY_IDENTIFIER, Writer
 import yaml
@@ -32,7 +37,10 @@ _INFINITE = {'sec': 9223372036, 'nsec': 854775807}  # RMW_DURATION_INFINITE
 # What Fast DDS resolves SYSTEM_DEFAULT to for a publisher, as discovery then reports it.
 _SYSTEM_DEFAULT = {'reliability': 'reliable', 'durability': 'volatile',
                    'liveliness': 'automatic'}
-CHUNK_SIZE = 768 * 1024  # libmcap's default, which rosbag2 keeps
+#: [bytes] Uncompressed size at which a chunk is written (rosbag2 keeps libmcap's 768 KiB).
+CHUNK_SIZE = 64 * 1024
+#: [s] Longest time a message waits in an unwritten chunk.
+FLUSH_PERIOD = 0.5
 
 
 def split_type_name(type_name):
@@ -216,12 +224,22 @@ class McapRecorder:
 
     Only a writer thread touches the file: callers enqueue messages, which a signal, a
     `KeyboardInterrupt` or ``sys.exit`` cannot cut in two, so `close` (from any thread, or a
-    signal handler) always leaves a valid file. Messages are on disk after `close`.
+    signal handler) always leaves a valid file. The writer thread writes a chunk when it
+    reaches `chunk_size` bytes or `flush_period` seconds; all messages are on disk after
+    `close`. A write error (disk full, unwritable file) stops the recording: `on_error` is
+    called once, later messages are counted in `dropped` and not written, and the file is
+    finished as far as the error allows.
 
     Parameters
     ----------
     path : str or os.PathLike
         The .mcap file to create (overwritten if it exists).
+    on_error : callable, optional
+        ``on_error(error)``, called once from the writer thread when writing fails.
+    chunk_size : int
+        [bytes] Uncompressed chunk size.
+    flush_period : float
+        [s] Longest time a queued message stays off the disk, > 0.
 
     Examples
     --------
@@ -230,16 +248,22 @@ class McapRecorder:
     ...     bag.write_message('track/displacement', message, time_ns)
     """
 
-    def __init__(self, path):
+    def __init__(self, path, on_error=None, chunk_size=CHUNK_SIZE, flush_period=FLUSH_PERIOD):
         self.path = Path(path)
+        self._on_error = on_error
+        self._chunk_size = chunk_size
+        self._flush_period = flush_period
         self._stream = open(self.path, 'wb')
         self._writer = None
         self._schemas = {}
         self._topics = {}
         self._start_ns = None
         self._end_ns = None
+        self._last_log_ns = 0
+        self.dropped = 0   # messages not written after a write error (writer thread only)
         self._queue = queue.SimpleQueue()  # put() is reentrant: safe in a signal handler
         self._error = None
+        self._error_raised = False
         self._closed = False
         self._thread = threading.Thread(target=self._drain, name=f'mcap:{self.path.name}',
                                         daemon=True)
@@ -257,9 +281,12 @@ class McapRecorder:
         """bool: whether `close` was called; later writes are refused."""
         return self._closed
 
+    @property
+    def error(self):
+        """Exception or None: the write error that stopped the recording."""
+        return self._error
+
     def _check(self):
-        if self._error is not None:
-            raise RuntimeError(f'{self.path}: recording failed') from self._error
         if self._closed:
             raise ValueError(f'{self.path}: recorder is closed')
 
@@ -293,8 +320,8 @@ class McapRecorder:
                                'qos': offered_qos(qos_profile), 'hash': type_hash(full_type),
                                'count': 0}
 
-    def write(self, topic, cdr_bytes, log_time_ns, publish_time_ns=None):
-        """Queue one CDR-serialised message for writing.
+    def write(self, topic, cdr_bytes, log_time_ns=None, publish_time_ns=None):
+        """Queue one CDR-serialised message for writing; never raises for a write error.
 
         Parameters
         ----------
@@ -302,14 +329,16 @@ class McapRecorder:
             An added topic.
         cdr_bytes : bytes
             The message as ``serialize_message`` or a raw subscription gives it.
-        log_time_ns : int
-            Receive time [ns]; readers order and index by it.
+        log_time_ns : int, optional
+            Receive time [ns]; readers order and index by it. Default: now, on the system
+            clock, as ``ros2 bag record`` logs. Log times are written non-decreasing: one
+            before the previous message's is raised to it.
         publish_time_ns : int, optional
             Send time [ns]; defaults to the log time.
         """
         self._check()
         entry = self._topic(topic)
-        log_time_ns = int(log_time_ns)
+        log_time_ns = time.time_ns() if log_time_ns is None else int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         self._queue.put((entry, bytes(cdr_bytes), log_time_ns, publish_time_ns))
 
@@ -338,37 +367,57 @@ class McapRecorder:
         Raises
         ------
         RuntimeError
-            Once, if writing failed (the error is its cause).
+            Once, if writing failed (the error is its cause; `error` keeps it).
         """
         if not self._closed:
             self._closed = True
             self._queue.put(None)
             atexit.unregister(self.close)
         self._thread.join()
-        error, self._error = self._error, None
-        if error is not None:
-            raise RuntimeError(f'{self.path}: recording failed') from error
+        if self._error is not None and not self._error_raised:
+            self._error_raised = True
+            raise RuntimeError(f'{self.path}: recording failed') from self._error
 
     def _drain(self):
-        # The writer thread: the only code that touches the mcap writer and the file. Errors
-        # are reported to the caller by write() and close(); after one, the file is finished
-        # with what it holds.
-        try:
-            for item in iter(self._queue.get, None):
-                self._record(*item)
-        except Exception as error:
-            self._error = error
+        # The writer thread: the only code that touches the mcap writer and the file. After
+        # an error it counts and drops what is queued, then finishes the file as far as it can.
+        flushed = time.monotonic()
+        while True:
+            try:
+                item = self._queue.get(timeout=self._flush_period)
+            except queue.Empty:
+                item = ()
+            if item is None:
+                break
+            if self._error is not None:
+                self.dropped += bool(item)
+                continue
+            try:
+                if item:
+                    self._record(*item)
+                if self._writer is not None and time.monotonic() - flushed >= self._flush_period:
+                    self._writer.flush()
+                    flushed = time.monotonic()
+            except Exception as error:
+                self.dropped += bool(item)
+                self._fail(error)
         try:
             self._finish()
         except Exception as error:
-            self._error = self._error or error
+            if self._error is None:
+                self._fail(error)
+
+    def _fail(self, error):
+        self._error = error
+        if self._on_error is not None:
+            self._on_error(error)
 
     def _mcap(self, messages=True):
         # Started at the first message or at close, so that a run without messages gets no
         # empty chunk-index, schema or channel groups, which MCAP checkers reject.
         if self._writer is None:
             self._writer = Writer(
-                self._stream, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE,
+                self._stream, chunk_size=self._chunk_size, compression=CompressionType.NONE,
                 index_types=(IndexType.CHUNK | IndexType.MESSAGE if messages else IndexType.NONE)
                 | IndexType.METADATA, repeat_schemas=messages, repeat_channels=messages)
             self._writer.start(profile='ros2',
@@ -388,6 +437,8 @@ class McapRecorder:
             entry['channel'] = writer.register_channel(
                 entry['topic'], 'cdr', self._schemas[entry['type']], metadata)
         entry['count'] += 1
+        log_time_ns = max(log_time_ns, self._last_log_ns)
+        self._last_log_ns = log_time_ns
         writer.add_message(entry['channel'], log_time_ns, data, publish_time_ns,
                            sequence=entry['count'])
         if self._start_ns is None:
@@ -424,6 +475,12 @@ class McapRecorder:
         }
 
     def _finish(self):
+        if self._error is not None:   # the file ends at its last complete chunk, if any
+            try:
+                self._stream.close()
+            except OSError:
+                pass
+            return
         try:
             writer = self._mcap(messages=False)
             writer.add_metadata('rosbag2',

@@ -107,7 +107,7 @@ class TrackResponse(Node):
         self._recorder = None
         if s['mcap_path']:
             Path(s['mcap_path']).parent.mkdir(parents=True, exist_ok=True)
-            self._recorder = McapRecorder(s['mcap_path'])
+            self._recorder = McapRecorder(s['mcap_path'], on_error=self._on_recording_error)
         self._rerun = None
         if s['rrd_path'] or s['rerun_url']:
             from transrad_ros.io.rerun_sink import RerunSink  # ~1 s to import: only when used
@@ -157,6 +157,11 @@ class TrackResponse(Node):
         publisher.publish(data)
         if self._recorder is not None:
             self._recorder.write(publisher.topic_name, data, _ns(t))
+
+    def _on_recording_error(self, error):
+        """Report, once, the write error that stopped the recording (writer thread)."""
+        self.get_logger().error(f'recording to {self.settings["mcap_path"]} stopped: {error}; '
+                                'publishing goes on, the losses are counted in track/status')
 
     # -- input (executor thread) ----------------------------------------------------------
     def _on_odometry(self, raw):
@@ -343,6 +348,10 @@ class TrackResponse(Node):
                 'odometry_refused': dict(self._refused),
                 'frames_published': self._counts['frames_published'],
                 'frames_skipped': self._counts['frames_skipped'],
+                'recording': None if self._recorder is None else {
+                    'path': str(self._recorder.path),
+                    'error': None if self._recorder.error is None else str(self._recorder.error),
+                    'messages_dropped': self._recorder.dropped},
                 'cpu_s': time.process_time(),
                 'events': timeline,
             }
@@ -360,7 +369,10 @@ class TrackResponse(Node):
             self._wake.notify()
         self._worker.join()
         if self._recorder is not None:
-            self._recorder.close()
+            try:
+                self._recorder.close()
+            except RuntimeError:
+                pass                    # reported when it happened
         if self._rerun is not None:
             try:
                 self._rerun.close()
