@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -316,3 +317,50 @@ def test_write_failure_stops_the_recording_without_raising_in_write():
     assert [error.errno for error in errors] == [errno.ENOSPC]    # reported once
     assert bag.dropped == 100 and bag.error is errors[0]
     bag.close()
+
+
+def test_sigkill_loses_at_most_the_flush_period(tmp_path):
+    """An idle recorder has every message on disk within FLUSH_PERIOD; SIGKILL then loses none."""
+    from transrad_ros.io.mcap_replay import TruncatedRecording
+
+    path = tmp_path / 'killed.mcap'
+    script = textwrap.dedent("""
+        import sys
+
+        from std_msgs.msg import Float64MultiArray
+
+        from transrad_ros.io.mcap_sink import McapRecorder
+
+        bag = McapRecorder(sys.argv[1])
+        bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+        for k in range(2000):
+            bag.write_message('track/displacement', Float64MultiArray(data=[float(k)] * 1000), k)
+        print('recording', flush=True)
+        sys.stdin.read()   # alive and idle until killed
+    """)
+    process = subprocess.Popen([sys.executable, '-c', script, str(path)], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True, env=os.environ.copy(),
+                               cwd=tmp_path)
+
+    def salvaged():
+        try:
+            return read_run(path)['/track/displacement']
+        except TruncatedRecording as error:
+            return error.run.get('/track/displacement', [])
+        except ValueError:
+            return []
+
+    try:
+        assert process.stdout.readline().strip() == 'recording'
+        deadline = time.monotonic() + 30
+        while len(salvaged()) < 2000:
+            assert time.monotonic() < deadline, f'{len(salvaged())} of 2000 messages on disk'
+            time.sleep(0.05)
+    finally:
+        process.kill()
+        process.wait()
+        process.stdin.close()
+        process.stdout.close()
+    with pytest.raises(TruncatedRecording):
+        read_run(path)
+    assert [msg.data[0] for _, msg in salvaged()] == list(range(2000))

@@ -101,3 +101,46 @@ def test_a_file_without_track_topics_is_refused(tmp_path, capsys):
         bag.write_message('chatter', String(data='hello'), 1)
     assert replay.main([str(path)]) == 2
     assert 'not a track run' in capsys.readouterr().err
+
+
+def test_a_truncated_file_is_salvaged_to_its_complete_chunks(recorded, tmp_path, capsys):
+    data = recorded['path'].read_bytes()
+    path = tmp_path / 'cut.mcap'
+    path.write_bytes(data[:len(data) // 2])          # what a SIGKILL leaves, at worst
+    assert replay.main([str(path), '-o', str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'truncated' in err[0] and 'salvaged' in err[0]
+    summary = json.loads((tmp_path / 'cut_summary.json').read_text())
+    frames = summary['frames']
+    assert 0 < frames < len(recorded['res'].t)
+    full = replay.load(recorded['path'])
+    np.testing.assert_array_equal(replay.load(path).w, full.w[:frames])
+
+
+@pytest.mark.parametrize('content, expected', [
+    (b'', 'empty file'), (b'not an mcap file at all\n', 'not an MCAP file'),
+    (b'\x89MCAP0\r\n\x01\x00', 'truncated before its first complete chunk')])
+def test_empty_and_foreign_files_get_one_line_and_status_2(tmp_path, capsys, content, expected):
+    path = tmp_path / 'bad.mcap'
+    path.write_bytes(content)
+    assert replay.main([str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0], err
+
+
+def test_a_namespaced_run_and_a_bag_folder(tmp_path, capsys):
+    folder = tmp_path / 'bag'
+    folder.mkdir()
+    dim = MultiArrayDimension(label='x', size=3, stride=3)
+    with McapRecorder(folder / 'ns.mcap') as bag:
+        for topic in ('/line1/track/grid', '/line1/track/displacement'):
+            bag.add_topic(topic, 'std_msgs/msg/Float64MultiArray')
+        bag.write_message('/line1/track/grid', array([0.0, 0.1, 0.2], dim), 1)
+        for k in range(3):
+            bag.write_message('/line1/track/displacement', array([0.0, -1e-3 * k, 0.0], dim),
+                              2 + k)
+    assert replay.main([str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "namespace ['/line1']: pass --namespace" in err[0]
+    assert replay.main([str(folder), '--namespace', 'line1']) == 0
+    assert json.loads((folder / 'bag_summary.json').read_text())['frames'] == 3

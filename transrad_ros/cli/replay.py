@@ -1,10 +1,13 @@
 """transrad-replay: what a user wants from a recorded run of the track node.
 
-Reads the MCAP file the node wrote (no ROS needed: the schemas are in the file) and writes
+Reads the MCAP file the node wrote, or the bag folder holding it (no ROS needed: the schemas
+are in the file), and writes
 ``<stem>_summary.json`` (peak displacements and where, the plastic area A_pl, the energy
 input of each passage, the event timeline, the node's last status) and
 ``<stem>_snapshots.png`` (displacement snapshots of each passage); ``--rrd`` converts the run
-to a Rerun recording.
+to a Rerun recording. Exit status 2, after one line on stderr, for input that is empty,
+not MCAP or not a track run; also for a truncated file (a node killed with SIGKILL), whose
+complete chunks are summarised all the same.
 
 The energy input of a passage is the node's: the integral of P = -F0 w_t(x_load, t) with
 the solver's own w_t (core.energy), which the recorded displacement cannot give back: w_t
@@ -23,7 +26,7 @@ import sys
 import numpy as np
 
 from transrad_ros.core.energy import under_load
-from transrad_ros.io.mcap_replay import read_run
+from transrad_ros.io.mcap_replay import mcap_file, read_run, TruncatedRecording
 
 
 @dataclass
@@ -37,6 +40,7 @@ class Run:
     plastic: list              # (t [s], w_pl [m]) per plastic deformation message
     statuses: list             # (t [s], dict) per status message
     case: dict                 # flat core parameters, {} if not recorded
+    truncated: str = ''        # why the file is incomplete; '' if it is complete
 
     def passages(self):
         """Each passage's newest record in the status: index, t_entry, t_end, velocity, energy."""
@@ -51,15 +55,38 @@ class Run:
         return [event for _, status in self.statuses for event in status.get('events', [])]
 
 
-def load(path):
-    """Decode the node's topics from an MCAP file into a :class:`Run`."""
-    run = read_run(path)
+def load(path, namespace=''):
+    """Decode the node's topics from an MCAP file or bag folder into a :class:`Run`.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The recording.
+    namespace : str
+        The node's namespace, e.g. ``/line1``; '' for the root namespace.
+
+    Raises
+    ------
+    RecordingError
+        Input that holds no track run (ValueError).
+    OSError
+        Input that cannot be read.
+    """
+    truncated = ''
+    try:
+        run = read_run(mcap_file(path))
+    except TruncatedRecording as error:
+        run, truncated = error.run, str(error)
+    prefix = '/' + namespace.strip('/') if namespace.strip('/') else ''
 
     def topic(name):
-        return run.get(name, [])
+        return run.get(prefix + name, [])
 
     if not topic('/track/grid') or not topic('/track/displacement'):
-        raise ValueError(f'{path}: no /track/grid or /track/displacement: not a track run')
+        found = sorted(t[:-len('/track/grid')] for t in run if t.endswith('/track/grid'))
+        hint = f'; recorded under namespace {found}: pass --namespace' if found else ''
+        raise ValueError(f'{path}: no {prefix}/track/grid or {prefix}/track/displacement: '
+                         f'not a track run{hint}')
     frames = topic('/track/displacement')
     odometry = [(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.pose.pose.position.x,
                  m.twist.twist.linear.x) for _, m in topic('/train/odometry')]
@@ -72,7 +99,8 @@ def load(path):
         plastic=[(t_ns * 1e-9, np.array(m.data))
                  for t_ns, m in topic('/track/plastic_deformation')],
         statuses=[(t_ns * 1e-9, json.loads(m.data)) for t_ns, m in topic('/track/status')],
-        case=json.loads(parameters[0][1].data)['case'] if parameters else {})
+        case=json.loads(parameters[0][1].data)['case'] if parameters else {},
+        truncated=truncated)
 
 
 def _peak(x, t, w):
@@ -170,7 +198,9 @@ def to_rerun(run, path):
 
 def parse(argv=None):
     ap = argparse.ArgumentParser(prog='transrad-replay', description=__doc__.split('\n')[0])
-    ap.add_argument('run', type=Path, help='MCAP file written by the track_response node')
+    ap.add_argument('run', type=Path,
+                    help='MCAP file written by the track_response node, or its bag folder')
+    ap.add_argument('--namespace', default='', help='the node\'s namespace (default: none)')
     ap.add_argument('-o', '--output', type=Path, help='output folder (default: the run\'s)')
     ap.add_argument('--rrd', type=Path, help='also convert the run to this Rerun recording')
     return ap.parse_args(argv)
@@ -179,11 +209,13 @@ def parse(argv=None):
 def main(argv=None) -> int:
     args = parse(argv)
     try:
-        run = load(args.run)
+        run = load(args.run, args.namespace)
     except (OSError, ValueError) as error:
         print(f'transrad-replay: {error}', file=sys.stderr)
         return 2
-    out = args.output or args.run.parent
+    if run.truncated:
+        print(f'transrad-replay: {run.truncated}', file=sys.stderr)
+    out = args.output or (args.run if args.run.is_dir() else args.run.parent)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(run)
     summary_path = out / f'{args.run.stem}_summary.json'
@@ -200,7 +232,7 @@ def main(argv=None) -> int:
     if 'plastic' in summary:
         print(f'A_pl = {summary["plastic"]["A_pl_m2"]:.4g} m^2')
     print(f'{len(summary["events"])} events -> {summary_path}')
-    return 0
+    return 2 if run.truncated else 0
 
 
 if __name__ == '__main__':
