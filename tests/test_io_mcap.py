@@ -162,10 +162,10 @@ def test_records_as_rosbag2_writes_them(recording):
                       '/track/plastic': 0}
 
 
-def doctor(path):
-    """Run pymcap-cli doctor; return its JSON summary line."""
-    result = subprocess.run([cli('pymcap-cli'), 'doctor', '--format', 'jsonl', str(path)],
-                            capture_output=True, text=True, timeout=120)
+def doctor(path, *options):
+    """Run pymcap-cli doctor with options; return its JSON summary line."""
+    result = subprocess.run([cli('pymcap-cli'), 'doctor', '--format', 'jsonl', *options,
+                             str(path)], capture_output=True, text=True, timeout=120)
     lines = [json.loads(line) for line in result.stdout.splitlines() if line.startswith('{')]
     findings = [line for line in lines if line['type'] == 'finding']
     summary = next(line for line in lines if line['type'] == 'summary')

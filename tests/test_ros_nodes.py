@@ -24,6 +24,7 @@ anyreader = pytest.importorskip('rosbags.highlevel')
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import PointCloud2  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from test_io_mcap import doctor  # noqa: E402
@@ -42,8 +43,8 @@ CASE = {'transition': {'x_tc': 10.0}, 'load': {'speed': 0.5, 'speed_unit': 'c_mi
         'foundation': {'plastic': False}}
 TRAIN = {'start_position': -5.0, 'passages': 2, 'pause': 0.05, 'time_scale': 0.25,
          'rate': 1000.0}
-TOPICS = {'/train/odometry', '/track/displacement', '/track/grid', '/track/parameters',
-          '/track/plastic_deformation', '/track/status'}
+TOPICS = {'/train/odometry', '/track/displacement', '/track/deflection', '/track/grid',
+          '/track/parameters', '/track/plastic_deformation', '/track/status'}
 RELIABLE_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -86,6 +87,7 @@ class Ros:
         self._lock = threading.Lock()
         self.subscriptions = {}
         for topic, kind, qos in (('track/displacement', Float64MultiArray, RELIABLE_ALL),
+                                 ('track/deflection', PointCloud2, RELIABLE_ALL),
                                  ('track/status', String, RELIABLE_ALL),
                                  ('track/grid', Float64MultiArray, LATCHED_QOS)):
             self.subscriptions[topic] = self.node.create_subscription(
@@ -162,7 +164,7 @@ def passages(tmp_path_factory):
         ros = Ros(tmp, monkeypatch)
         try:
             track = {'mcap_path': str(tmp / 'run.mcap'), 'rrd_path': str(tmp / 'run.rrd'),
-                     'status_period': 0.2, 'max_lag': 10.0}
+                     'status_period': 0.2, 'max_lag': 10.0, 'odometry_reliability': 'reliable'}
             config = params_file(tmp / 'case.yaml', track, TRAIN)
             node = ros.start('transrad_ros.nodes.track_response', '--ros-args',
                              '--params-file', str(config))
@@ -190,6 +192,19 @@ def read_mcap(path):
     return total, messages
 
 
+def stamp_of(msg):
+    """Return a message's header stamp [s]."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def deflection_w(msg):
+    """Return the float64 w [m] of a track/deflection point cloud."""
+    assert [f.name for f in msg.fields] == ['x', 'y', 'z', 'w'] and msg.point_step == 24
+    points = np.frombuffer(bytes(msg.data), dtype=np.dtype(
+        {'names': ['w'], 'formats': ['<f8'], 'offsets': [16], 'itemsize': 24}))
+    return points['w']
+
+
 def sent_odometry():
     """The samples the simulator publishes for TRAIN on CASE, in order."""
     case = from_flat({f'{g}.{k}': v for g, sub in CASE.items() for k, v in sub.items()})
@@ -204,13 +219,20 @@ def test_displacement_equals_the_batch_solver(passages):
     sim = Simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
     batch = sim.run()
     _, recorded = read_mcap(passages['mcap'])
-    frames = [(t_ns * 1e-9, np.array(msg.data)) for t_ns, msg in recorded['/track/displacement']]
+    clouds = recorded['/track/deflection']
+    frames = [(stamp_of(cloud), np.array(msg.data))   # each frame's time is its twin's stamp
+              for (_, cloud), (_, msg) in zip(clouds, recorded['/track/displacement'],
+                                              strict=True)]
+    for (_, cloud), (_, w) in zip(clouds, frames):
+        np.testing.assert_array_equal(deflection_w(cloud), w)
     assert all(msg.layout.dim[0].label == 'x' and msg.layout.dim[0].size == sim.track.M
                for _, msg in recorded['/track/displacement'])
     # the probe got what was recorded, in order
     live = passages['ros'].messages('track/displacement')
     assert len(live) == len(frames)
     np.testing.assert_array_equal(np.array([m.data for m in live]), [w for _, w in frames])
+    live_clouds = passages['ros'].messages('track/deflection')
+    assert [stamp_of(m) for m in live_clouds] == [t for t, _ in frames]  # a live clock
     starts = [k for k in range(len(sent)) if k == 0 or sent[k][1] < sent[k - 1][1]]
     steady = 0   # the worker takes the newest sample: a slow machine may skip an approach
     for passage, first in enumerate(starts):
@@ -248,12 +270,16 @@ def test_mcap_accounts_for_every_message(passages):
     final = json.loads(recorded['/track/status'][-1][1].data)
     assert final['odometry_received'] == len(sent) and final['odometry_refused'] == {}
     assert counts['/track/displacement'] == final['frames_published']
+    assert counts['/track/deflection'] == final['frames_published']
+    log_times = [t_ns for messages in recorded.values() for t_ns, _ in messages]
+    assert min(log_times) > 1_600_000_000 * 10**9     # the system clock, as ros2 bag record
     assert (final['passages'], final['passages_done'], final['frames_skipped']) == (2, 2, 0)
     assert (counts['/track/grid'], counts['/track/parameters']) == (1, 1)
     grid = recorded['/track/grid'][0][1].data
     np.testing.assert_allclose(grid, np.arange(201) * 0.1, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(passages['ros'].messages('track/grid')[0].data, grid)
-    assert doctor(passages['mcap'])['messages'] == total   # complete after SIGTERM
+    strict = doctor(passages['mcap'], '--strict-message-order')   # log times never go back
+    assert (strict['messages'], strict['errors'], strict['warnings']) == (total, 0, 0)
 
 
 def test_rerun_recording_verifies(passages):
@@ -314,7 +340,8 @@ def odometry(t, x, v, sec=None, nanosec=None):
 
 def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
     config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(tmp_path / 'bad.mcap'),
-                                                  'status_period': 0.1})
+                                                  'status_period': 0.1,
+                                                  'odometry_reliability': 'reliable'})
     node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
                      str(config))
     publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
@@ -480,3 +507,57 @@ def test_a_full_disk_stops_the_recording_not_the_node(ros, tmp_path):
     assert code == 0, log
     assert [line for line in log.splitlines() if '[ERROR]' in line] == [
         next(line for line in log.splitlines() if 'recording to /dev/full stopped' in line)]
+
+
+def test_a_train_too_slow_for_the_grid_is_refused_once_not_per_message(ros, tmp_path):
+    """20 m/s passes the nodes at 200 Hz, below f_max = 250 Hz / 0.6: the solver refuses it."""
+    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    ros.wait_for_track_node()
+    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    v = 20.0
+    for k in range(50):
+        publisher.publish(odometry(1.0 + 1e-3 * k, -1.0 + v * 1e-3 * k, v))
+    wait_until(lambda: ros.status().get('odometry_received') == 50
+               and ros.status().get('trains_refused') == 1, 30, 'the slow train')
+    publisher.publish(odometry(0.0, -1.0, 200.0))   # a new run from t = 0 is followed
+    wait_until(lambda: ros.status().get('state') == 'approaching', 30, 'the next train')
+    code, log = stop(node)
+    assert code == 0, log
+    assert '[ERROR]' not in log
+    assert sum('train 1 refused: load.speed = 20.0 m/s' in line for line in log.splitlines()) <= 2
+
+
+def test_best_effort_publishers_are_heard_and_losses_counted(ros, tmp_path):
+    """A sensor-data publisher matches the default subscription; every message is accounted."""
+    from rclpy.qos import qos_profile_sensor_data
+
+    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    publisher = ros.node.create_publisher(Odometry, 'train/odometry', qos_profile_sensor_data)
+    ros.wait_for_track_node()
+    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'a best-effort match')
+    v = 200.0
+
+    def accounted():
+        status = ros.status()
+        return status.get('odometry_received', 0) + status.get('odometry_lost', 0)
+
+    sent = 0
+    for k in range(3000):   # as fast as Python publishes: best effort loses some
+        publisher.publish(odometry(1e-4 * k, -5.0 + v * 1e-4 * k, v))
+        sent += 1
+    for k in range(3000, 3020):   # a gap shows once a later message arrives
+        deadline = time.monotonic() + 2.0
+        while accounted() != sent and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if accounted() == sent:
+            break
+        publisher.publish(odometry(1e-4 * k, -5.0 + v * 1e-4 * k, v))
+        sent += 1
+    assert accounted() == sent, ros.status()
+    code, log = stop(node)
+    assert code == 0, log

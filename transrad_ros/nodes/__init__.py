@@ -10,7 +10,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
 
-#: Odometry in: reliable and deep, so that a 1 kHz burst reaches the recorder whole.
+#: Odometry out of the train simulator: reliable and deep, so that a 1 kHz burst arrives whole.
 ODOMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
@@ -88,6 +88,45 @@ def refuse_changes(node):
             successful=False, reason=f'{names}: parameters are read at start-up; restart')
 
     node.add_on_set_parameters_callback(callback)
+
+
+def odometry_qos(reliability):
+    """Return the odometry subscription's profile: deep history, the given reliability.
+
+    Parameters
+    ----------
+    reliability : str
+        ``best_effort`` (sensor data: matches every publisher) or ``reliable`` (matches
+        reliable publishers only).
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=ODOMETRY_QOS.depth,
+                      reliability=ReliabilityPolicy[reliability.upper()],
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+class SequenceGaps:
+    """Count the messages lost between those received, from the publisher's sequence numbers.
+
+    DDS numbers each publisher's messages 1, 2, ...; a gap between two received ones is a
+    loss (in transport, or dropped from a full history). A number at or below the last one
+    is taken as a new publisher (a restart), so two publishers at once are not told apart.
+    """
+
+    def __init__(self):
+        self.lost = 0
+        self._last = None
+
+    def receive(self, sequence):
+        """Account for a received message's sequence number; None (unknown) is skipped."""
+        if sequence is None:
+            return
+        if self._last is not None and sequence > self._last + 1:
+            self.lost += sequence - self._last - 1
+        self._last = sequence
 
 
 def stamp_seconds(stamp):

@@ -12,10 +12,13 @@ more than ``time_jump_backward`` s behind it, e.g. a simulator restarted at t = 
 the passage with a warning, keeping the foundation state; the ``~/reset`` service
 (std_srvs/Trigger) resets it and the foundation, as a restart of the node would.
 
-MCAP log times are simulation time (the stamps' clock), not the wall clock ``ros2 bag
-record`` would use, so that a run replays on the same timeline as its Rerun recording and
-each frame's time is in the file (Float64MultiArray has no header). A refused odometry
-message is recorded at the newest accepted stamp.
+Time on the wire: ``track/displacement`` (std_msgs/Float64MultiArray, w [m] at the nodes of
+``track/grid``) has no header, so each frame is published right after its stamped twin on
+``track/deflection`` (sensor_msgs/PointCloud2, frame ``track``, header.stamp the simulation
+time): float32 x, y = 0, z = w [m] for RViz and Foxglove to draw, and float64 ``w``, equal to
+the Float64MultiArray's data. In the MCAP file the log time is the system clock at
+recording, non-decreasing, as ``ros2 bag record`` logs it; the publish time of the node's
+own outputs is their simulation time (that of odometry is its source timestamp).
 """
 from array import array
 from collections import Counter, deque
@@ -30,13 +33,16 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
 from transrad_ros.core.energy import under_load
 from transrad_ros.core.params import ParameterError, to_flat
 from transrad_ros.io.mcap_sink import McapRecorder
-from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, read_parameters, refuse_changes, run_node
+from transrad_ros.nodes import (
+    LATCHED_QOS, odometry_qos, read_parameters, refuse_changes, run_node, SequenceGaps,
+    set_stamp)
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 #: The node's own parameters and their defaults (the case's are the core's fields).
@@ -53,9 +59,13 @@ SETTINGS = {
     'status_period': 0.5,         # [s] wall time between status messages
     'time_jump_forward': 10.0,    # [s] a stamp this far ahead of the last one resets
     'time_jump_backward': 0.1,    # [s] a stamp this far behind the last one resets
+    'odometry_reliability': 'best_effort',  # or 'reliable', which refuses best-effort publishers
 }
 #: Simulated time per solver call: the worker publishes and checks for shutdown between.
 SLICE = 0.02
+#: A point of track/deflection: float32 x, y, z for viewers, float64 w [m] exact.
+POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
+                  'offsets': [0, 4, 8, 16], 'itemsize': 24})
 _WARN_PERIOD = 1.0  # [s] wall time between two warnings of one kind
 
 
@@ -65,6 +75,9 @@ def check_settings(settings):
                  'status_period', 'time_jump_forward', 'time_jump_backward'):
         if not (math.isfinite(settings[name]) and settings[name] > 0):
             raise ParameterError(f'{name} must be a finite number > 0, got {settings[name]!r}')
+    if settings['odometry_reliability'] not in ('best_effort', 'reliable'):
+        raise ParameterError("odometry_reliability must be 'best_effort' or 'reliable', got "
+                             f"{settings['odometry_reliability']!r}")
     for name in ('decimation', 'rerun_decimation'):
         if settings[name] < 1:
             raise ParameterError(f'{name} must be an integer >= 1, got {settings[name]!r}')
@@ -94,6 +107,7 @@ class TrackResponse(Node):
         self._stopping = False
         self._last = None                    # newest accepted Sample (callback thread)
         self._jumps = 0                      # time jumps seen
+        self._gaps = SequenceGaps()          # odometry lost before it reached the node
         self._counts = Counter()
         self._refused = Counter()
         self._timeline = []                  # events not yet in a status message
@@ -117,6 +131,7 @@ class TrackResponse(Node):
                                     url=s['rerun_url'] or None)
         self._pub = {}
         for key, kind, qos in (('displacement', Float64MultiArray, 1000),
+                               ('deflection', PointCloud2, 1000),
                                ('grid', Float64MultiArray, LATCHED_QOS),
                                ('plastic_deformation', Float64MultiArray, LATCHED_QOS),
                                ('parameters', String, LATCHED_QOS),
@@ -126,11 +141,21 @@ class TrackResponse(Node):
                 self._recorder.add_topic(self._pub[key].topic_name,
                                          f'{kind.__module__.split(".")[0]}/msg/{kind.__name__}',
                                          qos if qos is LATCHED_QOS else None)
-        self._sub = self.create_subscription(Odometry, 'train/odometry', self._on_odometry,
-                                             ODOMETRY_QOS, raw=True)
+        self._points = np.zeros(self.grid_x.size, POINT)
+        self._points['x'] = self.grid_x
+        self._cloud = PointCloud2(
+            height=1, width=self.grid_x.size, point_step=POINT.itemsize,
+            row_step=POINT.itemsize * self.grid_x.size, is_bigendian=False, is_dense=True,
+            fields=[PointField(name=name, offset=POINT.fields[name][1], count=1,
+                               datatype=PointField.FLOAT64 if name == 'w' else PointField.FLOAT32)
+                    for name in POINT.names])
+        self._cloud.header.frame_id = 'track'
+        qos = odometry_qos(s['odometry_reliability'])
+        self._sub = self.create_subscription(Odometry, 'train/odometry', self._on_odometry, qos,
+                                             raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         if self._recorder is not None:
-            self._recorder.add_topic(self._sub.topic_name, 'nav_msgs/msg/Odometry', ODOMETRY_QOS)
+            self._recorder.add_topic(self._sub.topic_name, 'nav_msgs/msg/Odometry')
         self._layout_dim = MultiArrayDimension(label='x', size=self.grid_x.size,
                                                stride=self.grid_x.size)
         self._send('grid', self._array(self.grid_x), 0.0)
@@ -150,13 +175,21 @@ class TrackResponse(Node):
         msg.layout.dim = [self._layout_dim]
         return msg
 
+    def _deflection(self, w, t):
+        """Return the stamped point cloud of the beam deflected by w [m] at simulation time t."""
+        self._points['z'] = w
+        self._points['w'] = w
+        self._cloud.data = array('B', self._points.tobytes())
+        set_stamp(self._cloud.header.stamp, t)
+        return self._cloud
+
     def _send(self, key, msg, t):
-        """Publish one message and record the same CDR bytes at simulation time t [s]."""
+        """Publish one message and record the same CDR bytes, now, with t [s] as publish time."""
         data = serialize_message(msg)
         publisher = self._pub[key]
         publisher.publish(data)
         if self._recorder is not None:
-            self._recorder.write(publisher.topic_name, data, _ns(t))
+            self._recorder.write(publisher.topic_name, data, publish_time_ns=_ns(t))
 
     def _on_recording_error(self, error):
         """Report, once, the write error that stopped the recording (writer thread)."""
@@ -164,7 +197,7 @@ class TrackResponse(Node):
                                 'publishing goes on, the losses are counted in track/status')
 
     # -- input (executor thread) ----------------------------------------------------------
-    def _on_odometry(self, raw):
+    def _on_odometry(self, raw, info):
         received = time.monotonic()
         msg = deserialize_message(raw, Odometry)
         stamp = msg.header.stamp
@@ -173,12 +206,13 @@ class TrackResponse(Node):
         sample, reason = verdict.sample, verdict.refused
         with self._lock:
             self._counts['odometry'] += 1
+            self._gaps.receive(info.get('publication_sequence_number'))
             if reason is not None:
                 self._refused[reason] += 1
                 count = self._refused[reason]
-        if self._recorder is not None:
-            log_t = sample.t if reason is None else (self._last.t if self._last else 0.0)
-            self._recorder.write(self._sub.topic_name, raw, _ns(log_t))
+        if self._recorder is not None:   # times as rosbag2 records them
+            self._recorder.write(self._sub.topic_name, raw, info['received_timestamp'],
+                                 info['source_timestamp'])
         if reason is not None:
             self.get_logger().warning(
                 f'refused odometry ({reason}, {count} so far; all counts in track/status): '
@@ -299,6 +333,7 @@ class TrackResponse(Node):
             self._send('plastic_deformation', self._array(plastic), batch.t[-1])
             self._rerun_state_due = True
         for k in chosen:
+            self._send('deflection', self._deflection(batch.w[k], batch.t[k]), batch.t[k])
             self._send('displacement', self._array(batch.w[k]), batch.t[k])
             with self._lock:
                 self._counts['frames_published'] += 1
@@ -345,6 +380,7 @@ class TrackResponse(Node):
                 'resets': follower.resets, 'time_jumps': self._jumps,
                 'trains_refused': follower.refused_trains,
                 'odometry_received': self._counts['odometry'],
+                'odometry_lost': self._gaps.lost,
                 'odometry_refused': dict(self._refused),
                 'frames_published': self._counts['frames_published'],
                 'frames_skipped': self._counts['frames_skipped'],
