@@ -1,7 +1,8 @@
 # The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml), on a grid light enough
 # for the node to keep up: dx 0.1 m and f_max 500 Hz instead of 0.05 m and 1000 Hz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
-# domain and the speed from it); the track_response section holds the node's own settings.
+# domain and the speed from it); the /**/track_response section holds the node's own
+# settings, in any namespace. A -p name:=value on the command line wins over both.
 # Pass this file to both nodes:
 #   ros2 run transrad_ros track_response --ros-args --params-file config/track_response.yaml
 #   ros2 run transrad_ros train_simulator --ros-args --params-file config/track_response.yaml \
@@ -15,7 +16,7 @@
     load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
     domain: {L: 50.0, dx: 0.1}
     numerics: {f_max: 500.0, tail: 10.0}
-track_response:
+/**/track_response:
   ros__parameters:
     mcap_path: out/run/run.mcap       # every input and output, rosbag2 layout
     rrd_path: out/run/run.rrd         # Rerun recording

@@ -2,7 +2,7 @@
 # case (speed, c_min, domain):
 #   ros2 run transrad_ros train_simulator --ros-args --params-file config/track_response.yaml \
 #       --params-file config/train_simulator.yaml
-train_simulator:
+/**/train_simulator:
   ros__parameters:
     start_position: -10.0     # [m], before the domain
     end_position: 0.0         # [m]; 0: domain.L + numerics.tail + 1 m, where the passage ends

@@ -61,9 +61,9 @@ def params_file(path, track=None, train=None, case=CASE):
     import yaml
     tree = {'/**': {'ros__parameters': case}}
     if track:
-        tree['track_response'] = {'ros__parameters': track}
+        tree['/**/track_response'] = {'ros__parameters': track}
     if train:
-        tree['train_simulator'] = {'ros__parameters': train}
+        tree['/**/train_simulator'] = {'ros__parameters': train}
     path.write_text(yaml.safe_dump(tree, sort_keys=False))
     return path
 
@@ -561,3 +561,21 @@ def test_best_effort_publishers_are_heard_and_losses_counted(ros, tmp_path):
     assert accounted() == sent, ros.status()
     code, log = stop(node)
     assert code == 0, log
+
+
+def test_shipped_config_in_a_namespace_and_p_overrides_win(ros, tmp_path):
+    """The node's section matches under /line1, and -p beats it."""
+    received = []
+    ros.node.create_subscription(String, '/line1/track/parameters', received.append,
+                                 LATCHED_QOS)
+    mcap = tmp_path / 'mine.mcap'
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(REPO / 'config' / 'track_response.yaml'), '-p', f'mcap_path:={mcap}',
+                     '-p', 'max_lag:=1', '-r', '__ns:=/line1')
+    wait_until(lambda: received, 60, 'the parameters of /line1/track_response')
+    settings = json.loads(received[0].data)['settings']
+    assert settings['mcap_path'] == str(mcap) and settings['max_lag'] == 1.0    # -p won
+    assert settings['rrd_path'] == 'out/run/run.rrd'        # the section matched
+    code, log = stop(node)
+    assert code == 0, log
+    assert doctor(mcap)['messages'] >= 2

@@ -4,9 +4,14 @@ Both nodes read the case from the same parameters: the core's dataclass fields u
 dotted names (``beam.EI``, ``load.speed``, ...), so one ``/**`` section of a parameters file
 gives the train and the track the same c_min, domain and speed.
 """
+import sys
+
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+import yaml
 
 from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
 
@@ -35,6 +40,39 @@ def _coerce(name, value, default):
     if not ok:
         raise ParameterError(f'{name} must be of type {type(default).__name__}, got {value!r}')
     return type(default)(value)
+
+
+def command_line_parameters(args, node_name):
+    """Return the ``-p name:=value`` arguments of a command line that apply to a node.
+
+    rcl applies a ``-p`` like a ``/**`` section, which a node-specific section of a
+    parameters file then overrides, whatever the order on the command line. Passed to the
+    node as ``parameter_overrides``, these win over every parameters file, as a user expects.
+
+    Parameters
+    ----------
+    args : list of str or None
+        The command line (default sys.argv); only ``--ros-args`` sections are read.
+    node_name : str
+        The node's name, for ``-p node_name:name:=value``.
+
+    Returns
+    -------
+    list of rclpy.parameter.Parameter
+        Values parsed as YAML, as rcl parses them; a later one of a name wins.
+    """
+    found = {}
+    inside = False
+    tokens = iter(sys.argv if args is None else args)
+    for token in tokens:
+        if token in ('--ros-args', '--'):
+            inside = token == '--ros-args'
+        elif inside and token in ('-p', '--param'):
+            name, _, text = next(tokens, '').partition(':=')
+            target, _, name = name.rpartition(':')
+            if name and target in ('', node_name):
+                found[name] = Parameter(name, value=yaml.safe_load(text))
+    return list(found.values())
 
 
 def read_parameters(node, settings):
@@ -151,7 +189,8 @@ def run_node(name, make, body, args=None):
     name : str
         Logger name for a failed start.
     make : callable
-        Returns the node; may raise ParameterError (or OSError: a file it cannot create).
+        ``make(args)`` returns the node; may raise ParameterError (or OSError: a file it
+        cannot create).
     body : callable
         ``body(node, executor)`` spins; it cleans up after itself in ``finally``.
     args : list of str, optional
@@ -166,7 +205,7 @@ def run_node(name, make, body, args=None):
     node = executor = None
     try:
         try:
-            node = make()
+            node = make(args)
         except (ParameterError, OSError) as error:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
             return 1

@@ -41,8 +41,8 @@ from transrad_ros.core.energy import under_load
 from transrad_ros.core.params import ParameterError, to_flat
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
-    LATCHED_QOS, odometry_qos, read_parameters, refuse_changes, run_node, SequenceGaps,
-    set_stamp)
+    command_line_parameters, LATCHED_QOS, odometry_qos, read_parameters, refuse_changes,
+    run_node, SequenceGaps, set_stamp)
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 #: The node's own parameters and their defaults (the case's are the core's fields).
@@ -90,8 +90,9 @@ def _ns(seconds):
 class TrackResponse(Node):
     """The node: odometry in; displacement, grid, plastic deformation and status out."""
 
-    def __init__(self):
-        super().__init__('track_response', automatically_declare_parameters_from_overrides=True)
+    def __init__(self, args=None):
+        super().__init__('track_response', automatically_declare_parameters_from_overrides=True,
+                         parameter_overrides=command_line_parameters(args, 'track_response'))
         self.params, self.settings = read_parameters(self, SETTINGS)
         check_settings(self.settings)
         refuse_changes(self)

@@ -18,7 +18,7 @@ from rclpy.node import Node
 
 from transrad_ros.core.params import ParameterError
 from transrad_ros.nodes import (
-    ODOMETRY_QOS, read_parameters, refuse_changes, run_node, set_stamp)
+    command_line_parameters, ODOMETRY_QOS, read_parameters, refuse_changes, run_node, set_stamp)
 
 SETTINGS = {
     'start_position': -10.0,     # [m], before the domain
@@ -81,8 +81,9 @@ def stop_position(v0, start, acceleration):
 class TrainSimulator(Node):
     """Publishes ``train/odometry`` for the configured passages."""
 
-    def __init__(self):
-        super().__init__('train_simulator', automatically_declare_parameters_from_overrides=True)
+    def __init__(self, args=None):
+        super().__init__('train_simulator', automatically_declare_parameters_from_overrides=True,
+                         parameter_overrides=command_line_parameters(args, 'train_simulator'))
         self.params, s = read_parameters(self, SETTINGS)
         refuse_changes(self)
         self.v0 = self.params.velocity()
