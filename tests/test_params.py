@@ -59,3 +59,10 @@ def test_the_hat_load_may_pass_the_nodes_within_the_band():
     Track(from_flat({**hat, 'domain.dx': 0.2}))
     with pytest.raises(ParameterError, match=r'load\.speed = 197\.2 m/s.*numerics\.load = hat'):
         Track(from_flat({**hat, 'domain.dx': 0.2, 'load.speed': 0.475}))
+
+
+def test_every_parameter_is_described():
+    from transrad_ros.core.describe import PARAMETERS
+
+    assert list(PARAMETERS) == list(to_flat(Params()))
+    assert all(spec.description and spec.constraint for spec in PARAMETERS.values())

@@ -579,3 +579,31 @@ def test_shipped_config_in_a_namespace_and_p_overrides_win(ros, tmp_path):
     code, log = stop(node)
     assert code == 0, log
     assert doctor(mcap)['messages'] >= 2
+
+
+def test_parameters_are_described_and_read_only(ros, tmp_path):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    from transrad_ros.core.describe import PARAMETERS
+    from transrad_ros.nodes.track_response import SETTINGS
+
+    config = params_file(tmp_path / 'case.yaml', {'max_lag': 1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    client = AsyncParameterClient(ros.node, 'track_response')
+    assert client.wait_for_services(timeout_sec=30)
+    names = [*PARAMETERS, *SETTINGS]
+    future = client.describe_parameters(names)
+    wait_until(future.done, 30, 'the descriptors')
+    described = {d.name: d for d in future.result().descriptors}
+    assert set(described) == set(names)
+    assert all(d.read_only and d.description and d.additional_constraints
+               for d in described.values())
+    assert described['beam.EI'].description == 'bending stiffness of the rail [N m^2]'
+    assert described['max_lag'].additional_constraints == 'finite, > 0'
+    future = client.set_parameters([Parameter('max_lag', value=2.0)])
+    wait_until(future.done, 30, 'the refusal')
+    assert not future.result().results[0].successful
+    code, log = stop(node)
+    assert code == 0, log

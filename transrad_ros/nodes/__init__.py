@@ -6,13 +6,14 @@ gives the train and the track the same c_min, domain and speed.
 """
 import sys
 
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 import yaml
 
+from transrad_ros.core.describe import PARAMETERS
 from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
 
 #: Odometry out of the train simulator: reliable and deep, so that a 1 kHz burst arrives whole.
@@ -80,14 +81,16 @@ def read_parameters(node, settings):
 
     The node must be created with ``automatically_declare_parameters_from_overrides=True``:
     every name of the parameters file is then declared, so that a misspelt one is refused
-    here instead of being silently ignored.
+    here instead of being silently ignored. Every parameter is then described and read-only
+    (:func:`describe`).
 
     Parameters
     ----------
     node : rclpy.node.Node
         The node, straight after construction.
     settings : dict
-        The node's own parameters and their defaults (their types are enforced).
+        The node's own parameters: name -> :class:`transrad_ros.core.describe.Setting` (the
+        default's type is enforced).
 
     Returns
     -------
@@ -101,7 +104,7 @@ def read_parameters(node, settings):
     ParameterError
         Naming the first unknown or invalid parameter.
     """
-    defaults = {**to_flat(Params()), **settings}
+    defaults = {**to_flat(Params()), **{name: s.default for name, s in settings.items()}}
     for name, default in defaults.items():
         if not node.has_parameter(name):
             node.declare_parameter(name, default)
@@ -111,21 +114,31 @@ def read_parameters(node, settings):
     if unknown:
         raise ParameterError(f'unknown parameter {unknown[0]!r}; known: {sorted(defaults)}')
     core = {name: node.get_parameter(name).value for name in to_flat(Params())}
-    values = {name: _coerce(name, node.get_parameter(name).value, default)
-              for name, default in settings.items()}
-    return from_flat(core), values
+    values = {name: _coerce(name, node.get_parameter(name).value, setting.default)
+              for name, setting in settings.items()}
+    case = from_flat(core)
+    describe(node, {**PARAMETERS, **settings})
+    return case, values
 
 
-def refuse_changes(node):
-    """Refuse ``ros2 param set`` after start-up: the case and settings are read once."""
-    from rcl_interfaces.msg import SetParametersResult
+def describe(node, specs):
+    """Give each parameter its descriptor, read-only: the case and settings are read once.
 
-    def callback(parameters):
-        names = ', '.join(p.name for p in parameters)
-        return SetParametersResult(
-            successful=False, reason=f'{names}: parameters are read at start-up; restart')
+    ``ros2 param describe`` then shows the description with its unit and the allowed values,
+    and ``ros2 param set`` is refused.
 
-    node.add_on_set_parameters_callback(callback)
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, its parameters declared.
+    specs : dict
+        Name -> :class:`transrad_ros.core.describe.Spec`.
+    """
+    for name, spec in specs.items():
+        unit = f' [{spec.unit}]' if spec.unit else ''
+        node.set_descriptor(name, ParameterDescriptor(
+            type=node.get_parameter(name).type_.value, description=spec.description + unit,
+            additional_constraints=spec.constraint, read_only=True))
 
 
 def odometry_qos(reliability):

@@ -38,28 +38,39 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
 from transrad_ros.core.energy import under_load
+from transrad_ros.core.describe import Setting
 from transrad_ros.core.params import ParameterError, to_flat
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
-    command_line_parameters, LATCHED_QOS, odometry_qos, read_parameters, refuse_changes,
-    run_node, SequenceGaps, set_stamp)
+    command_line_parameters, LATCHED_QOS, odometry_qos, read_parameters, run_node,
+    SequenceGaps, set_stamp)
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
-#: The node's own parameters and their defaults (the case's are the core's fields).
+#: The node's own parameters (the case's are the core's fields, core.describe.PARAMETERS).
 SETTINGS = {
-    'mcap_path': '',              # MCAP file of all inputs and outputs; '' records none
-    'rrd_path': '',               # Rerun recording; '' writes none
-    'rerun_url': '',              # a Rerun viewer to stream to, e.g. rerun+http://...:9876/proxy
-    'velocity_tolerance': 0.02,   # relative speed change that restarts the solver
-    'position_tolerance': 0.5,    # [m] allowed |x - (x_prev + v dt)| between two messages
-    'max_speed': 1000.0,          # [m/s] faster odometry is refused
-    'max_lag': 0.1,               # [s] behind the stamps, only each slice's last frame goes out
-    'decimation': 1,              # publish every n-th solver frame
-    'rerun_decimation': 10,       # log every n-th published frame to Rerun (1-3 ms each)
-    'status_period': 0.5,         # [s] wall time between status messages
-    'time_jump_forward': 10.0,    # [s] a stamp this far ahead of the last one resets
-    'time_jump_backward': 0.1,    # [s] a stamp this far behind the last one resets
-    'odometry_reliability': 'best_effort',  # or 'reliable', which refuses best-effort publishers
+    'mcap_path': Setting('', 'MCAP file of all inputs and outputs', "'' records none", ''),
+    'rrd_path': Setting('', 'Rerun recording', "'' writes none", ''),
+    'rerun_url': Setting('', 'Rerun viewer to stream to, e.g. rerun+http://...:9876/proxy',
+                         "'' streams to none", ''),
+    'velocity_tolerance': Setting('', 'relative speed change that restarts the solver',
+                                  'finite, > 0', 0.02),
+    'position_tolerance': Setting('m', 'allowed |x - (x_prev + v dt)| between two messages',
+                                  'finite, > 0', 0.5),
+    'max_speed': Setting('m/s', 'faster odometry is refused', 'finite, > 0', 1000.0),
+    'max_lag': Setting('s', 'behind the stamps, only each slice\'s last frame goes out',
+                       'finite, > 0', 0.1),
+    'decimation': Setting('', 'publish every n-th solver frame', '>= 1', 1),
+    'rerun_decimation': Setting('', 'log every n-th published frame to Rerun (1-3 ms each)',
+                                '>= 1', 10),
+    'status_period': Setting('s', 'wall time between track/status messages', 'finite, > 0',
+                             0.5),
+    'time_jump_forward': Setting('s', 'a stamp this far ahead of the last one resets the '
+                                 'passage', 'finite, > 0', 10.0),
+    'time_jump_backward': Setting('s', 'a stamp this far behind the last one resets the '
+                                  'passage', 'finite, > 0', 0.1),
+    'odometry_reliability': Setting('', 'QoS reliability of the odometry subscription',
+                                    "'best_effort' (any publisher) or 'reliable'",
+                                    'best_effort'),
 }
 #: Simulated time per solver call: the worker publishes and checks for shutdown between.
 SLICE = 0.02
@@ -95,7 +106,6 @@ class TrackResponse(Node):
                          parameter_overrides=command_line_parameters(args, 'track_response'))
         self.params, self.settings = read_parameters(self, SETTINGS)
         check_settings(self.settings)
-        refuse_changes(self)
         s = self.settings
         self.grid_x = np.arange(self.params.nodes()) * self.params.domain.dx
         self._follower = Follower(self.params, s['velocity_tolerance'])

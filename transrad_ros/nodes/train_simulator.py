@@ -16,19 +16,24 @@ from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.node import Node
 
+from transrad_ros.core.describe import Setting
 from transrad_ros.core.params import ParameterError
 from transrad_ros.nodes import (
-    command_line_parameters, ODOMETRY_QOS, read_parameters, refuse_changes, run_node, set_stamp)
+    command_line_parameters, ODOMETRY_QOS, read_parameters, run_node, set_stamp)
 
 SETTINGS = {
-    'start_position': -10.0,     # [m], before the domain
-    'end_position': 0.0,         # [m]; 0 picks domain.L + numerics.tail + 1 m
-    'rate': 1000.0,              # [Hz] of simulated time
-    'passages': 1,
-    'pause': 0.1,                # [s] of simulated time between two passages
-    'acceleration': 0.0,         # [m/s^2]; negative brakes
-    'time_scale': 0.05,          # simulated seconds per wall second
-    'wait_for_subscriber': 30.0,  # [s] of wall time to wait for the track node; 0: no wait
+    'start_position': Setting('m', 'where each passage starts, before the domain', '< 0',
+                              -10.0),
+    'end_position': Setting('m', 'where each passage ends; 0: domain.L + numerics.tail + 1 m',
+                            '> 0, or 0', 0.0),
+    'rate': Setting('Hz', 'odometry messages per simulated second', 'finite, > 0', 1000.0),
+    'passages': Setting('', 'number of passages', '>= 1', 1),
+    'pause': Setting('s', 'simulated time between two passages', '>= 0', 0.1),
+    'acceleration': Setting('m/s^2', 'constant over each passage; negative brakes', 'finite',
+                            0.0),
+    'time_scale': Setting('', 'simulated seconds per wall second', 'finite, > 0', 0.05),
+    'wait_for_subscriber': Setting('s', 'wall time to wait for the track node; 0: no wait',
+                                   '>= 0', 30.0),
 }
 _END_MARGIN = 1.0  # [m] past domain.L + numerics.tail, where the track node ends a passage
 
@@ -85,7 +90,6 @@ class TrainSimulator(Node):
         super().__init__('train_simulator', automatically_declare_parameters_from_overrides=True,
                          parameter_overrides=command_line_parameters(args, 'train_simulator'))
         self.params, s = read_parameters(self, SETTINGS)
-        refuse_changes(self)
         self.v0 = self.params.velocity()
         length = self.params.domain.L
         self.end = s['end_position'] or length + self.params.numerics.tail + _END_MARGIN
