@@ -13,6 +13,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['numpy', 'scipy', 'pyyaml', 'matplotlib', 'dask[distributed]', 'tqdm'],
     extras_require={
@@ -20,6 +21,7 @@ setup(
                 'mcap-ros2-support', 'rerun-sdk'],
         'dev': ['pytest', 'rosbags', 'pymcap-cli', 'colcon-core', 'colcon-ros',
                 'colcon-common-extensions', 'flake8', 'pydocstyle'],
+        'test': ['pytest', 'rosbags', 'pymcap-cli', 'flake8', 'pydocstyle'],  # colcon test
     },
     zip_safe=True,
     maintainer='transrad_ros developers',

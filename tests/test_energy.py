@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from tools import CONFIG
 from transrad_ros.config import load_params
 from transrad_ros.core.energy import (free_field_flux, spectral_energy_density,
                                       spectral_integral)
@@ -12,7 +13,7 @@ SETS = ['domain.dx=0.1', 'numerics.f_max=500.0', 'foundation.damping=constant',
 
 
 def flux(sets, x_c, side):
-    sim = Simulation(load_params('config/soft_to_stiff.yaml', sets))
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', sets))
     res = sim.run()
     S, parts = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
                                sim.track.eigen[side], x_c)

@@ -5,13 +5,13 @@ full study is `transrad-fig7` and its numbers are in the README.
 """
 import pytest
 
-from transrad_ros.cli.fig7 import DEFAULT_CASE, study
-from transrad_ros.config import load_params
+from transrad_ros.cli.fig7 import study
+from transrad_ros.config import load_params, shipped_config
 
 
 @pytest.fixture(scope='module')
 def rows():
-    params = load_params(DEFAULT_CASE, ['domain.dx=0.1'])
+    params = load_params(shipped_config('fig7.yaml'), ['domain.dx=0.1'])
     out = {}
     for n in (10, 100):
         table, _ = study(params, [250.0, 500.0], events=n, f_resolved=4000.0)

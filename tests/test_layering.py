@@ -1,4 +1,5 @@
 """The numerical core and the passage state machine import with ROS, MCAP and Rerun unavailable."""
+from pathlib import Path
 import subprocess
 import sys
 
@@ -18,6 +19,7 @@ print('ok')
 
 
 def test_core_imports_without_ros_mcap_rerun():
-    out = subprocess.run([sys.executable, '-c', BLOCK], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, '-c', BLOCK], capture_output=True, text=True,
+                         cwd=Path(__file__).resolve().parents[1])   # the checkout's package
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == 'ok'

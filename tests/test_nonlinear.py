@@ -6,6 +6,7 @@ measured by benchmarks/convergence.py (`make convergence`) and reported in the R
 import numpy as np
 import pytest
 
+from tools import CONFIG
 from transrad_ros.config import load_params
 from transrad_ros.core import law
 from transrad_ros.core.solver import PlasticAtBoundary, Simulation
@@ -32,7 +33,7 @@ class Recording(Simulation):
 
 @pytest.fixture(scope='module')
 def soft_to_stiff():
-    sim = Recording(load_params('config/soft_to_stiff.yaml', COARSE))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', COARSE))
     return sim, sim.run()
 
 
@@ -57,21 +58,21 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
 @pytest.fixture(scope='module')
 def converged():
     """The resolution at which A_pl converges (dx 0.1 m, 2000 Hz: config/soft_to_stiff.yaml)."""
-    sim = Recording(load_params('config/soft_to_stiff.yaml', []))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', []))
     return sim, sim.run()
 
 
 @pytest.fixture(scope='module')
 def converged_hat():
     """The same case with the load shared linearly between nodes (numerics.load = hat)."""
-    sim = Recording(load_params('config/soft_to_stiff.yaml', ['numerics.load=hat']))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.load=hat']))
     return sim, sim.run()
 
 
 @pytest.fixture(scope='module')
 def converged_cubic():
     """The same case with Keys' cubic kernel over four nodes (numerics.load = cubic)."""
-    sim = Recording(load_params('config/soft_to_stiff.yaml', ['numerics.load=cubic']))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.load=cubic']))
     return sim, sim.run()
 
 
@@ -117,15 +118,15 @@ def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
 
 
 def test_stiff_to_soft_does_not_deform():
-    sim = Simulation(load_params('config/stiff_to_soft.yaml', COARSE))
+    sim = Simulation(load_params(CONFIG / 'stiff_to_soft.yaml', COARSE))
     res = sim.run()
     assert not sim.events and np.all(sim.w_pl == 0.0)                 # Fig. 9
     assert np.abs(res.w).max() < sim.track.u_el
 
 
 def test_yielding_next_to_a_boundary_is_refused():
-    params = load_params('config/soft_to_stiff.yaml', COARSE + ['transition.x_tc=1.5',
-                                                                'domain.L=20.0'])
+    params = load_params(CONFIG / 'soft_to_stiff.yaml',
+                         COARSE + ['transition.x_tc=1.5', 'domain.L=20.0'])
     with pytest.raises(PlasticAtBoundary, match='boundary'):
         Simulation(params).run()
 
@@ -152,7 +153,7 @@ def balance(sim, res):
 
 def test_energy_balance_of_the_linear_run():
     """Measured: 0.12 % at dx 0.1 m, 500 Hz; the accounting itself needs dx <= 0.1 m."""
-    sim = Simulation(load_params('config/soft_to_stiff.yaml',
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml',
                                  COARSE + ['foundation.plastic=false']))
     _, rel = balance(sim, sim.run())
     assert abs(rel) < 5e-3
@@ -173,7 +174,7 @@ def newmark():
     """A_pl of an independent integrator of the same beam and law (core/newmark.py: no
     frequency band, no restarts, the load shared linearly between nodes) at dx 0.1, 0.05 m."""
     from transrad_ros.core.newmark import plastic_area
-    return [plastic_area(load_params('config/soft_to_stiff.yaml', [f'domain.dx={dx}']),
+    return [plastic_area(load_params(CONFIG / 'soft_to_stiff.yaml', [f'domain.dx={dx}']),
                          dt=1e-5) for dx in (0.1, 0.05)]
 
 

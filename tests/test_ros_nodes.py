@@ -607,3 +607,27 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
     assert not future.result().results[0].successful
     code, log = stop(node)
     assert code == 0, log
+
+
+@pytest.mark.parametrize('config', ['missing.yaml', 'fig7.yaml'])
+def test_a_missing_or_case_params_file_gets_one_line_not_a_traceback(tmp_path, config):
+    path = tmp_path / config if config == 'missing.yaml' else REPO / 'config' / config
+    result = subprocess.run(
+        [sys.executable, '-m', 'transrad_ros.nodes.track_response', '--ros-args',
+         '--params-file', str(path)], capture_output=True, text=True, timeout=60,
+        cwd=tmp_path, env=dict(os.environ, ROS_LOG_DIR=str(tmp_path / 'log')))
+    assert result.returncode == 1
+    assert 'cannot start' in result.stderr and 'Traceback' not in result.stderr, result.stderr
+
+
+def test_the_launch_file_starts_both_nodes_with_the_shipped_configs():
+    pytest.importorskip('launch_ros')   # no wheel on PyPI: runs where ROS is installed
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        'launch_file', REPO / 'launch' / 'track_response.launch.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    from launch_ros.actions import Node
+    nodes = [a for a in module.generate_launch_description().entities if isinstance(a, Node)]
+    assert len(nodes) == 2

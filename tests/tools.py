@@ -5,6 +5,9 @@ import sys
 
 import pytest
 
+#: The shipped configs of the checkout under test, wherever the tests run from.
+CONFIG = Path(__file__).resolve().parents[1] / 'config'
+
 
 def cli(name):
     """Find a command-line tool of the venv running the tests, else on PATH."""

@@ -2,10 +2,39 @@
 from __future__ import annotations
 
 from pathlib import Path
+import sys
 
 import yaml
 
 from .core.params import ParameterError, Params, from_flat, from_nested
+
+PACKAGE = 'transrad_ros'
+
+
+def shipped_config(name: str) -> Path:
+    """Return the path of a config file shipped with the package, by name (``fig7.yaml``).
+
+    Looked up in the package's share directory through the ament index (a colcon install),
+    then in the source checkout the package is imported from, then under the Python
+    prefix (a plain pip install puts ``share/transrad_ros`` there).
+
+    Raises
+    ------
+    FileNotFoundError
+        Naming the places looked in.
+    """
+    places = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        places.append(Path(get_package_share_directory(PACKAGE)) / 'config')
+    except (ImportError, LookupError, OSError):   # no ament index, or the package not in it
+        pass
+    places += [Path(__file__).resolve().parents[1] / 'config',
+               Path(sys.prefix) / 'share' / PACKAGE / 'config']
+    for place in places:
+        if (place / name).is_file():
+            return place / name
+    raise FileNotFoundError(f'{name} is in none of {[str(p) for p in places]}')
 
 
 def load_tree(path: str | Path) -> dict:

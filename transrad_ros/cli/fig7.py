@@ -13,13 +13,11 @@ import json
 import sys
 from pathlib import Path
 
-from ..config import load_params
+from ..config import load_params, shipped_config
 from ..core.benchmark import benchmark_for
 from ..core.error import relative_error
 from ..core.params import with_overrides
 from .simulate import run_case
-
-DEFAULT_CASE = Path(__file__).resolve().parents[2] / 'config' / 'fig7.yaml'
 
 
 def study(params, f_maxes, events, f_resolved):
@@ -67,14 +65,14 @@ def table(rows) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='transrad-fig7', description=__doc__)
-    ap.add_argument('--case', default=str(DEFAULT_CASE))
+    ap.add_argument('--case', help='case YAML (default: the shipped config/fig7.yaml)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE')
     ap.add_argument('--f-max', type=float, nargs='+', default=[250.0, 500.0, 1000.0])
     ap.add_argument('--events', type=int, default=100)
     ap.add_argument('--f-resolved', type=float, default=8000.0)
     ap.add_argument('-o', '--output', default='out/fig7')
     args = ap.parse_args(argv)
-    params = load_params(args.case, args.set)
+    params = load_params(args.case or shipped_config('fig7.yaml'), args.set)
     rows, curves = study(params, args.f_max, args.events, args.f_resolved)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,7 @@ import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
+import rclpy.logging
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -212,9 +213,13 @@ def run_node(name, make, body, args=None):
     Returns
     -------
     int
-        Exit status: 1 if the node could not start, else 0.
+        Exit status: 1 if the node could not start (invalid arguments or parameters), else 0.
     """
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as error:   # rcl: a missing or malformed --params-file, bad arguments
+        rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
+        return 1
     node = executor = None
     try:
         try:
