@@ -364,3 +364,11 @@ def test_sigkill_loses_at_most_the_flush_period(tmp_path):
     with pytest.raises(TruncatedRecording):
         read_run(path)
     assert [msg.data[0] for _, msg in salvaged()] == list(range(2000))
+
+
+def test_the_folder_is_a_rosbag2_bag(recording):
+    """metadata.yaml next to the file: rosbags opens the folder, as ros2 bag info would."""
+    with anyreader.AnyReader([recording.parent]) as reader:
+        assert reader.message_count == 2 * FRAMES + 1
+        assert {c.topic for c in reader.connections} == {   # idle topics listed, as rosbag2
+            '/track/displacement', '/train/odometry', '/track/grid', '/track/plastic'}

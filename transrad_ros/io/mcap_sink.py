@@ -6,7 +6,9 @@ rosbags, Foxglove and Rerun expect: profile ``ros2``, ``ros2msg`` schemas in ros
 ``cdr`` channels with ``offered_qos_profiles`` and ``topic_type_hash``, chunk, message and
 metadata indexes, and a ``rosbag2`` metadata record.
 
-Unlike rosbag2, chunks are small and flushed at least every ``flush_period`` seconds, so a
+At close, ``metadata.yaml`` is written next to the file, so that its folder is the bag folder
+``ros2 bag info`` and rosbags expect (give each recording a folder of its own). Unlike
+rosbag2, chunks are small and flushed at least every ``flush_period`` seconds, so a
 process killed with SIGKILL loses at most that much; what it leaves is a truncated file
 whose complete chunks :func:`transrad_ros.io.mcap_replay.read_run` salvages.
 """
@@ -490,3 +492,6 @@ class McapRecorder:
             os.fsync(self._stream.fileno())
         finally:
             self._stream.close()
+        if self.path.is_file():   # not a device such as /dev/null
+            (self.path.parent / 'metadata.yaml').write_text(
+                _dump({'rosbag2_bagfile_information': self._bag_metadata()}))

@@ -77,7 +77,7 @@ SLICE = 0.02
 #: A point of track/deflection: float32 x, y, z for viewers, float64 w [m] exact.
 POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
                   'offsets': [0, 4, 8, 16], 'itemsize': 24})
-_WARN_PERIOD = 1.0  # [s] wall time between two warnings of one kind
+_WARN_PERIOD = 1.0  # [s] throttle of each warning and error (rclpy's throttle_duration_sec)
 
 
 def check_settings(settings):
@@ -99,7 +99,10 @@ def _ns(seconds):
 
 
 class TrackResponse(Node):
-    """The node: odometry in; displacement, grid, plastic deformation and status out."""
+    """The node: odometry in; displacement, deflection, grid, plastic deformation, status out.
+
+    Also serves ``~/reset`` (std_srvs/Trigger).
+    """
 
     def __init__(self, args=None):
         super().__init__('track_response', automatically_declare_parameters_from_overrides=True,
@@ -191,7 +194,7 @@ class TrackResponse(Node):
         self._points['z'] = w
         self._points['w'] = w
         self._cloud.data = array('B', self._points.tobytes())
-        set_stamp(self._cloud.header.stamp, t)
+        set_stamp(self._cloud.header.stamp, max(t, 0.0))
         return self._cloud
 
     def _send(self, key, msg, t):
