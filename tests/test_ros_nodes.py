@@ -631,3 +631,38 @@ def test_the_launch_file_starts_both_nodes_with_the_shipped_configs():
     from launch_ros.actions import Node
     nodes = [a for a in module.generate_launch_description().entities if isinstance(a, Node)]
     assert len(nodes) == 2
+
+
+def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path, capsys):
+    """Idle for the flush period, then SIGKILL: every frame is in the complete chunks."""
+    from transrad_ros.io.mcap_replay import read_run, TruncatedRecording
+
+    mcap = tmp_path / 'killed' / 'run.mcap'
+    config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(mcap), 'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    ros.wait_for_track_node()
+    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    v = 200.0
+    for k in range(200):
+        publisher.publish(odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v))
+    wait_until(lambda: ros.status().get('passages_done') == 1, 60, 'a passage')
+    frames = ros.status()['frames_published']
+
+    def on_disk():
+        try:
+            run = read_run(mcap)
+        except TruncatedRecording as error:
+            run = error.run
+        except ValueError:   # nothing complete yet
+            return 0
+        return len(run.get('/track/displacement', []))
+
+    wait_until(lambda: on_disk() == frames, 30, 'the frames on disk')
+    node.kill()
+    node.wait(timeout=30)
+    assert replay.main([str(mcap.parent), '-o', str(tmp_path / 'replay')]) == 2
+    assert 'truncated' in capsys.readouterr().err
+    summary = json.loads((tmp_path / 'replay' / 'killed_summary.json').read_text())
+    assert summary['frames'] == frames and summary['odometry_messages'] == 200
