@@ -21,7 +21,7 @@ import numpy as np
 
 from transrad_ros.core.energy import power_input, under_load
 from transrad_ros.core.params import ParameterError, with_overrides
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.method import simulation
 
 
 @dataclass(frozen=True)
@@ -200,10 +200,13 @@ class Follower:
         self._seen = 0
 
     def _simulation(self, v, track=None):
-        """Build a solver for speed v [m/s] from the last foundation state; reuse `track`."""
+        """Build a solver for speed v [m/s] from the last foundation state; reuse `track`.
+
+        The method is the case's ``numerics.method`` (:func:`transrad_ros.core.method.simulation`).
+        """
         params = track.params if track is not None else with_overrides(
             self.params, load={'speed': float(v), 'speed_unit': 'm/s'})
-        return Simulation(params, track=track, foundation=self._foundation)
+        return simulation(params, track=track, foundation=self._foundation)
 
     def off_speed(self, v, velocity=None):
         """Whether v departs from the passage's velocity beyond the tolerance."""

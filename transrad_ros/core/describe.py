@@ -57,6 +57,10 @@ PARAMETERS = {
     'numerics.tail': Spec('m', 'distance past x = L at which a passage ends', 'finite, >= 0'),
     'numerics.load': Spec('', 'how the point load reaches the nodes',
                           "'impulse', 'hat' or 'cubic'"),
+    'numerics.method': Spec('', 'solver of the nonlinear track',
+                            "'sequential' or 'superposition'"),
+    'numerics.substeps': Spec('', 'superposition steps per output step dt',
+                              'an integer in [1, 64]'),
 }
 
 
