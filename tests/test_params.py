@@ -66,3 +66,15 @@ def test_every_parameter_is_described():
 
     assert list(PARAMETERS) == list(to_flat(Params()))
     assert all(spec.description and spec.constraint for spec in PARAMETERS.values())
+
+
+def test_the_commands_help_lists_every_parameter_with_its_unit(capsys):
+    from transrad_ros.cli import simulate
+    from transrad_ros.core.describe import PARAMETERS
+
+    with pytest.raises(SystemExit):
+        simulate.parse(['--help'])
+    out = capsys.readouterr().out
+    for name, spec in PARAMETERS.items():
+        assert f'  {name} = ' in out and spec.description in out, name
+    assert 'beam.EI = 6420000.0 [N m^2]' in out

@@ -6,7 +6,8 @@ import sys
 
 import yaml
 
-from .core.params import ParameterError, Params, from_flat, from_nested
+from .core.describe import PARAMETERS
+from .core.params import ParameterError, Params, from_flat, from_nested, to_flat
 
 PACKAGE = 'transrad_ros'
 
@@ -35,6 +36,17 @@ def shipped_config(name: str) -> Path:
         if (place / name).is_file():
             return place / name
     raise FileNotFoundError(f'{name} is in none of {[str(p) for p in places]}')
+
+
+def parameter_help() -> str:
+    """Return the case's parameters for ``--help``: name, default, unit, meaning, range."""
+    defaults = to_flat(Params())
+    lines = ['parameters of a case (YAML groups, or --set NAME=VALUE):']
+    for name, spec in PARAMETERS.items():
+        unit = f' [{spec.unit}]' if spec.unit else ''
+        lines.append(f'  {name} = {defaults[name]!r}{unit}: {spec.description} '
+                     f'({spec.constraint})')
+    return '\n'.join(lines)
 
 
 def load_tree(path: str | Path) -> dict:

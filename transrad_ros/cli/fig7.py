@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..config import load_params, shipped_config
+from ..config import load_params, parameter_help, shipped_config
 from ..core.benchmark import benchmark_for
 from ..core.error import relative_error
 from ..core.params import with_overrides
@@ -64,7 +64,9 @@ def table(rows) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='transrad-fig7', description=__doc__)
+    ap = argparse.ArgumentParser(prog='transrad-fig7', description=__doc__,
+                                 epilog=parameter_help(),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--case', help='case YAML (default: the shipped config/fig7.yaml)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE')
     ap.add_argument('--f-max', type=float, nargs='+', default=[250.0, 500.0, 1000.0])

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import load_params
+from ..config import load_params, parameter_help
 from ..core import law
 from ..core.energy import power_input, under_load
 from ..core.params import ParameterError
@@ -18,7 +18,9 @@ from ..core import method
 
 
 def parse(argv=None):
-    ap = argparse.ArgumentParser(prog='transrad-simulate', description=__doc__)
+    ap = argparse.ArgumentParser(prog='transrad-simulate', description=__doc__,
+                                 epilog=parameter_help(),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('case', nargs='?', help='YAML file of parameter groups (or ROS params)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a parameter, e.g. --set load.speed=1.0')

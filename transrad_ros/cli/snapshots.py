@@ -13,13 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import load_params
+from ..config import load_params, parameter_help
 from ..core.params import with_overrides
 from .simulate import outputs, run_case
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='transrad-snapshots', description=__doc__)
+    ap = argparse.ArgumentParser(prog='transrad-snapshots', description=__doc__,
+                                 epilog=parameter_help(),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('case', help='YAML case, e.g. config/soft_to_stiff.yaml')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE')
     ap.add_argument('--positions', type=float, nargs='+',

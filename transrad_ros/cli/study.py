@@ -23,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from ..config import load_params
+from ..config import load_params, parameter_help
 from ..core.params import ParameterError, to_flat
 from ..core.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, case, grid,
                           run_sweep, shortest_transition)
@@ -104,6 +104,7 @@ DESIGN_SCAN = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0]
 
 def parse(argv=None):
     ap = argparse.ArgumentParser(prog='transrad-study', description=__doc__,
+                                 epilog=parameter_help(),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('name', choices=[*STUDIES, 'fig14', 'design'],
                     help='figure to reproduce, or design')
