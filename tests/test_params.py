@@ -78,3 +78,12 @@ def test_the_commands_help_lists_every_parameter_with_its_unit(capsys):
     for name, spec in PARAMETERS.items():
         assert f'  {name} = ' in out and spec.description in out, name
     assert 'beam.EI = 6420000.0 [N m^2]' in out
+
+
+def test_the_readme_parameter_table_is_generated_from_the_metadata():
+    from pathlib import Path
+
+    from transrad_ros.config import parameter_table
+
+    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
+    assert parameter_table() in readme

@@ -49,6 +49,16 @@ def parameter_help() -> str:
     return '\n'.join(lines)
 
 
+def parameter_table() -> str:
+    """Return the case's parameters as the Markdown table of the README."""
+    defaults = to_flat(Params())
+    rows = ['| parameter | default | unit | meaning | allowed |',
+            '| --- | --- | --- | --- | --- |']
+    rows += [f'| `{name}` | `{defaults[name]!r}` | {spec.unit} | {spec.description} | '
+             f'{spec.constraint} |' for name, spec in PARAMETERS.items()]
+    return '\n'.join(rows)
+
+
 def load_tree(path: str | Path) -> dict:
     """Parameter groups from a YAML file; a ``node: {ros__parameters: ...}`` file is unwrapped."""
     with open(path) as fh:
