@@ -103,7 +103,7 @@ class Gate:
         t = sec + 1e-9 * nanosec
         previous = self.last
         jump = None
-        if previous is not None and math.isfinite(t):
+        if previous is not None:
             if t > previous.t + self.jump_forward:
                 jump = f'stamp {t - previous.t:.6g} s ahead of the last one'
             elif t < previous.t - self.jump_backward:

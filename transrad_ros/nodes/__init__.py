@@ -181,11 +181,6 @@ class SequenceGaps:
         self._last = sequence
 
 
-def stamp_seconds(stamp):
-    """Return a builtin_interfaces/Time as seconds (float)."""
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 def set_stamp(stamp, seconds):
     """Write seconds >= 0 into a builtin_interfaces/Time, to the nanosecond."""
     stamp.sec, stamp.nanosec = divmod(round(seconds * 1e9), 10**9)
