@@ -26,6 +26,7 @@ import copy
 import weakref
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import law
 from .green import Green
@@ -46,7 +47,7 @@ class ZoneExceeded(RuntimeError):
 
 
 def green_of(track: Track) -> Green:
-    """The track's Green's functions, shared by every passage and speed on it."""
+    """Return the track's Green's functions, shared by every passage and speed on it."""
     if track not in _GREEN:
         _GREEN[track] = Green(track)
     return _GREEN[track]
@@ -104,7 +105,7 @@ class Superposition:
         return np.flatnonzero(chosen)
 
     def _elastic_part(self) -> ElasticPart:
-        """The elastic interval that holds w_A now, at the zone's nodes."""
+        """Return the elastic interval that holds w_A now, at the zone's nodes."""
         iv, nodes = self.elastic.interval, self._nodes
         if self._elastic_cache is None or self._elastic_cache[0] is not iv:
             part = ElasticPart(T=iv.T, W=iv.W[:, nodes], V=iv.V[:, nodes], w0=iv.w0[nodes],
@@ -179,33 +180,41 @@ class Superposition:
             self.zone.refresh_elastic(self.elastic.T)
         return followed
 
-    def _corrected(self, frames: Frames) -> Frames | np.ndarray:
+    def _corrected(self, frames: Frames, window: int) -> Frames | np.ndarray:
         """Add the corrections' field to elastic frames; at Y take the zone's own values.
 
-        Frames are assembled by windows of ``WINDOW`` seconds, each with the hats up to its
-        own end, so that the result does not depend on how the run was sliced. Returns the
-        nodes outside Y that came near yielding instead, if any.
+        Frames are assembled by windows of ``window`` samples on the global grid, each with
+        the hats up to its own end (the field at nodes outside Y sees the next hats of its
+        window through the band limit's precursor only). Returns the nodes outside Y that
+        came near yielding instead, if any.
         """
-        zone, tr, g = self.zone, self.track, self.track.grid
         if frames.t.size == 0:
             return frames
+        with threadpool_limits(limits=1, user_api='blas'):     # small products: see zone.py
+            return self._assemble(frames, window)
+
+    def _assemble(self, frames: Frames, window: int) -> Frames | np.ndarray:
+        zone, tr, g = self.zone, self.track, self.track.grid
         k = np.rint(frames.t / g.dt).astype(int)
-        steps = k * self.substeps
-        for j in np.unique(k // self._window):
-            rows = np.flatnonzero(k // self._window == j)
-            zone.advance((j + 1) * self._window * self.substeps)
+        for j in np.unique(k // window):
+            rows = np.flatnonzero(k // window == j)
+            zone.advance((j + 1) * window * self.substeps)
             if zone.active.any():
-                act = np.flatnonzero(zone.active)
                 ghat = zone.hats()
-                Wc = np.zeros((g.n, tr.M), dtype=complex)
-                for a in act:                  # column by column: no copy of G's columns
-                    Wc += zone.G[:, :, a] * ghat[:, a, None]
-                k0 = int(k[rows[0]])
-                frames.w[rows] += g.inverse_uniform(Wc, k0 * g.dt, rows.size)
-                frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], k0 * g.dt,
-                                                        rows.size)
+                Wc = np.zeros((tr.M, g.n), dtype=complex)      # node-major, as the columns
+                for a in np.flatnonzero(zone.active):
+                    Wc += zone.columns[a] * ghat[:, a]
+                Wc = np.ascontiguousarray(Wc.T)
+                if np.all(np.diff(k[rows]) == 1):
+                    t0 = k[rows[0]] * g.dt
+                    frames.w[rows] += g.inverse_uniform(Wc, t0, rows.size)
+                    frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], t0, rows.size)
+                else:                                   # every stride-th sample only
+                    frames.w[rows] += g.inverse_at(Wc, k[rows] * g.dt)
+                    frames.w_dot[rows] += g.inverse_at(Wc * g.s[:, None], k[rows] * g.dt)
         zone.write_back(self.foundation)
         nodes = zone.nodes
+        steps = k * self.substeps
         frames.w[:, nodes] = zone.w[steps]
         frames.w_dot[:, nodes] = zone.v[steps]
         if self.plastic:
@@ -216,17 +225,23 @@ class Superposition:
                 return np.flatnonzero(near)
         return frames
 
-    def advance(self, t: float) -> Frames:
+    def advance(self, t: float, stride: int = 1) -> Frames:
         """Solve up to time t and return the new samples, by whole windows (``WINDOW``).
 
         Samples come out once their window is complete (at most ``WINDOW`` late), all of
-        them once t reaches the passage's end.
+        them once t reaches the passage's end; with ``stride`` only those of the global
+        grid index k with k % stride == 0, the others are not assembled.
         """
         g = self.track.grid
         if t < self.track.duration:
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
-        frames = self._corrected(self.elastic.advance(t))
+        frames = self.elastic.advance(t)
+        if stride > 1:
+            keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
+            frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
+                            frames.x_load[keep])
+        frames = self._corrected(frames, self._window)
         if not isinstance(frames, Frames):
             x = self.track.x[frames]
             raise ZoneExceeded(
@@ -238,12 +253,15 @@ class Superposition:
     def run(self, t_end: float | None = None, restarts=()) -> Result:
         """Advance to t_end (default: the case's duration); ``restarts`` are meaningless here.
 
-        A node outside Y that comes close to yielding joins Y and the passage is solved again.
+        The frames are one window (see :meth:`_corrected`): they differ from streamed ones
+        at nodes outside Y by the band limit's precursor of later hats (about 1e-4 of
+        max|w|). A node outside Y that comes close to yielding joins Y and the passage is
+        solved again.
         """
         t_end = self.track.duration if t_end is None else t_end
         elastic = self.elastic.advance(t_end + 0.5 * self.track.grid.dt)
         for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic))
+            frames = self._corrected(copy.deepcopy(elastic), elastic.t.size + 1)
             if isinstance(frames, Frames):
                 break
             self.foundation = copy.deepcopy(self._initial)
