@@ -59,3 +59,31 @@ def test_the_hat_load_may_pass_the_nodes_within_the_band():
     Track(from_flat({**hat, 'domain.dx': 0.2}))
     with pytest.raises(ParameterError, match=r'load\.speed = 197\.2 m/s.*numerics\.load = hat'):
         Track(from_flat({**hat, 'domain.dx': 0.2, 'load.speed': 0.475}))
+
+
+def test_every_parameter_is_described():
+    from transrad_ros.core.describe import PARAMETERS
+
+    assert list(PARAMETERS) == list(to_flat(Params()))
+    assert all(spec.description and spec.constraint for spec in PARAMETERS.values())
+
+
+def test_the_commands_help_lists_every_parameter_with_its_unit(capsys):
+    from transrad_ros.cli import simulate
+    from transrad_ros.core.describe import PARAMETERS
+
+    with pytest.raises(SystemExit):
+        simulate.parse(['--help'])
+    out = capsys.readouterr().out
+    for name, spec in PARAMETERS.items():
+        assert f'  {name} = ' in out and spec.description in out, name
+    assert 'beam.EI = 6420000.0 [N m^2]' in out
+
+
+def test_the_readme_parameter_table_is_generated_from_the_metadata():
+    from pathlib import Path
+
+    from transrad_ros.config import parameter_table
+
+    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
+    assert parameter_table() in readme
