@@ -1,5 +1,7 @@
-# The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml), on a grid light enough
-# for the node to keep up: dx 0.1 m and f_max 500 Hz instead of 0.05 m and 1000 Hz.
+# The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml) at dx 0.1 m and 1000 Hz,
+# solved by superposition (the default numerics.method): A_pl within 0.01 % of its 2000 Hz
+# value and 0.15 % of dx 0.05 m (docs/superposition.md). Frames every 7th solver sample
+# (dt 0.148 ms): 1 kHz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
 # domain and the speed from it); the /**/track_response section holds the node's own
 # settings, in any namespace. A -p name:=value on the command line wins over both.
@@ -15,7 +17,7 @@
     transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
     load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
     domain: {L: 50.0, dx: 0.1}
-    numerics: {f_max: 500.0, tail: 10.0}
+    numerics: {f_max: 1000.0, tail: 10.0, method: superposition}
 /**/track_response:
   ros__parameters:
     mcap_path: out/run/run.mcap       # every input and output, rosbag2 layout
@@ -25,6 +27,6 @@
     position_tolerance: 0.5           # [m] position jump that refuses a message
     max_speed: 1000.0                 # [m/s] faster odometry is refused
     max_lag: 0.1                      # [s] behind the stamps: publish only the newest frames
-    decimation: 1                     # publish every n-th solver frame (dt ~0.3 ms here)
+    decimation: 7                     # publish every n-th solver frame (dt 0.148 ms here)
     rerun_decimation: 10              # log every n-th published frame to Rerun (~3 ms)
     status_period: 0.5                # [s] between track/status messages

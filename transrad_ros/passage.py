@@ -172,11 +172,15 @@ class Follower:
         The case; its load velocity is replaced by the train's.
     velocity_tolerance : float
         Relative speed difference up to which a prepared solver is used for a train.
+    stride : int
+        Keep the frames of global grid index k with k % stride == 0 only (the node's
+        decimation); the superposition solver does not assemble the others.
     """
 
-    def __init__(self, params, velocity_tolerance):
+    def __init__(self, params, velocity_tolerance, stride=1):
         self.params = params
         self.velocity_tolerance = velocity_tolerance
+        self.stride = stride
         self.state = 'idle'
         self.train = 0
         self.passages = 0          # passages entered
@@ -357,7 +361,7 @@ class Follower:
         sim = self.sim
         while self.reached < t_stamp and self.state == 'in_domain':
             target = min(t_stamp, self.reached + slice_s)
-            frames = sim.advance(target - self.t_entry)
+            frames = sim.advance(target - self.t_entry, self.stride)
             self.reached = target
             self.w_pl, self.branch = sim.w_pl, sim.branch
             for event in sim.events[self._seen:]:

@@ -23,12 +23,12 @@ def simulation(params: Params, track: Track | None = None,
     """Return a passage of the load over ``track`` (from params if None) and ``foundation``.
 
     ``restarts=True`` asks for forced restarts (artificial events, Sect. 4.1), which only
-    the sequential method has.
+    the sequential method has: refused for 'superposition' on a plastic foundation.
     """
     method = params.numerics.method
-    if restarts and method != 'sequential':
-        raise ParameterError('artificial events need numerics.method = sequential, '
-                             f'got {method!r}')
     if method == 'sequential' or not params.foundation.plastic:
         return Simulation(params, track=track, foundation=foundation)
+    if restarts:
+        raise ParameterError('artificial events on a plastic foundation need '
+                             f'numerics.method = sequential, got {method!r}')
     return Superposition(params, track=track, foundation=foundation)

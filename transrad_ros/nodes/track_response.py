@@ -111,7 +111,7 @@ class TrackResponse(Node):
         check_settings(self.settings)
         s = self.settings
         self.grid_x = np.arange(self.params.nodes()) * self.params.domain.dx
-        self._follower = Follower(self.params, s['velocity_tolerance'])
+        self._follower = Follower(self.params, s['velocity_tolerance'], s['decimation'])
         self._gate = Gate(self.params.domain.L, s['position_tolerance'], s['max_speed'],
                           s['time_jump_forward'], s['time_jump_backward'])
         self._lock = threading.Lock()        # status counters, shared by both threads
