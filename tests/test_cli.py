@@ -7,7 +7,9 @@ caught when the solver is set up, which printed a traceback from transrad-fig7 b
 import pytest
 
 from transrad_ros.cli import fig7, simulate, snapshots, study
+from transrad_ros.config import shipped_config
 
+FIG7 = str(shipped_config('fig7.yaml'))
 COARSE = ['--set', 'domain.dx=0.1', '--set', 'numerics.f_max=4000']
 
 
@@ -18,9 +20,9 @@ def refusal(capsys, main, argv):
 
 
 @pytest.mark.parametrize('prog, main, argv', [
-    ('transrad-simulate', simulate.main, ['config/fig7.yaml']),
+    ('transrad-simulate', simulate.main, [FIG7]),
     ('transrad-fig7', fig7.main, ['--f-max', '500']),
-    ('transrad-snapshots', snapshots.main, ['config/fig7.yaml']),
+    ('transrad-snapshots', snapshots.main, [FIG7]),
     ('transrad-study', study.main, ['fig13']),
 ])
 def test_a_value_out_of_range_is_refused_in_one_line(capsys, tmp_path, prog, main, argv):
@@ -30,9 +32,9 @@ def test_a_value_out_of_range_is_refused_in_one_line(capsys, tmp_path, prog, mai
 
 
 @pytest.mark.parametrize('prog, main, argv', [
-    ('transrad-simulate', simulate.main, ['config/fig7.yaml']),
+    ('transrad-simulate', simulate.main, [FIG7]),
     ('transrad-fig7', fig7.main, ['--f-max', '4000']),
-    ('transrad-snapshots', snapshots.main, ['config/fig7.yaml']),
+    ('transrad-snapshots', snapshots.main, [FIG7]),
 ])
 def test_a_grid_the_track_refuses_is_refused_in_one_line(capsys, tmp_path, prog, main, argv):
     code, err = refusal(capsys, main, argv + COARSE[:2] + ['-o', str(tmp_path)]

@@ -14,12 +14,12 @@ benchmark fell at order 2.3 (4.2e-2, 7.3e-3, 1.8e-3; soft side order 2.0).
 import numpy as np
 import pytest
 
-from transrad_ros.cli.fig7 import DEFAULT_CASE
-from transrad_ros.config import load_params
+from transrad_ros.config import load_params, shipped_config
 from transrad_ros.core.benchmark import benchmark_for
 from transrad_ros.core.error import relative_error
 from transrad_ros.core.solver import Simulation
 
+FIG7 = shipped_config('fig7.yaml')
 HOMOGENEOUS = ['transition.p=1.0', 'numerics.f_max=2000', 'numerics.load=cubic',
                'domain.L=20.0', 'transition.x_tc=10.0']
 JUMP = ['numerics.load=cubic']
@@ -32,7 +32,7 @@ def observed_order(dx, errors) -> float:
 
 def eigenfield_error(sets, margin=2.5) -> float:
     """Largest e(x) against the exact eigenfield at nodes ``margin`` m or more from the ends."""
-    sim = Simulation(load_params(DEFAULT_CASE, sets))
+    sim = Simulation(load_params(FIG7, sets))
     res = sim.run()
     e = relative_error(res.w, sim.track.eigen[0](res.x[None, :] - res.x_load[:, None]))
     inner = (res.x >= margin - 1e-9) & (res.x <= res.x[-1] - margin + 1e-9)
@@ -41,7 +41,7 @@ def eigenfield_error(sets, margin=2.5) -> float:
 
 def benchmark_error(sets, f_bench=None) -> tuple[float, float]:
     """Largest e(x) against the benchmark (cut at f_bench, default f_max): all, soft side."""
-    params = load_params(DEFAULT_CASE, sets)
+    params = load_params(FIG7, sets)
     res = Simulation(params).run()
     e = relative_error(res.w, benchmark_for(params, res.x, res.t, f_max=f_bench))
     return float(e.max()), float(e[res.x < params.transition.x_tc].max())
@@ -97,7 +97,7 @@ def interface_residual(dx: float, corrected: bool) -> float:
     from transrad_ros.core.boundary import wavenumber
     from transrad_ros.core.operator import BAND, BeamOperator
     from transrad_ros.core.params import scaled
-    params = load_params(DEFAULT_CASE, [f'domain.dx={dx}'])
+    params = load_params(FIG7, [f'domain.dx={dx}'])
     sc = scaled(params)
     k_l, k_r = sc.k_soft['A'], params.transition.p * sc.k_soft['A']
     c_l, c_r = (2 * params.foundation.zeta * np.sqrt(sc.rho * k) for k in (k_l, k_r))

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -161,10 +162,10 @@ def test_records_as_rosbag2_writes_them(recording):
                       '/track/plastic': 0}
 
 
-def doctor(path):
-    """Run pymcap-cli doctor; return its JSON summary line."""
-    result = subprocess.run([cli('pymcap-cli'), 'doctor', '--format', 'jsonl', str(path)],
-                            capture_output=True, text=True, timeout=120)
+def doctor(path, *options):
+    """Run pymcap-cli doctor with options; return its JSON summary line."""
+    result = subprocess.run([cli('pymcap-cli'), 'doctor', '--format', 'jsonl', *options,
+                             str(path)], capture_output=True, text=True, timeout=120)
     lines = [json.loads(line) for line in result.stdout.splitlines() if line.startswith('{')]
     findings = [line for line in lines if line['type'] == 'finding']
     summary = next(line for line in lines if line['type'] == 'summary')
@@ -304,15 +305,70 @@ def test_forgotten_close_still_leaves_a_valid_file(tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full')
-def test_write_failure_is_reported():
-    bag = McapRecorder('/dev/full')
+def test_write_failure_stops_the_recording_without_raising_in_write():
+    errors = []
+    bag = McapRecorder('/dev/full', on_error=errors.append)
     bag.add_topic('a', 'std_msgs/msg/Float64MultiArray')
     for k in range(100):
-        try:
-            bag.write('a', bytes(100_000), k)
-        except RuntimeError:
-            break
+        bag.write('a', bytes(100_000), k)     # a write error never reaches the caller here
     with pytest.raises(RuntimeError, match='recording failed') as failure:
         bag.close()
     assert failure.value.__cause__.errno == errno.ENOSPC
+    assert [error.errno for error in errors] == [errno.ENOSPC]    # reported once
+    assert bag.dropped == 100 and bag.error is errors[0]
     bag.close()
+
+
+def test_sigkill_loses_at_most_the_flush_period(tmp_path):
+    """An idle recorder has every message on disk within FLUSH_PERIOD; SIGKILL then loses none."""
+    from transrad_ros.io.mcap_replay import TruncatedRecording
+
+    path = tmp_path / 'killed.mcap'
+    script = textwrap.dedent("""
+        import sys
+
+        from std_msgs.msg import Float64MultiArray
+
+        from transrad_ros.io.mcap_sink import McapRecorder
+
+        bag = McapRecorder(sys.argv[1])
+        bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+        for k in range(2000):
+            bag.write_message('track/displacement', Float64MultiArray(data=[float(k)] * 1000), k)
+        print('recording', flush=True)
+        sys.stdin.read()   # alive and idle until killed
+    """)
+    process = subprocess.Popen([sys.executable, '-c', script, str(path)], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True, env=os.environ.copy(),
+                               cwd=tmp_path)
+
+    def salvaged():
+        try:
+            return read_run(path)['/track/displacement']
+        except TruncatedRecording as error:
+            return error.run.get('/track/displacement', [])
+        except ValueError:
+            return []
+
+    try:
+        assert process.stdout.readline().strip() == 'recording'
+        deadline = time.monotonic() + 30
+        while len(salvaged()) < 2000:
+            assert time.monotonic() < deadline, f'{len(salvaged())} of 2000 messages on disk'
+            time.sleep(0.05)
+    finally:
+        process.kill()
+        process.wait()
+        process.stdin.close()
+        process.stdout.close()
+    with pytest.raises(TruncatedRecording):
+        read_run(path)
+    assert [msg.data[0] for _, msg in salvaged()] == list(range(2000))
+
+
+def test_the_folder_is_a_rosbag2_bag(recording):
+    """metadata.yaml next to the file: rosbags opens the folder, as ros2 bag info would."""
+    with anyreader.AnyReader([recording.parent]) as reader:
+        assert reader.message_count == 2 * FRAMES + 1
+        assert {c.topic for c in reader.connections} == {   # idle topics listed, as rosbag2
+            '/track/displacement', '/train/odometry', '/track/grid', '/track/plastic'}

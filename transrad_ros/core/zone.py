@@ -12,8 +12,9 @@ g, stepped on the grid t_n = n h with g piecewise linear between steps:
     w_Y(t_n) = w_A,Y(t_n) + sum_{m <= n} K_{n-m} g_m,
 
 implicit in g_n through the lag-0 weight: on fixed branches g is affine in (w, w_dot), so a
-step is one small linear solve, repeated while the branches it leads to change. Switches happen inside the step as the law defines them
-(law.Foundation.switch_branches on the state at t_n); the reaction is continuous in u at
+step is one small linear solve, repeated while the branches it leads to change. Switches
+happen inside the step as the law defines them (law.Foundation.switch_branches on the
+state at t_n); the reaction is continuous in u at
 every threshold, so a switch needs no location in time, except for a peak on B, whose
 settlement u_m is located on the cubic Hermite interpolant of (u, u_dot) over the step.
 
@@ -78,8 +79,8 @@ class Zone:
         self.track, self.h, self.elastic = track, h, elastic
         self.nodes = np.asarray(nodes)
         Y = self.nodes.size
-        self.G = green.spectra(self.nodes)                       # (n, M, Y)
-        self.GY = np.ascontiguousarray(self.G[:, self.nodes, :])  # (n, Y, Y)
+        self.columns = green.columns(self.nodes)                 # Y x (M, n)
+        self.GY = np.ascontiguousarray(green.among(self.nodes))  # (n, Y, Y)
         self.lags = 2 * BLOCK - 1
         kern = green.kernels(self.nodes, self.GY, h, self.lags, steps)
         # near sums as one product: rev[q] = K[lags - q].T, so that g[m_lo:n] meets lags n-m
@@ -123,7 +124,9 @@ class Zone:
 
     def start(self, w0: np.ndarray, v0: np.ndarray) -> None:
         """Take the state at t = 0 (at Y) and its correction under the current branches."""
-        k, c, R_h = self.sub.coefficients()
+        k, c, R_h = self._coefficients = self.sub.coefficients()
+        self._bounds = self.sub.bounds()
+        self._system = (None, None)
         self.w[0], self.v[0] = w0, v0
         self.g[0] = (self.kA - k) * w0 + (self.cA - c) * v0 + R_h
         self.active |= self.g[0] != 0
@@ -158,11 +161,11 @@ class Zone:
             self.S += np.einsum('kij,kj->ki', self.GY[:, :, cols], ghat[:, cols])
 
     def hats(self) -> np.ndarray:
-        """Transforms of every solved step's hat (the newest one whole), (n, Y)."""
+        """Return the transforms of every solved step's hat (the newest one whole), (n, Y)."""
         return self.ghat_far + self._hats(self.folded, self.n + 1)
 
     def _far(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """The far part plus w_A at Y on the steps n0..n0+count-1 (one product each)."""
+        """Return the far part plus w_A at Y on the steps n0..n0+count-1 (a product each)."""
         s = self.track.grid.s
         iv = self.elastic()
         t0 = n0 * self.h
@@ -216,7 +219,7 @@ class Zone:
             self._step(n)
 
     def _quiet(self, n: int, last: int):
-        """Steps n..last while nothing is active: w = w_A until a node would cross u_el.
+        """Take steps n..last while nothing is active: w = w_A until a node would cross u_el.
 
         Returns the first step that needs solving, or None when all of them were quiet.
         """
@@ -250,39 +253,42 @@ class Zone:
             a_w += self._tail_first[0][n] * self.g[0]
             a_v += self._tail_first[1][n] * self.g[0]
         sub = self.sub
-        saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
+        saved = None
         u0, ud0 = -self.w[n - 1], -self.v[n - 1]
-        on_b = saved[0] == law.B
-        k, c, R_h = sub.coefficients()
-        eye = np.eye(Y)
+        on_b = sub.branch == law.B
+        lower, upper = self._bounds
+        k, c, R_h = self._coefficients
+        changes = []
         for _ in range(ITERATIONS):
             # g is affine in (w, w_dot) on fixed branches: solve the step's system exactly
-            dk, dc = self.kA - k, self.cA - c
-            system = eye - dk[:, None] * self._k0w - dc[:, None] * self._k0v
-            g_n = np.linalg.solve(system, dk * a_w + dc * a_v + R_h)
+            g_n = self._inverse(k, c) @ ((self.kA - k) * a_w + (self.cA - c) * a_v + R_h)
             w = a_w + self._k0w @ g_n
             v = a_v + self._k0v @ g_n
-            sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
-            peaks = None
-            peaking = on_b & (ud0 >= 0) & (-v < 0)
-            if peaking.any():
-                peaks = -w.copy()
-                peaks[peaking] = hermite_peak(u0[peaking], -w[peaking], ud0[peaking],
-                                              -v[peaking], self.h)
-            changes = sub.switch_branches(-w, -v, peaks)
-            if not changes:
-                break
-            k2, c2, R_h2 = sub.coefficients()
-            settled = (np.array_equal(k, k2) and np.array_equal(c, c2)
-                       and np.max(np.abs(R_h2 - R_h)) <= self.scale)
-            k, c, R_h = k2, c2, R_h2
+            peaking = on_b & (ud0 >= 0) & (v > 0)
+            if peaking.any() or np.any(-w > upper) or np.any(-w < lower):
+                if saved is None:
+                    saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
+                sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
+                peaks = None
+                if peaking.any():
+                    peaks = -w.copy()
+                    peaks[peaking] = hermite_peak(u0[peaking], -w[peaking], ud0[peaking],
+                                                  -v[peaking], self.h)
+                changes = sub.switch_branches(-w, -v, peaks)
+            elif changes:                       # an earlier try switched: back to the start
+                sub.branch, sub.u_m, sub.R_m = saved
+                changes = []
+            new = sub.coefficients() if changes else self._coefficients
+            settled = (np.array_equal(k, new[0]) and np.array_equal(c, new[1])
+                       and np.max(np.abs(new[2] - R_h)) <= self.scale)
+            k, c, R_h = new
             if settled:
                 break
-        k2, c2, R_h2 = sub.coefficients()
-        if not (np.array_equal(k, k2) and np.array_equal(c, c2) and np.array_equal(R_h, R_h2)):
-            dk, dc = self.kA - k2, self.cA - c2      # the branches chattered: theirs rule
-            system = eye - dk[:, None] * self._k0w - dc[:, None] * self._k0v
-            g_n = np.linalg.solve(system, dk * a_w + dc * a_v + R_h2)
+        if changes:
+            self._coefficients = (k, c, R_h)
+            self._bounds = sub.bounds()
+        # the step's g belongs to the branches it ends on
+        g_n = self._inverse(k, c) @ ((self.kA - k) * a_w + (self.cA - c) * a_v + R_h)
         self.w[n] = a_w + self._k0w @ g_n
         self.v[n] = a_v + self._k0v @ g_n
         self.g[n] = g_n
@@ -303,6 +309,15 @@ class Zone:
                     f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
                     'where the non-reflective boundaries assume a linear foundation: '
                     'lengthen domain.L or move transition.x_tc')
+
+    def _inverse(self, k: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step, kept while k, c hold."""
+        key = (k.tobytes(), c.tobytes())
+        if self._system[0] != key:
+            dk, dc = self.kA - k, self.cA - c
+            system = np.eye(k.size) - dk[:, None] * self._k0w - dc[:, None] * self._k0v
+            self._system = (key, np.linalg.inv(system))
+        return self._system[1]
 
     def write_back(self, foundation: law.Foundation) -> None:
         """Copy the zone's foundation state into the track-wide one."""
