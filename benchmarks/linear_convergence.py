@@ -55,12 +55,12 @@ def table(title, columns, rows):
 
 
 def cell(e):
-    """A table entry: the error, or that the track refused the resolution."""
+    """Format a table entry: the error, or that the track refused the resolution."""
     return 'refused' if e is None else f'{e:.2e}'
 
 
 def homogeneous(load):
-    """The homogeneous table for one load model."""
+    """Print the homogeneous track's table for one load model."""
     rows = []
     for f_max in F_MAX:
         errors = []
@@ -84,7 +84,7 @@ def eigen_error(params, res) -> float:
 
 
 def jump(load):
-    """The jump's table for one load model."""
+    """Print the jump's table for one load model."""
     rows = []
     for f_max in F_MAX:
         cut_e, resolved_e, floor = [], [], None

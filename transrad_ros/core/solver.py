@@ -364,9 +364,11 @@ class Simulation:
     def advance(self, t: float, stride: int = 1) -> Frames:
         """Solve up to time t (capped at the passage's end) and return the new samples.
 
-        With ``stride``, only the samples of global grid index k with k % stride == 0.
+        With ``stride``, only the samples of global grid index k with k % stride == 0. The
+        cap is the end :meth:`run` reaches, half a step past the duration: the two gave
+        different frame counts whenever the duration fell in a step's first half.
         """
-        self._emit(min(t, self.track.duration) + 1e-12)
+        self._emit(min(t, self.track.duration + 0.5 * self.track.grid.dt) + 1e-12)
         chunks = slice(self._returned, len(self._frames_t))
         self._returned = len(self._frames_t)
         if chunks.start == chunks.stop:
