@@ -3,7 +3,9 @@
 The profile shape runs from 0 on the soft side to 1 on the stiff side; every branch
 stiffness is k_h(x) = k_h,soft (1 + (p - 1) shape(x)). A finite-difference node stands for a
 cell of width dx, so the node values are cell averages of the profile (computed exactly):
-an abrupt jump then sits where it belongs instead of up to half a cell off.
+an abrupt jump then sits where it belongs instead of up to half a cell off. The track takes
+point values for an abrupt jump instead, with the stencil corrected across it
+(operator.interface_correction): the cell averages left an error of second order in dx.
 """
 from __future__ import annotations
 

@@ -143,7 +143,7 @@ class Track:
 
         The run starts at t_start = -lead / v from the entry side's eigenfield (Eqs. 35-37),
         which is then the exact state of the left domain and, at the nodes, only the tail
-        ahead of the load: exp(-LEAD_EFOLDS) of its size under the load. The boundary's
+        ahead of the load, decayed by about exp(-LEAD_EFOLDS). The boundary's
         reference eigenfield carries the load in (Sect. 2.3.2), so the discrete track
         builds its own steady state on its own stencil before t = 0.
 
