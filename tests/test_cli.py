@@ -2,7 +2,8 @@
 
 A refusal names the command and the parameter on one line of stderr: a value out of range
 (caught when the case is read) and one the track refuses (a grid too coarse for f_max,
-caught when the solver is set up, which printed a traceback from transrad-fig7 before).
+caught when the solver is set up; transrad-fig7 and transrad-snapshots printed a traceback,
+transrad-study its Dask worker's log before its line).
 """
 import pytest
 
@@ -35,9 +36,11 @@ def test_a_value_out_of_range_is_refused_in_one_line(capsys, tmp_path, prog, mai
     ('transrad-simulate', simulate.main, [FIG7]),
     ('transrad-fig7', fig7.main, ['--f-max', '4000']),
     ('transrad-snapshots', snapshots.main, [FIG7]),
+    ('transrad-study', study.main, ['fig13', '--workers', '1']),
 ])
 def test_a_grid_the_track_refuses_is_refused_in_one_line(capsys, tmp_path, prog, main, argv):
-    code, err = refusal(capsys, main, argv + COARSE[:2] + ['-o', str(tmp_path)]
+    extra = ['--cache', str(tmp_path / 'cache')] if prog == 'transrad-study' else []
+    code, err = refusal(capsys, main, argv + COARSE[:2] + ['-o', str(tmp_path)] + extra
                         + (COARSE[2:] if prog != 'transrad-fig7' else []))
     assert code == 2
     assert len(err) == 1 and err[0].startswith(f'{prog}: ') and 'numerics.f_max' in err[0]

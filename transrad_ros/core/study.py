@@ -29,6 +29,7 @@ from .energy import (free_field_flux, power_input, spectral_energy_density, spec
 from .params import Params, from_flat, to_flat
 from .method import PlasticAtBoundary, simulation
 from .solver import Simulation
+from .track import check_resolution
 
 # A_pl is within 0.5 % of dx 0.025 m at this resolution (README); 1000 Hz is not enough. dx 0.2 m
 # would be 2.5 times faster but puts v/dx near f_max (Track.check_speed): P_max 7 % high,
@@ -220,10 +221,17 @@ def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
     -------
     (list of dict, int)
         The results in the order of ``points``, and how many runs were computed.
+
+    Raises
+    ------
+    ParameterError
+        Where a point's grid or band is refused (``track.check_resolution``).
     """
     keys = [cache_key(case(p), **options) for p in points]
     results: list[dict | None] = [cache.get(k) if cache else None for k in keys]
     missing = [i for i, r in enumerate(results) if r is None]
+    for i in missing:                   # refused here, in one message, not in a worker
+        check_resolution(case(points[i]))
     for j, result in compute([points[i] for i in missing], **options):
         i = missing[j]
         results[i] = result

@@ -43,12 +43,8 @@ class Track:
         kA_ends = profile.stiffness(end_shape, sc.k_soft['A'], tr.p)
         c_ends = profile.damping(kA_ends, sc.rho, fnd.zeta, fnd.damping, sc.c_soft)
         interface = None
+        check_resolution(params)
         if tr.l_t == 0.0 and tr.p != 1.0:
-            if not JUMP_MARGIN * self.dx <= tr.x_tc <= self.L - JUMP_MARGIN * self.dx:
-                raise ParameterError(
-                    f'transition.x_tc = {tr.x_tc:g} m: an abrupt jump (transition.l_t = 0) '
-                    f'must lie {JUMP_MARGIN} cells ({JUMP_MARGIN * self.dx:g} m) or more '
-                    f'inside [0, domain.L = {self.L:g}] m')
             # an abrupt jump: each node takes its own side's foundation (a node on x_tc the
             # mean of both), and the stencil is corrected across it (interface_correction)
             shape = profile.shape_point(self.x, params)
@@ -62,8 +58,6 @@ class Track:
         if interface is not None:
             self.c[on] = c_ends.mean()
         self.duration = params.duration()
-        self._check_spatial_resolution(params.numerics.f_max)
-        self.check_speed(sc.v)
         self.eigen = [Eigenfield(sc.rho, c_ends[i], kA_ends[i], sc.F0, sc.v) for i in (0, 1)]
         self.t_start = -self.lead(self.eigen[0]) / sc.v
         span = self.duration - self.t_start
@@ -95,47 +89,9 @@ class Track:
             self._delays = (v, np.exp(-np.multiply.outer(self.x / v, self.grid.s)))
         return self._delays[1]
 
-    def _check_spatial_resolution(self, f_max: float) -> None:
-        """Refuse frequencies whose bending waves the grid cannot carry.
-
-        The 9-point stencil (Eq. 79) undershoots kappa^4 by 15 % at kappa dx = 2 and by 37 %
-        at 2.55: there the interior beam no longer matches the semi-infinite domains'
-        continuous dynamic stiffness. Measured at dx 0.2 m and 4000 Hz (kappa dx 2.55): grid-
-        scale noise at the right boundary, w_dot jumps of 12 % at restarts and A_pl 5.5 % off
-        its converged value; at 2000 Hz (kappa dx 1.8) A_pl is within 0.2 %.
-        """
-        kappa = (self.rho * (2 * np.pi * f_max) ** 2) ** 0.25      # bare beam, scaled by EI
-        if kappa * self.dx > KAPPA_DX_MAX:
-            raise ParameterError(
-                f'numerics.f_max = {f_max:g} Hz needs a finer grid than domain.dx = '
-                f'{self.dx:g} m (bending wavelength {2 * np.pi / kappa:.3g} m): need '
-                f'domain.dx <= {KAPPA_DX_MAX / kappa:.3g} m, or numerics.f_max <= '
-                f'{(KAPPA_DX_MAX / self.dx) ** 2 / np.sqrt(self.rho) / (2 * np.pi):.4g} Hz')
-
     def check_speed(self, v: float) -> None:
-        """Refuse a load speed whose node-passing frequency v/dx the band would resolve.
-
-        The point load acts on each node as an impulse when it passes (Eq. 25): a train of
-        impulses dx/v apart, whose response carries a ripple at v/dx once f_max approaches
-        it. Measured (linear, l_t = 0, 0.95 c_min, dx 0.2 m): f_max / (v/dx) = 0.51, 0.71,
-        0.81, 1.01, 2.03 gives P_max errors of -0.7, +1.7, +2.9, +7.4, +31 % and a steady-
-        state power ripple of 2.6, 10, 28, 39, 115 % of P_soft; Delta E^in changes sign.
-        The hat load's spectrum vanishes at v/dx: at dx 0.2 m the ripple is 2.3, 3.6, 4.4,
-        4.4 % for ratios 0.51..1.01 and P_max moves by 0.4 %; at dx 0.1 m 2.3, 3.1, 3.6,
-        3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %. The cubic kernel: 2.5, 4.3 %
-        at dx 0.2 m (ratios 0.51, 1.01), 3.0, 2.9 % at dx 0.1 m (1.0, 2.0), P_max within 0.5 %.
-        """
-        f_max = self.params.numerics.f_max
-        load = self.params.numerics.load
-        ratio = PASSING_RATIO_MAX[load]
-        if f_max > ratio * v / self.dx:
-            raise ParameterError(
-                f'load.speed = {v:.1f} m/s passes the nodes at v / domain.dx = '
-                f'{v / self.dx:.0f} Hz, too close to numerics.f_max = {f_max:g} Hz for '
-                f'numerics.load = {load} (the response would carry a ripple locked to the '
-                f'nodes): need f_max <= {ratio * v / self.dx:.0f} Hz, domain.dx <= '
-                f'{ratio * v / f_max:.3g} m or load.speed >= {f_max * self.dx / ratio:.1f} m/s'
-                + ('' if load != 'impulse' else ', or numerics.load = hat'))
+        """Refuse a load speed v whose node-passing frequency the band would resolve."""
+        check_passing(self.params, v)
 
     @staticmethod
     def lead(eigen: Eigenfield) -> float:
@@ -167,3 +123,64 @@ class Track:
         """dw/dx at x = 0 and x = L from the nodal field (..., M), one-sided O(dx^6)."""
         return (w[..., :7] @ SLOPE_STENCIL / self.dx,
                 -(w[..., ::-1][..., :7] @ SLOPE_STENCIL) / self.dx)
+
+
+def check_resolution(params: Params) -> None:
+    """Refuse what :class:`Track` refuses of a case's grid and band, without building it.
+
+    The checks of :func:`check_spatial_resolution`, :func:`check_passing` and an abrupt
+    jump's distance from the ends; cheap enough to check a sweep's points before they run.
+    """
+    sc = scaled(params)
+    dom, tr = params.domain, params.transition
+    check_spatial_resolution(sc.rho, dom.dx, params.numerics.f_max)
+    check_passing(params, sc.v)
+    if tr.l_t == 0.0 and tr.p != 1.0 and not (
+            JUMP_MARGIN * dom.dx <= tr.x_tc <= dom.L - JUMP_MARGIN * dom.dx):
+        raise ParameterError(
+            f'transition.x_tc = {tr.x_tc:g} m: an abrupt jump (transition.l_t = 0) must lie '
+            f'{JUMP_MARGIN} cells ({JUMP_MARGIN * dom.dx:g} m) or more inside '
+            f'[0, domain.L = {dom.L:g}] m')
+
+
+def check_spatial_resolution(rho: float, dx: float, f_max: float) -> None:
+    """Refuse frequencies whose bending waves the grid dx cannot carry (rho scaled by EI).
+
+    The 9-point stencil (Eq. 79) undershoots kappa^4 by 15 % at kappa dx = 2 and by 37 %
+    at 2.55: there the interior beam no longer matches the semi-infinite domains'
+    continuous dynamic stiffness. Measured at dx 0.2 m and 4000 Hz (kappa dx 2.55): grid-
+    scale noise at the right boundary, w_dot jumps of 12 % at restarts and A_pl 5.5 % off
+    its converged value; at 2000 Hz (kappa dx 1.8) A_pl is within 0.2 %.
+    """
+    kappa = (rho * (2 * np.pi * f_max) ** 2) ** 0.25      # bare beam, scaled by EI
+    if kappa * dx > KAPPA_DX_MAX:
+        raise ParameterError(
+            f'numerics.f_max = {f_max:g} Hz needs a finer grid than domain.dx = '
+            f'{dx:g} m (bending wavelength {2 * np.pi / kappa:.3g} m): need '
+            f'domain.dx <= {KAPPA_DX_MAX / kappa:.3g} m, or numerics.f_max <= '
+            f'{(KAPPA_DX_MAX / dx) ** 2 / np.sqrt(rho) / (2 * np.pi):.4g} Hz')
+
+
+def check_passing(params: Params, v: float) -> None:
+    """Refuse a load speed v whose node-passing frequency v/dx the band would resolve.
+
+    The point load acts on each node as an impulse when it passes (Eq. 25): a train of
+    impulses dx/v apart, whose response carries a ripple at v/dx once f_max approaches
+    it. Measured (linear, l_t = 0, 0.95 c_min, dx 0.2 m): f_max / (v/dx) = 0.51, 0.71,
+    0.81, 1.01, 2.03 gives P_max errors of -0.7, +1.7, +2.9, +7.4, +31 % and a steady-
+    state power ripple of 2.6, 10, 28, 39, 115 % of P_soft; Delta E^in changes sign.
+    The hat load's spectrum vanishes at v/dx: at dx 0.2 m the ripple is 2.3, 3.6, 4.4,
+    4.4 % for ratios 0.51..1.01 and P_max moves by 0.4 %; at dx 0.1 m 2.3, 3.1, 3.6,
+    3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %. The cubic kernel: 2.5, 4.3 %
+    at dx 0.2 m (ratios 0.51, 1.01), 3.0, 2.9 % at dx 0.1 m (1.0, 2.0), P_max within 0.5 %.
+    """
+    dx, f_max, load = params.domain.dx, params.numerics.f_max, params.numerics.load
+    ratio = PASSING_RATIO_MAX[load]
+    if f_max > ratio * v / dx:
+        raise ParameterError(
+            f'load.speed = {v:.1f} m/s passes the nodes at v / domain.dx = '
+            f'{v / dx:.0f} Hz, too close to numerics.f_max = {f_max:g} Hz for '
+            f'numerics.load = {load} (the response would carry a ripple locked to the '
+            f'nodes): need f_max <= {ratio * v / dx:.0f} Hz, domain.dx <= '
+            f'{ratio * v / f_max:.3g} m or load.speed >= {f_max * dx / ratio:.1f} m/s'
+            + ('' if load != 'impulse' else ', or numerics.load = hat'))
