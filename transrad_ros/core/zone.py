@@ -127,6 +127,7 @@ class Zone:
         k, c, R_h = self._coefficients = self.sub.coefficients()
         self._bounds = self.sub.bounds()
         self._system = (None, None)
+        self._near = (None, None, None)
         self.w[0], self.v[0] = w0, v0
         self.g[0] = (self.kA - k) * w0 + (self.cA - c) * v0 + R_h
         self.active |= self.g[0] != 0
@@ -236,16 +237,18 @@ class Zone:
         q = n - self.n0
         m_lo = max(0, self.n0 - BLOCK)
         lag = n - m_lo
-        hist = self.g[m_lo:n].ravel()
-        Y = self.nodes.size
-        a_w = self.base_w[q] + hist @ self._rev_w[self.lags - lag:self.lags].reshape(-1, Y)
-        a_v = self.base_v[q] + hist @ self._rev_v[self.lags - lag:self.lags].reshape(-1, Y)
-        if self._since is not None:
+        a_w, a_v = self.base_w[q].copy(), self.base_v[q].copy()
+        if self._since is not None:         # only the columns whose g has been non-zero
+            act, rev_w, rev_v = self._active_kernels()
+            Y = self.nodes.size
+            hist = self.g[m_lo:n, act].ravel()
+            a_w += hist @ rev_w[self.lags - lag:self.lags].reshape(-1, Y)
+            a_v += hist @ rev_v[self.lags - lag:self.lags].reshape(-1, Y)
             m0 = self._since
             top = self._tail_rev.shape[0] - 1
-            tail = self._tail_rev[top - (n - m0):top].T @ self.g[m0:n]          # (2, Y)
-            a_w += tail[0]
-            a_v += tail[1]
+            tail = self._tail_rev[top - (n - m0):top].T @ self.g[m0:n, act]   # (2, act)
+            a_w[act] += tail[0]
+            a_v[act] += tail[1]
         if np.any(self.g[0]):
             if m_lo == 0:
                 a_w += self._first[0][n] @ self.g[0]
@@ -309,6 +312,14 @@ class Zone:
                     f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
                     'where the non-reflective boundaries assume a linear foundation: '
                     'lengthen domain.L or move transition.x_tc')
+
+    def _active_kernels(self):
+        """(active columns, their near weights reversed), rebuilt when a column joins."""
+        act = np.flatnonzero(self.active)
+        if self._near[0] is None or not np.array_equal(self._near[0], act):
+            self._near = (act, np.ascontiguousarray(self._rev_w[:, act]),
+                          np.ascontiguousarray(self._rev_v[:, act]))
+        return self._near
 
     def _inverse(self, k: np.ndarray, c: np.ndarray) -> np.ndarray:
         """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step, kept while k, c hold."""
