@@ -34,7 +34,7 @@ from .green import Green, hat_transforms
 from .solver import EDGE_NODES, Event, PlasticAtBoundary
 from .track import Track
 
-BLOCK = 32                  # steps per block of the far history
+BLOCK = 128                 # steps per block of the far history (32: 1.4x the run time)
 ITERATIONS = 8              # solves of a step while its branches settle, at most
 TOLERANCE = 1e-12           # on a settled peak's R_h, relative to k_A u_el
 
