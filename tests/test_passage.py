@@ -1,6 +1,9 @@
 """The passage state machine without ROS: odometry checks, time jumps and resets."""
 import numpy as np
+from tools import CONFIG
 
+from transrad_ros.config import load_params
+from transrad_ros.core.method import simulation
 from transrad_ros.core.params import Params, with_overrides
 from transrad_ros.passage import Follower, Gate, Sample
 
@@ -71,3 +74,30 @@ def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
     assert (follower.passages, follower.state) == (3, 'in_domain')
     follower.reset(0.0, 'requested', undeform=True)
     assert not follower.w_pl.any() and not follower.branch.any()
+
+
+def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_it():
+    """Odometry through the passage state machine, with the node's stride, against run().
+
+    The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
+    batch run's at the candidate nodes (the zone's own values) and elsewhere within the
+    batch's single window (docs/superposition.md; measured 6.2e-4 of max|w|).
+    """
+    case = load_params(CONFIG / 'soft_to_stiff.yaml',
+                       ['numerics.f_max=500.0', 'numerics.method=superposition'])
+    v, stride = case.velocity(), 3
+    follower = Follower(case, 0.02, stride)
+    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    res = batch.run()
+    samples = [Sample(t, -1.0 + v * t, v, 1, -1.0)
+               for t in np.arange(0.0, (1.0 + case.domain.L + 10.5) / v, 1e-3)]
+    frames = [b for s in samples for b in follower.follow(s, 0.02) if b.index is not None]
+    index = np.concatenate([b.index for b in frames])
+    w = np.concatenate([b.w for b in frames])
+    assert np.array_equal(index, np.arange(0, res.t.size, stride))
+    expected = res.w[index]
+    Y = batch.zone.nodes
+    scale = np.abs(expected).max()
+    assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
+    assert np.abs(w - expected).max() < 1e-3 * scale
+    assert np.array_equal(follower.w_pl, batch.w_pl)
