@@ -81,7 +81,7 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
 
     The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
     batch run's at the candidate nodes (the zone's own values) and elsewhere within the
-    batch's single window (docs/superposition.md; measured 6.2e-4 of max|w|).
+    batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|).
     """
     case = load_params(CONFIG / 'soft_to_stiff.yaml',
                        ['numerics.f_max=500.0', 'numerics.method=superposition'])
@@ -99,5 +99,5 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     Y = batch.zone.nodes
     scale = np.abs(expected).max()
     assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
-    assert np.abs(w - expected).max() < 1e-3 * scale
+    assert np.abs(w - expected).max() < 2.5e-4 * scale
     assert np.array_equal(follower.w_pl, batch.w_pl)

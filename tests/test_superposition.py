@@ -209,11 +209,11 @@ def test_soft_to_stiff_yields_just_left_of_the_transition(coarse):
 def test_streaming_does_not_depend_on_the_slices(coarse):
     """advance() in 20 ms or 7 ms slices gives the same frames; the batch run nearly so.
 
-    Streamed frames are assembled by fixed 10 ms windows, the batch run's as one: at the
+    Streamed frames are assembled by fixed 20 ms windows, the batch run's as one: at the
     candidate nodes (the zone's own values) they are equal, elsewhere they differ by the
     band limit's precursor of the window's later hats, largest at the window's end next to
-    Y. Measured at 500 Hz: 7e-15 between slicings; batch against streamed 0 at Y and
-    6.2e-4 of max|w| elsewhere (1e-4 at 2000 Hz).
+    Y. Measured at 500 Hz: 0 between slicings; batch against streamed 0 at Y and 8.4e-5 of
+    max|w| elsewhere (6.2e-4 with 10 ms windows).
     """
     sim, res = coarse
 
@@ -232,7 +232,7 @@ def test_streaming_does_not_depend_on_the_slices(coarse):
     assert np.abs(wa - wb).max() < 1e-11 * scale
     Y = a.zone.nodes
     assert np.abs(wa[:, Y] - res.w[:, Y]).max() < 1e-11 * scale
-    assert np.abs(wa - res.w).max() < 1e-3 * scale
+    assert np.abs(wa - res.w).max() < 2.5e-4 * scale
     assert plastic_area(a) == pytest.approx(plastic_area(sim), rel=1e-12)
 
 

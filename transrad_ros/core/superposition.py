@@ -38,7 +38,7 @@ from .zone import ElasticPart, Zone
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
-WINDOW = 0.01               # [s] of frames assembled at once, with the hats up to its end
+WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 _GREEN: 'weakref.WeakKeyDictionary[Track, Green]' = weakref.WeakKeyDictionary()
 
 
