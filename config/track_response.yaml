@@ -1,7 +1,7 @@
 # The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml) at dx 0.1 m and 1000 Hz,
-# solved by superposition (the default numerics.method): A_pl within 0.01 % of its 2000 Hz
-# value and 0.15 % of dx 0.05 m (docs/superposition.md). Frames every 7th solver sample
-# (dt 0.148 ms): 1 kHz.
+# solved by superposition (the default numerics.method) with one step per output sample
+# (h = dt = 0.148 ms): A_pl within 0.005 % of its 2000 Hz value (1.4e-4 from substeps 2) and
+# 0.15 % of dx 0.05 m (docs/superposition.md). Frames every 7th solver sample: 1 kHz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
 # domain and the speed from it); the /**/track_response section holds the node's own
 # settings, in any namespace. A -p name:=value on the command line wins over both.
@@ -17,7 +17,7 @@
     transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
     load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
     domain: {L: 50.0, dx: 0.1}
-    numerics: {f_max: 1000.0, tail: 10.0, method: superposition}
+    numerics: {f_max: 1000.0, tail: 10.0, method: superposition, substeps: 1}
 /**/track_response:
   ros__parameters:
     mcap_path: out/run/run.mcap       # every input and output, rosbag2 layout
