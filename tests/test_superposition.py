@@ -9,6 +9,7 @@ resolved; the sequential method needs 2000 Hz at dx 0.1 m for that (at 1000 Hz i
 import numpy as np
 import pytest
 from scipy.integrate import quad
+from tools import CONFIG
 
 from transrad_ros.config import load_params
 from transrad_ros.core import law, newmark, zone
@@ -17,7 +18,7 @@ from transrad_ros.core.solver import Simulation
 from transrad_ros.core.superposition import Superposition, ZoneExceeded
 from transrad_ros.core.track import Track
 
-CASE = 'config/soft_to_stiff.yaml'              # Fig. 8 at dx 0.1 m, 2000 Hz
+CASE = CONFIG / 'soft_to_stiff.yaml'            # Fig. 8 at dx 0.1 m, 2000 Hz
 COARSE = ['numerics.f_max=500.0']
 
 
@@ -257,3 +258,14 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
     with pytest.raises(ZoneExceeded, match='outside the candidate nodes'):
         while not streaming.done:
             streaming.advance(streaming.track.duration)
+
+
+def test_stiff_to_soft_does_not_deform_and_needs_no_zone():
+    """Fig. 9: no node comes near u_el, Y is empty and the run is the elastic one."""
+    params = load_params(CONFIG / 'stiff_to_soft.yaml', COARSE)
+    sim = Superposition(params)
+    res = sim.run()
+    assert sim.zone.nodes.size == 0 and not sim.events
+    assert np.all(sim.w_pl == 0)
+    elastic = Simulation(params, track=sim.track).run()
+    assert np.abs(res.w - elastic.w).max() < 1e-12 * np.abs(elastic.w).max()

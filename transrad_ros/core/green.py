@@ -94,6 +94,8 @@ class Green:
 
     def among(self, nodes: np.ndarray) -> np.ndarray:
         """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j."""
+        if len(nodes) == 0:
+            return np.zeros((self.track.grid.n, 0, 0), dtype=complex)
         return np.stack([col[nodes] for col in self.columns(nodes)], axis=-1).transpose(1, 0, 2)
 
     def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,
@@ -112,7 +114,7 @@ class Green:
         def invert(factor, times=slice(None)):
             F = flat * factor[:, None]
             Et = E[times]
-            return (Et.real @ F.real - Et.imag @ F.imag).reshape(-1, Y, Y)
+            return (Et.real @ F.real - Et.imag @ F.imag).reshape(Et.shape[0], Y, Y)
 
         w = invert(whole)
         v = invert(whole * g.s)

@@ -102,7 +102,7 @@ class Zone:
         self.sub.R_m = foundation.R_m[self.nodes].copy()
         # the reference is the track's elastic operator, which G belongs to
         self.kA, self.cA = track.k['A'][self.nodes], track.c[self.nodes]
-        self.scale = TOLERANCE * float(np.max(self.kA)) * foundation.u_el
+        self.scale = TOLERANCE * float(np.max(self.kA, initial=0.0)) * foundation.u_el
         self.w = np.zeros((steps + 1, Y))
         self.v = np.zeros((steps + 1, Y))
         self.g = np.zeros((steps + 1, Y))
