@@ -167,7 +167,10 @@ class TraceTransform:
         self.last = (self.last[0], self.last[1] + delta[-1])
 
     def upto(self, T: float, value_T: np.ndarray) -> np.ndarray:
-        """int trace(t) exp(-s t) dt from the first sample to T (width, n), reaching value_T."""
+        """Integrate trace(t) exp(-s t) from the first sample to T (width, n), to value_T at T.
+
+        The first sample may precede t = 0 (the lead-in, Track.t_start).
+        """
         s = self.s
         eT = np.exp(-s * T)
         if self.first is None:
