@@ -1,7 +1,17 @@
-"""Shared fixtures: small, fast cases."""
+"""Shared fixtures: small, fast cases; and the knockouts of tests/knockouts.py."""
+import os
+
 import pytest
 
 from transrad_ros.core.params import Params, with_overrides
+
+
+def pytest_configure(config):
+    """Switch off the mechanism named by TRANSRAD_KNOCKOUT, if any (tests/knockouts.py)."""
+    name = os.environ.get('TRANSRAD_KNOCKOUT')
+    if name:
+        from knockouts import apply
+        apply(name)
 
 
 @pytest.fixture(scope='session')

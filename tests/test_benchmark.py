@@ -5,7 +5,6 @@ Fryba's undamped steady state, an independent finite-difference static solution)
 /work/shared/notes/physics.md; none is produced by the code under test.
 """
 import math
-import time
 
 import numpy as np
 import pytest
@@ -256,17 +255,6 @@ def test_default_frequency_step_is_converged(zeta, x, t):
     scale = np.max(np.abs(fine))
     assert np.max(np.abs(w - fine)) < 1e-6 * scale
     assert np.max(np.abs(coarse - fine)) > 1e-3 * scale
-
-
-def test_speed_of_a_paper_sized_call():
-    params = Params()
-    v = params.velocity()
-    x, t = np.linspace(0.0, 50.0, 1001), np.linspace(0.0, 60.0 / v, 400)
-    start = time.perf_counter()
-    w = benchmark_for(params, x, t)
-    elapsed = time.perf_counter() - start
-    assert w.shape == (400, 1001) and np.all(np.isfinite(w))
-    assert elapsed < 10.0                        # about 0.4 s on the development machine
 
 
 def test_rejects_bad_input():

@@ -1,12 +1,14 @@
 """Fig. 7: the linear limit against the semi-analytical benchmark (Sect. 4.1, Eq. 75).
 
 A coarser grid than the paper's (dx = 0.1 m, f_max up to 500 Hz) keeps the test fast; the
-full study is `transrad-fig7` and its numbers are in the README.
+full study is `transrad-fig7` and its numbers are in the README. Slow: 46 s.
 """
 import pytest
 
 from transrad_ros.cli.fig7 import DEFAULT_CASE, study
 from transrad_ros.config import load_params
+
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope='module')

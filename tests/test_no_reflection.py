@@ -7,13 +7,30 @@ discontinuity at a restart show up as a difference from it.
 import numpy as np
 import pytest
 
+from transrad_ros.config import load_params
+from transrad_ros.core.benchmark import benchmark_for
+from transrad_ros.core.error import relative_error
+from transrad_ros.core.params import Params, with_overrides
 from transrad_ros.core.solver import Simulation
 
 PEAK = 1.8586e-3                     # |w^e_max| at 0.95 c_min, zeta = 0.05 (physics.md)
 
 
+class Recording(Simulation):
+    """Records the largest jump of w_dot across each restart, over all nodes."""
+
+    jumps: list
+
+    def _restart_here(self, t, u_peak=None):
+        old = self.interval
+        super()._restart_here(t, u_peak)
+        probe = np.array([t + 1e-7])                 # the limit from above
+        jump = self.interval.state_at(self.track, probe)[1] - old.state_at(self.track, probe)[1]
+        self.jumps = getattr(self, 'jumps', []) + [np.abs(jump).max()]
+
+
 def run(case, restarts=()):
-    sim = Simulation(case)
+    sim = Recording(case)
     res = sim.run(restarts=restarts)
     exact = sim.track.eigen[0](res.x[None, :] - res.x_load[:, None])
     return sim, res, np.abs(res.w - exact).max(axis=1)
@@ -28,10 +45,49 @@ def test_load_crosses_and_leaves_without_reflection(homogeneous_case):
 
 
 def test_restarts_keep_the_eigenfield(homogeneous_case):
+    """Seven restarts off the output grid. Measured: max |w - w^e| 3.8e-3 PEAK (that of the
+    start-up, as without restarts) and w_dot jumps of at most 0.51 % of max |w_dot|. With the
+    restarts at the requested times instead of snapped to the load on a node or mid-cell
+    (tests/knockouts.py restart_snapping) 1.04e-2 PEAK and 1.67 %; with w_ddot0 = 0
+    (w_ddot0_look_back) jumps of 4.6 %."""
     times = np.linspace(0.0, 0.07, 8)[1:] + 1.234e-5  # off the output grid
     sim, res, err = run(homogeneous_case, times)
     assert len(res.restarts) == len(times)
-    assert err[1:].max() < 1.5e-2 * PEAK
+    assert err[1:].max() < 6e-3 * PEAK
+    assert max(sim.jumps) < 1e-2 * np.abs(res.w_dot).max()
+
+
+def test_restarts_keep_the_radiated_field_outgoing():
+    """Fig. 7's abrupt transition (dx 0.1 m, 500 Hz) radiates a free field through both ends;
+    after a restart each end's forcing must carry on what left before it (Eqs. 52-67). The
+    error e(x) of Eq. 75 against the benchmark cut at 500 Hz near the ends, with 10 artificial
+    events: measured 2.28e-2 (left, x < 5 m) and 1.26e-2 (right, x > 45 m), 2.2e-2 and 5.2e-3
+    without events (the start-up). Without the history terms (tests/knockouts.py
+    boundary_history) 7.43e-2 and 1.31e-2."""
+    case = load_params('config/fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0'])
+    sim = Simulation(case)
+    res = sim.run(restarts=np.linspace(0.0, sim.track.duration, 12)[1:-1])
+    e = relative_error(res.w, benchmark_for(case, res.x, res.t, f_max=500.0))
+    assert e[res.x < 5.0].max() < 3e-2
+    assert e[res.x > 45.0].max() < 2e-2
+
+
+@pytest.mark.parametrize('load, power_rel', [('hat', 3e-2), ('cubic', 3e-3)])
+def test_load_kernels_remove_the_node_passing_ripple(load, power_rel):
+    """At dx 0.2 m, 2000 Hz the load passes the nodes at 1972 Hz, inside the band: nodal
+    impulses (Eq. 25) would make the power input ripple; a kernel whose spectrum vanishes at
+    v/dx does not. Measured over 5-15 m, (max - min) / mean of P: 3.6 % (hat), 3.0 % (cubic);
+    mean P 32.40 kW (hat: its second moment lowers the peak), 33.03 kW (cubic). With the
+    kernels replaced by impulses (tests/knockouts.py load_kernels) 38.6 %."""
+    from transrad_ros.core.energy import power_input, under_load
+    case = with_overrides(Params(), transition={'p': 1.0, 'x_tc': 10.0},
+                          domain={'L': 20.0, 'dx': 0.2},
+                          numerics={'tail': 2.0, 'f_max': 2000.0, 'load': load})
+    res = Simulation(case).run()
+    power = power_input(case.load.F0, under_load(res.x, res.w_dot, res.x_load))
+    steady = power[(res.x_load > 5.0) & (res.x_load < 15.0)]
+    assert (steady.max() - steady.min()) / steady.mean() < 8e-2
+    assert steady.mean() == pytest.approx(33.0e3, rel=power_rel)      # physics.md
 
 
 def test_restart_is_continuous(homogeneous_case):
@@ -62,8 +118,6 @@ def test_velocity_change_is_a_restart_towards_the_new_steady_state():
     eigenfield of the new speed (the transient decays), and energy still balances."""
     from transrad_ros.core.eigenfield import Eigenfield
     from transrad_ros.core.energy import energy_balance
-    from transrad_ros.core.params import with_overrides
-    from transrad_ros.core.params import Params
     case = with_overrides(Params(), transition={'p': 1.0, 'x_tc': 10.0},
                           domain={'L': 40.0, 'dx': 0.1}, numerics={'tail': 5.0, 'f_max': 500.0})
     sim = Simulation(case)

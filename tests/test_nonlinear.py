@@ -1,7 +1,8 @@
 """The event-driven nonlinear solver on the paper's cases (Sects. 4.2, Figs. 8 and 9).
 
-A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the convergence of A_pl is
-measured by benchmarks/convergence.py (`make convergence`) and reported in the README.
+A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the runs at the resolution at
+which A_pl converges (2000 Hz) and the Newmark check are marked slow. The convergence of A_pl
+is measured by benchmarks/convergence.py (`make convergence`) and reported in the README.
 """
 import numpy as np
 import pytest
@@ -14,13 +15,22 @@ COARSE = ['domain.dx=0.1', 'numerics.f_max=500.0']
 
 
 class Recording(Simulation):
-    """Checks continuity of w and w_dot across every restart (Eqs. 17, 18)."""
+    """Records the jumps of w and w_dot across every restart (Eqs. 17, 18), and for every
+    node that leaves branch A the time since its settlement crossed u_el, (u - u_el) / u_dot
+    at the restart."""
 
     jumps: list
+    lags: list
 
     def _restart_here(self, t, u_peak=None):
         old = self.interval
+        count = len(self.events)
         super()._restart_here(t, u_peak)
+        changes = self.events[-1].changes if len(self.events) > count else []
+        u, u_dot = -self.w, -self.w_dot
+        self.lags = getattr(self, 'lags', []) + [
+            (u[n] - self.track.u_el) / u_dot[n] for n, a, b in changes
+            if (a, b) == (law.A, law.B)]
         probe = np.array([t + 1e-7])         # the limit from above
         w_old, v_old = old.state_at(self.track, probe)
         w_new, v_new = self.interval.state_at(self.track, probe)
@@ -80,6 +90,7 @@ def worst_jump(run):
     return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('run', ['converged_hat', 'converged_cubic'])
 def test_w_dot_is_continuous_at_every_event(run, request):
     """Measured, max jump / max |w_dot|: 0.26 % with either kernel (dx 0.1 m, 2000 Hz);
@@ -90,6 +101,7 @@ def test_w_dot_is_continuous_at_every_event(run, request):
     assert np.array(sim.jumps)[:, 2].max() < 2e-4 * np.abs(res.w).max()
 
 
+@pytest.mark.slow
 def test_w_dot_jump_with_nodal_impulses(soft_to_stiff, converged):
     """With the paper's nodal impulses (Eq. 25) a restart cuts through the band-limited
     response to the impulses next to the load: linear restarts without a branch change jump
@@ -98,11 +110,17 @@ def test_w_dot_jump_with_nodal_impulses(soft_to_stiff, converged):
     assert worst_jump(converged) < min(0.015, worst_jump(soft_to_stiff))
 
 
-def test_events_are_located_between_samples(soft_to_stiff):
+def test_nodes_leave_branch_a_within_one_snap_of_the_crossing(soft_to_stiff):
+    """An event is located between samples (brentq on the interval's own solution) and the
+    restart follows at the next load position on a node or mid-cell, at most dx / (2 v)
+    later: no node may have crossed u_el longer ago than that when it leaves A. Measured
+    (dx 0.1 m, 500 Hz; dt = 2.3 dx / (2 v)): at most 0.96 dx / (2 v) over 7 switches; with
+    the root finding off (tests/knockouts.py event_location) 4.3, five of 8 above 1.1, and
+    69 events fall to 40, A_pl -5.50e-5 m^2 to -6.16e-5."""
     sim, _ = soft_to_stiff
-    dt = sim.track.grid.dt
-    phases = np.array([(e.t / dt) % 1.0 for e in sim.events])
-    assert np.any((phases > 0.05) & (phases < 0.95))
+    lags = np.array(sim.lags) / (0.5 * sim.track.dx / sim.v)
+    assert lags.size > 5
+    assert lags.min() > -0.05 and lags.max() < 1.2
 
 
 def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
@@ -130,6 +148,7 @@ def test_yielding_next_to_a_boundary_is_refused():
         Simulation(params).run()
 
 
+@pytest.mark.slow
 def test_second_passage_meets_the_deformed_track(soft_to_stiff):
     first, _ = soft_to_stiff
     second = Simulation(first.track.params, track=first.track, foundation=first.foundation)
@@ -158,6 +177,7 @@ def test_energy_balance_of_the_linear_run():
     assert abs(rel) < 5e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('run', ['converged', 'converged_hat', 'converged_cubic'])
 def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(run, request):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
@@ -177,6 +197,7 @@ def newmark():
                          dt=1e-5) for dx in (0.1, 0.05)]
 
 
+@pytest.mark.slow
 def test_plastic_area_agrees_with_newmark_time_stepping(converged, newmark):
     """Measured, Newmark: -7.360e-5 m^2 at dx 0.1 m and -7.503e-5 at 0.05 m (dt 1e-5 s;
     2.5e-6 s changes them by 2e-4), -7.55e-5 extrapolated as dx^2 (-7.65e-5 as dx); the
@@ -189,6 +210,7 @@ def test_plastic_area_agrees_with_newmark_time_stepping(converged, newmark):
     assert abs(sim.w_pl.sum() * sim.track.dx / reference - 1.0) < 0.015
 
 
+@pytest.mark.slow
 def test_hat_load_agrees_with_newmark_on_the_same_grid(converged_hat, newmark):
     """The same discrete model (stencil, law, load shared between nodes) integrated two ways:
     measured, Laplace -7.340e-5 m^2 against Newmark -7.360e-5 at dx 0.1 m, 0.27 % apart."""

@@ -1,0 +1,120 @@
+"""Switch off one mechanism of the sequential solver, to show that the tests guarding it fail.
+
+    python tests/knockouts.py [NAME ...]
+
+runs, for each named mechanism (default: all of :data:`KNOCKOUTS`), pytest on the tests that
+guard it with the environment variable TRANSRAD_KNOCKOUT=NAME, which tests/conftest.py
+passes to :func:`apply` before any test runs. It prints whether each guarded test failed,
+and exits non-zero if any of them passed with its mechanism off. docs/validation.md lists
+the mechanisms, their guards and the values measured with each mechanism on and off.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ENV = 'TRANSRAD_KNOCKOUT'
+
+
+def _no_root_finding():
+    """Events at the first sample past the crossing: brentq always reports no sign change."""
+    from transrad_ros.core import solver
+
+    def no_bracket(*args, **kwargs):
+        raise ValueError('knocked out')
+    solver.brentq = no_bracket
+
+
+def _no_high_frequency_correction():
+    """No analytic tail of w0/s + w0_dot/s^2 beyond omega_max (Eqs. 30-33)."""
+    from transrad_ros.core.laplace import FrequencyGrid
+
+    def zero(self, t):
+        n = np.atleast_1d(t).size
+        return np.zeros(n), np.zeros(n)
+    FrequencyGrid.correction = zero
+
+
+def _no_boundary_history():
+    """Restarts forget the free field that left through the ends before them."""
+    from transrad_ros.core.solver import Simulation
+    Simulation._history_forcing = lambda self, i, end: 0.0
+
+
+def _reflecting_ends():
+    """Free ends (w'' = w''' = 0 up to the forcing) instead of the semi-infinite domains."""
+    from transrad_ros.core import operator
+    exact = operator.dynamic_stiffness
+    operator.dynamic_stiffness = lambda k, side: 0.0 * exact(k, side)
+
+
+def _no_acceleration_look_back():
+    """Every interval starts with w_ddot0 = 0 in Eq. (29)."""
+    from transrad_ros.core.solver import Simulation
+    solve = Simulation._solve
+
+    def solve_at_rest(self):
+        self.w_ddot = np.zeros(self.track.M)
+        return solve(self)
+    Simulation._solve = solve_at_rest
+
+
+def _no_restart_snapping():
+    """Restarts at the requested time, wherever the load is between the nodes."""
+    from transrad_ros.core.solver import Simulation
+    Simulation.restart_time = lambda self, t, after=False: t
+
+
+def _impulses_for_every_load():
+    """numerics.load = hat or cubic falls back to the nodal impulses of Eq. (25)."""
+    from transrad_ros.core import interval
+    interval.KERNELS = {}
+
+
+NONLINEAR, NO_REFLECTION = 'tests/test_nonlinear.py', 'tests/test_no_reflection.py'
+KNOCKOUTS = {
+    'event_location': (_no_root_finding, [
+        f'{NONLINEAR}::test_nodes_leave_branch_a_within_one_snap_of_the_crossing']),
+    'high_frequency_correction': (_no_high_frequency_correction, [
+        f'{NO_REFLECTION}::test_load_crosses_and_leaves_without_reflection']),
+    'boundary_history': (_no_boundary_history, [
+        f'{NO_REFLECTION}::test_restarts_keep_the_radiated_field_outgoing']),
+    'non_reflective_boundaries': (_reflecting_ends, [
+        f'{NO_REFLECTION}::test_load_crosses_and_leaves_without_reflection']),
+    'w_ddot0_look_back': (_no_acceleration_look_back, [
+        f'{NO_REFLECTION}::test_restarts_keep_the_eigenfield']),
+    'restart_snapping': (_no_restart_snapping, [
+        f'{NO_REFLECTION}::test_restarts_keep_the_eigenfield']),
+    'load_kernels': (_impulses_for_every_load, [
+        f'{NO_REFLECTION}::test_load_kernels_remove_the_node_passing_ripple']),
+}
+
+
+def apply(name: str) -> None:
+    """Switch off mechanism ``name`` for the rest of this process."""
+    if name not in KNOCKOUTS:
+        raise KeyError(f'{ENV}={name}: not one of {", ".join(KNOCKOUTS)}')
+    KNOCKOUTS[name][0]()
+
+
+def main(names) -> int:
+    root = Path(__file__).resolve().parents[1]
+    survived = []
+    for name in names or KNOCKOUTS:
+        for test in KNOCKOUTS[name][1]:
+            run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                                  test], cwd=root, env={**os.environ, ENV: name},
+                                 capture_output=True, text=True)
+            caught = run.returncode != 0
+            print(f'{name:28s} {test}: {"fails (caught)" if caught else "PASSES"}')
+            if not caught:
+                survived.append((name, test))
+    return 1 if survived else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1:]))
