@@ -109,8 +109,10 @@ def main(names) -> int:
             run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                                   test], cwd=root, env={**os.environ, ENV: name},
                                  capture_output=True, text=True)
-            caught = run.returncode != 0
-            print(f'{name:28s} {test}: {"fails (caught)" if caught else "PASSES"}')
+            caught = run.returncode == 1               # 1: tests failed; 2-4: pytest broke
+            reason = next((line for line in run.stdout.splitlines() if line.startswith('E ')),
+                          run.stdout.strip().splitlines()[-1] if run.stdout.strip() else '')
+            print(f'{name}: {test}: {"fails" if caught else "NOT CAUGHT"}\n    {reason}')
             if not caught:
                 survived.append((name, test))
     return 1 if survived else 0

@@ -61,7 +61,7 @@ def test_static_limit():
     # Static shape: w = -w_static exp(-beta|x|) (cos beta x + sin beta|x|).
     bx = BETA * np.abs(x)
     shape = -W_STATIC * np.exp(-bx) * (np.cos(bx) + np.sin(bx))
-    assert np.max(np.abs(w - shape)) < 1e-3 * W_STATIC
+    assert np.max(np.abs(w - shape)) < 6e-4 * W_STATIC           # measured 2.5e-4
 
 
 def test_fryba_half_critical_speed():
@@ -73,15 +73,16 @@ def test_fryba_half_critical_speed():
     # the field moves with the load: w(x, t) depends on x - v t only
     shift = alpha * C_MIN * 0.02
     w2 = homogeneous(x + shift, [0.02], alpha=alpha, zeta=0.001, f_max=1000.0)[0]
-    assert np.max(np.abs(w2 - w)) < 1e-6 * W_STATIC
+    assert np.max(np.abs(w2 - w)) < 1e-12 * W_STATIC             # measured 2.4e-15
 
 
 @pytest.mark.parametrize('zeta, f_max, reference, rel', [
-    (0.05, 1000.0, W_MAX_Z005, 5e-3),           # the paper's cut, the brief's tolerance
-    (0.05, 4000.0, W_MAX_Z005, 1e-4),           # resolved: physics.md's 5 digits
-    (0.20, 4000.0, W_MAX_Z020, 1e-4),
+    (0.05, 1000.0, W_MAX_Z005, 3e-4),           # the paper's cut (the brief asks 5e-3)
+    (0.05, 4000.0, W_MAX_Z005, 4e-5),           # resolved: physics.md's 5 digits round
+    (0.20, 4000.0, W_MAX_Z020, 6e-5),           # to 2.7e-5 and 4.3e-5 of these
 ])
 def test_near_critical_reference(zeta, f_max, reference, rel):
+    """Measured: 1.0e-4 at 1000 Hz, 1.0e-5 (zeta 0.05) and 2.6e-5 (0.20) at 4000 Hz."""
     x = np.linspace(-1.0, 0.5, 1501)             # the damped peak lags behind the load
     w = homogeneous(x, [0.0], alpha=0.95, zeta=zeta, f_max=f_max)[0]
     assert w.min() == pytest.approx(reference, rel=rel)
@@ -93,9 +94,9 @@ def test_near_critical_reference(zeta, f_max, reference, rel):
 def test_steady_state_helper_matches_references():
     xi = np.linspace(-1.0, 0.5, 3001)
     v = 0.95 * C_MIN
-    for zeta, ref in ((0.05, W_MAX_Z005), (0.20, W_MAX_Z020)):
+    for zeta, ref, rel in ((0.05, W_MAX_Z005, 4e-5), (0.20, W_MAX_Z020, 6e-5)):
         w = homogeneous_steady_state(xi, rho=RHO, F0=F0, v=v, k=K, c=damping(zeta))
-        assert w.min() == pytest.approx(ref, rel=1e-4)
+        assert w.min() == pytest.approx(ref, rel=rel)       # measured 9.3e-6, 2.6e-5
     w0 = homogeneous_steady_state(0.0, rho=RHO, F0=F0, v=0.5 * C_MIN, k=K, c=0.0)
     assert w0 == pytest.approx(fryba(0.5), rel=1e-12)
 
@@ -199,13 +200,13 @@ def test_far_from_the_transition_the_load_carries_its_own_eigenfield():
     v = params.velocity()
     x = np.linspace(13.0, 16.5, 351)
     w = benchmark_for(params, x, [15.0 / v])[0]  # load 20 m before the transition
-    assert w.min() == pytest.approx(W_MAX_Z005, rel=1e-3)
+    assert w.min() == pytest.approx(W_MAX_Z005, rel=3e-4)          # measured 1.0e-4
     # stiff to soft: ahead of the transition the load moves on the stiff side
     stiff = with_overrides(params, transition={'direction': 'stiff_to_soft'},
                            foundation={'zeta': 0.002})
     w = benchmark_for(stiff, np.linspace(14.5, 15.5, 101), [15.0 / v], f_max=3000.0)[0]
     alpha = v / (4.0 * P_RATIO * K / RHO ** 2) ** 0.25
-    assert w[50] == pytest.approx(fryba(alpha, P_RATIO * K), rel=1e-3)
+    assert w[50] == pytest.approx(fryba(alpha, P_RATIO * K), rel=1.5e-4)   # measured 5.3e-5
 
 
 def test_benchmark_for_wiring():
@@ -236,8 +237,9 @@ def test_convergence_in_f_max():
     errors = [np.max(np.abs(benchmark_for(params, x, t, f_max=f) - reference))
               for f in (250.0, 500.0, 1000.0, 2000.0)]
     scale = np.max(np.abs(reference))
-    assert all(e2 < e1 / 4.0 for e1, e2 in zip(errors, errors[1:]))   # at least f_max^-2
-    assert errors[2] < 1e-3 * scale              # the 1000 Hz cut
+    # measured: 8.1-10.6 per doubling (f_max^-3), 1.7e-4 of the peak at 1000 Hz
+    assert all(e2 < e1 / 6.0 for e1, e2 in zip(errors, errors[1:]))
+    assert errors[2] < 5e-4 * scale              # the 1000 Hz cut
 
 
 @pytest.mark.parametrize('zeta, x, t', [
@@ -253,8 +255,8 @@ def test_default_frequency_step_is_converged(zeta, x, t):
     fine = piecewise_homogeneous_response(x, t, n_freq=24000, **kw)
     coarse = piecewise_homogeneous_response(x, t, n_freq=120, **kw)   # aliasing shows
     scale = np.max(np.abs(fine))
-    assert np.max(np.abs(w - fine)) < 1e-6 * scale
-    assert np.max(np.abs(coarse - fine)) > 1e-3 * scale
+    assert np.max(np.abs(w - fine)) < 6e-8 * scale                # measured 2.0e-8, 1.6e-10
+    assert np.max(np.abs(coarse - fine)) > 1e-2 * scale           # measured 0.77, 2.1e-2
 
 
 def test_rejects_bad_input():

@@ -37,6 +37,10 @@ def run(case, restarts=()):
 
 
 def test_load_crosses_and_leaves_without_reflection(homogeneous_case):
+    """Measured: max |w - w^e| 3.8e-3 PEAK (the start-up), 1.65e-3 PEAK once the load is past
+    L. Without the high-frequency correction (tests/knockouts.py high_frequency_correction)
+    0.21 PEAK; with free ends for the semi-infinite domains (non_reflective_boundaries)
+    1.43e-2 PEAK."""
     sim, res, err = run(homogeneous_case)
     assert res.x_load[-1] > sim.track.L + 9.0          # the load has left the domain
     assert err[1:].max() < 5e-3 * PEAK

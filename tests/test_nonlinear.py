@@ -98,7 +98,7 @@ def test_w_dot_is_continuous_at_every_event(run, request):
     sim, res = request.getfixturevalue(run)
     assert len(sim.events) > 50
     assert worst_jump((sim, res)) < 5e-3
-    assert np.array(sim.jumps)[:, 2].max() < 2e-4 * np.abs(res.w).max()
+    assert np.array(sim.jumps)[:, 2].max() < 1.2e-4 * np.abs(res.w).max()
 
 
 @pytest.mark.slow
@@ -174,18 +174,19 @@ def test_energy_balance_of_the_linear_run():
     sim = Simulation(load_params('config/soft_to_stiff.yaml',
                                  COARSE + ['foundation.plastic=false']))
     _, rel = balance(sim, sim.run())
-    assert abs(rel) < 5e-3
+    assert abs(rel) < 3e-3
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('run', ['converged', 'converged_hat', 'converged_cubic'])
-def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(run, request):
+@pytest.mark.parametrize('run, tolerance', [('converged', 2e-3), ('converged_hat', 7e-3),
+                                            ('converged_cubic', 1.5e-3)])
+def test_energy_balance_of_a_nonlinear_run_closes(run, tolerance, request):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
     + flux out of [5, 45] m. Measured at 2000 Hz: -0.06 % (impulses; 4.8 % at 500 Hz, 1.2 % at
     1000 Hz, the velocity lost at restarts), 0.33 % (hat), 0.04 % (cubic)."""
     terms, rel = balance(*request.getfixturevalue(run))
     assert terms['foundation'] > 0                        # the foundation took energy
-    assert abs(rel) < 1e-2
+    assert abs(rel) < tolerance
 
 
 @pytest.fixture(scope='module')
@@ -215,4 +216,4 @@ def test_hat_load_agrees_with_newmark_on_the_same_grid(converged_hat, newmark):
     """The same discrete model (stencil, law, load shared between nodes) integrated two ways:
     measured, Laplace -7.340e-5 m^2 against Newmark -7.360e-5 at dx 0.1 m, 0.27 % apart."""
     sim, _ = converged_hat
-    assert abs(sim.w_pl.sum() * sim.track.dx / newmark[0] - 1.0) < 0.01
+    assert abs(sim.w_pl.sum() * sim.track.dx / newmark[0] - 1.0) < 6e-3
