@@ -184,6 +184,16 @@ class Simulation:
             # restarts without any branch change per passage before, each a w_dot jump
             t_r = self.restart_time(t_e + 2 * EVENT_XTOL, after=True)
             chunk = CHUNK
+            k_r = int(np.ceil(t_r / g.dt))
+            if k_r > k_end:
+                # the snapped restart lies past the chunk: the samples up to it are still this
+                # interval's. Taken from the next one (before its start, where its transform
+                # stands for nothing) they entered the output, the event scan and the boundary
+                # histories; at 4000 Hz (dt < dx / (4 v)) the ends' free field then grew at
+                # every restart until the foundation "yielded" next to a boundary.
+                count = k_r - self.k_next
+                w, v = self.interval.sample(self.track, self.k_next, count)
+                t = (self.k_next + np.arange(count)) * g.dt
             keep = t < t_r
             self._commit(t[keep], w[keep], v[keep], self.k_next + int(keep.sum()))
             self._restart_here(t_r, u_peak)
