@@ -9,7 +9,7 @@ import pytest
 
 from transrad_ros.config import load_params
 from transrad_ros.core import law
-from transrad_ros.core.solver import PlasticAtBoundary, Simulation
+from transrad_ros.core.solver import NumericalInstability, PlasticAtBoundary, Simulation
 
 COARSE = ['domain.dx=0.1', 'numerics.f_max=500.0']
 
@@ -132,6 +132,61 @@ def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
     assert np.array(sim.jumps)[beyond, 2].max() < 3e-3 * np.abs(res.w).max()
     assert res.x_load[-1] > sim.track.L + 5.0
     assert len(sim.restarts) == len(sim.events)        # every restart switches a branch
+
+
+SUPERCRITICAL = ['load.speed=1.05', 'numerics.load=cubic']
+
+
+class Gaps(Simulation):
+    """Records, at every restart, how much of the time before it has no output samples yet."""
+
+    gaps: list
+
+    def _restart_here(self, t, u_peak=None):
+        self.gaps = getattr(self, 'gaps', []) + [t - self.k_next * self.track.grid.dt]
+        super()._restart_here(t, u_peak)
+
+
+def test_every_sample_before_a_restart_comes_from_the_interval_before_it():
+    """An event's restart waits for the load on a node or mid-cell, up to dx / (2 v) = 2.3e-4 s
+    here (1.05 c_min, dx 0.2 m, 2000 Hz), longer than the two samples (dt 7.8e-5 s) scanned
+    after a restart. Measured: no gap at any of 18 restarts; 10 of 19 restarts with gaps of up
+    to 1.3e-4 s where the samples past the scanned chunk came from the next interval, before its
+    start (at 4000 Hz, dx 0.1 m that made the ends' free field grow until the foundation
+    "yielded" at x = 0.9 m)."""
+    sim = Gaps(load_params('config/soft_to_stiff.yaml', SUPERCRITICAL + [
+        'domain.dx=0.2', 'numerics.f_max=2000', 'numerics.t_end=0.08']))
+    sim.run()
+    assert len(sim.events) > 10
+    assert max(sim.gaps) < 1e-12
+
+
+@pytest.mark.slow
+def test_supercritical_cubic_run_at_4000_hz_yields_only_at_the_transition():
+    """The case of issue 13: measured 242 events, yield over 30.5-35.1 m, A_pl -3.158e-4 m^2
+    (-2.930e-4 at 2000 Hz, -3.063e-4 at 3000 Hz); before the samples past the scanned chunk
+    came from the interval they belong to, the run was refused for yielding at x = 0.9 m."""
+    sim = Simulation(load_params('config/soft_to_stiff.yaml', SUPERCRITICAL + [
+        'numerics.f_max=4000']))
+    sim.run()
+    yielded = sim.track.x[sim.w_pl < 0]
+    assert yielded.min() > 30.0 and yielded.max() < 36.0
+    assert len(sim.restarts) == len(sim.events)             # every restart switches a branch
+
+
+def test_a_boundary_forcing_that_breaks_continuity_is_refused_as_unstable():
+    """A restart whose ends jump feeds the next restart's history a field that is not
+    outgoing, and the free field grows with no source: the solver refuses the run as
+    unstable, not as plasticity. Fig. 7's case (dx 0.1 m, 500 Hz, 10 restarts) with the history
+    forcing tripled: refused at a jump of 8.2 % of max |w_dot| at the left end (5 % refuses;
+    a sound run: at most 0.6 % at the ends)."""
+    class Tripled(Simulation):
+        def _history_forcing(self, i, end):
+            return 3.0 * super()._history_forcing(i, end)
+
+    sim = Tripled(load_params('config/fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0']))
+    with pytest.raises(NumericalInstability, match='left end'):
+        sim.run(restarts=np.linspace(0.0, sim.track.duration, 12)[1:-1])
 
 
 def test_stiff_to_soft_does_not_deform():

@@ -14,7 +14,7 @@ from ..config import load_params
 from ..core import law
 from ..core.energy import power_input, under_load
 from ..core.params import ParameterError
-from ..core.solver import PlasticAtBoundary, Simulation
+from ..core.solver import NumericalInstability, PlasticAtBoundary, Simulation
 
 
 def parse(argv=None):
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
         return 2
     try:
         res, wall, sim = run_case(params, args.artificial_events, simulation=True)
-    except PlasticAtBoundary as exc:
+    except (PlasticAtBoundary, NumericalInstability) as exc:
         print(f'transrad-simulate: {exc}', file=sys.stderr)
         return 3
     out = Path(args.output)

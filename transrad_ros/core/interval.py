@@ -41,23 +41,25 @@ class Interval:
     V: np.ndarray           # velocity spectrum (n, M), likewise
     _fft: tuple | None = field(default=None, repr=False)    # (k0, w, w_dot) of one FFT
 
-    def state_at(self, track: Track, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(w, w_dot) at global times t (K,) -> two (K, M) arrays."""
+    def state_at(self, track: Track, t: np.ndarray,
+                 nodes=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """(w, w_dot) at global times t (K,) -> two (K, M) arrays, or (K, m) at m ``nodes``."""
         tl = np.atleast_1d(np.asarray(t, dtype=float)) - self.T
         g = track.grid
         Ia, Ib = g.correction(tl)
-        w = g.inverse_at(self.W, tl) + np.outer(Ia, self.w0) + np.outer(Ib, self.v0)
-        v = g.inverse_at(self.V, tl) + np.outer(Ia, self.v0) + np.outer(Ib, self.a0)
-        return self._initial(tl, w, v)
+        w0, v0, a0 = self.w0[nodes], self.v0[nodes], self.a0[nodes]
+        w = g.inverse_at(self.W[:, nodes], tl) + np.outer(Ia, w0) + np.outer(Ib, v0)
+        v = g.inverse_at(self.V[:, nodes], tl) + np.outer(Ia, v0) + np.outer(Ib, a0)
+        return self._initial(tl, w, v, nodes)
 
     def drop_samples(self) -> None:
         """Free the cached FFT samples (n_fft/2 x M x 2, 0.5 GB at dx 0.025 m, 8000 Hz)."""
         self._fft = None
 
-    def _initial(self, tl, w, v):
+    def _initial(self, tl, w, v, nodes=slice(None)):
         """At t' = 0 the inverse transform gives the mean of the jump; the state is known."""
         at0 = np.abs(tl) < 1e-12
-        w[at0], v[at0] = self.w0, self.v0
+        w[at0], v[at0] = self.w0[nodes], self.v0[nodes]
         return w, v
 
     def sample(self, track: Track, k0: int, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -28,10 +28,15 @@ from .track import Track
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
+END_JUMP_MAX = 0.05     # w_dot jump at an end node across a restart, of the largest |w_dot|
 
 
 class PlasticAtBoundary(RuntimeError):
     """The foundation yielded next to a boundary, where it is assumed linear."""
+
+
+class NumericalInstability(RuntimeError):
+    """A restart made the solution jump at an end: the run feeds energy in with no source."""
 
 
 @dataclass
@@ -102,6 +107,7 @@ class Simulation:
         self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
         self._returned = 0                  # chunks already handed out by advance()
         self._last_t, self._last_w_dot = self.T, self.w_dot
+        self._w_dot_max = np.abs(self.w_dot).max()      # the largest |w_dot| output so far
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
         self.interval = self._solve()
 
@@ -186,11 +192,10 @@ class Simulation:
             chunk = CHUNK
             k_r = int(np.ceil(t_r / g.dt))
             if k_r > k_end:
-                # the snapped restart lies past the chunk: the samples up to it are still this
-                # interval's. Taken from the next one (before its start, where its transform
-                # stands for nothing) they entered the output, the event scan and the boundary
-                # histories; at 4000 Hz (dt < dx / (4 v)) the ends' free field then grew at
-                # every restart until the foundation "yielded" next to a boundary.
+                # every sample before the restart is this interval's, also past the chunk
+                # where the snap (up to dx / (2 v)) outlasts it: the next interval's transform
+                # stands for nothing before its start, and these samples enter the output, the
+                # event scan and the boundary histories (tests/test_nonlinear.py)
                 count = k_r - self.k_next
                 w, v = self.interval.sample(self.track, self.k_next, count)
                 t = (self.k_next + np.arange(count)) * g.dt
@@ -210,6 +215,7 @@ class Simulation:
         self.k_next = k_end
         if t.size:
             self._last_t, self._last_w_dot = t[-1], v[-1]
+            self._w_dot_max = max(self._w_dot_max, np.abs(v).max())
 
     # -- nonlinear events ------------------------------------------------------------------
     def _first_event(self, t, w, v):
@@ -265,6 +271,7 @@ class Simulation:
 
     def _restart_here(self, t: float, u_peak=None) -> None:
         """Restart at t: state from the current interval, switch branches, solve anew."""
+        old = self.interval
         w, v = self.interval.state_at(self.track, np.array([t]))
         h = 0.25 / self.track.params.numerics.f_max
         # w_ddot0 (Eq. 29) as the velocity's difference over h, taken from the interval that
@@ -293,6 +300,32 @@ class Simulation:
             self.coefficient_log.append((t, self.coef))
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
+        self._check_continuity(old, t)
+
+    def _check_continuity(self, old: Interval, t: float) -> None:
+        """Refuse a restart after which w_dot at an end node jumps by END_JUMP_MAX or more.
+
+        Across a restart the new interval continues the old one; far from the load (where
+        the nodal impulses cut by the restart lie) the velocity is continuous to a fraction
+        of a percent. At the ends the boundary forcing is rebuilt from the free field's
+        history; if that history does not stand for an outgoing field, the ends jump at every
+        restart and the jumps feed the next restart's history: the free field grows with no
+        source. Measured (1.05 c_min, cubic load, dx 0.2 m, 2000 Hz): at most 0.6 % of max
+        |w_dot| at the ends in a sound run; up to 97 % where samples before an interval's
+        start entered the history.
+        """
+        M = self.track.M
+        nodes = np.r_[0:4, M - 4:M]
+        probe = np.array([t + 1e-7])                     # the limit from above
+        jump = np.abs(self.interval.state_at(self.track, probe, nodes)[1]
+                      - old.state_at(self.track, probe, nodes)[1])[0]
+        if jump.max() >= END_JUMP_MAX * self._w_dot_max:
+            side = 'left' if jump.argmax() < 4 else 'right'
+            raise NumericalInstability(
+                f'the restart at t = {t:.6f} s made w_dot jump by {jump.max():.3g} m/s at the '
+                f'{side} end ({100 * jump.max() / self._w_dot_max:.1f} % of the largest '
+                f'|w_dot|): the boundary forcing no longer continues the free field, which '
+                'would grow with no source; the run is numerically unstable')
 
     def _check_edges(self) -> None:
         b = self.foundation.branch
