@@ -178,8 +178,8 @@ def test_a_boundary_forcing_that_breaks_continuity_is_refused_as_unstable():
     """A restart whose ends jump feeds the next restart's history a field that is not
     outgoing, and the free field grows with no source: the solver refuses the run as
     unstable, not as plasticity. Fig. 7's case (dx 0.1 m, 500 Hz, 10 restarts) with the history
-    forcing tripled: refused at a jump of 8.2 % of max |w_dot| at the left end (5 % refuses;
-    a sound run: at most 0.6 % at the ends)."""
+    forcing tripled: refused at a jump of 4.1 % of max |w_dot| at the left end (2 % refuses;
+    sound runs: at most 0.22 % at the ends)."""
     class Tripled(Simulation):
         def _history_forcing(self, i, end):
             return 3.0 * super()._history_forcing(i, end)

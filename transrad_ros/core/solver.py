@@ -28,7 +28,8 @@ from .track import Track
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
-END_JUMP_MAX = 0.05     # w_dot jump at an end node across a restart, of the largest |w_dot|
+END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the largest |w_dot|
+LOAD_NEAR = 1.0         # [m] nodes this close to the load may jump at restarts (cut impulses)
 
 
 class PlasticAtBoundary(RuntimeError):
@@ -305,22 +306,25 @@ class Simulation:
     def _check_continuity(self, old: Interval, t: float) -> None:
         """Refuse a restart after which w_dot at an end node jumps by END_JUMP_MAX or more.
 
-        Across a restart the new interval continues the old one; far from the load (where
-        the nodal impulses cut by the restart lie) the velocity is continuous to a fraction
-        of a percent. At the ends the boundary forcing is rebuilt from the free field's
+        Across a restart the new interval continues the old one; more than LOAD_NEAR from the
+        load (where the impulses cut by the restart lie) the velocity is continuous to a
+        fraction of a percent. At the ends the boundary forcing is rebuilt from the free field's
         history; if that history does not stand for an outgoing field, the ends jump at every
         restart and the jumps feed the next restart's history: the free field grows with no
-        source. Measured (1.05 c_min, cubic load, dx 0.2 m, 2000 Hz): at most 0.6 % of max
-        |w_dot| at the ends in a sound run; up to 97 % where samples before an interval's
-        start entered the history.
+        source. Measured, of max |w_dot|: at most 0.22 % at the ends in sound runs (Fig. 8's
+        case at dx 0.1 m, 500 Hz; 0.12 % at 1.05 c_min, cubic load, dx 0.2 m, 2000 Hz); up to
+        97 % in the latter where samples before an interval's start entered the history.
         """
         M = self.track.M
         nodes = np.r_[0:4, M - 4:M]
+        nodes = nodes[np.abs(self.track.x[nodes] - self.load_position(t)) > LOAD_NEAR]
+        if nodes.size == 0:
+            return
         probe = np.array([t + 1e-7])                     # the limit from above
         jump = np.abs(self.interval.state_at(self.track, probe, nodes)[1]
                       - old.state_at(self.track, probe, nodes)[1])[0]
         if jump.max() >= END_JUMP_MAX * self._w_dot_max:
-            side = 'left' if jump.argmax() < 4 else 'right'
+            side = 'left' if nodes[jump.argmax()] < 4 else 'right'
             raise NumericalInstability(
                 f'the restart at t = {t:.6f} s made w_dot jump by {jump.max():.3g} m/s at the '
                 f'{side} end ({100 * jump.max() / self._w_dot_max:.1f} % of the largest '
