@@ -29,7 +29,7 @@ CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restar
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
 END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the largest |w_dot|
-LOAD_NEAR = 1.0         # [m] nodes this close to the load may jump at restarts (cut impulses)
+LOAD_NEAR = 1.0         # [m] and 2 bending wavelengths at f_max: the load's cut impulses' reach
 
 
 class PlasticAtBoundary(RuntimeError):
@@ -306,18 +306,22 @@ class Simulation:
     def _check_continuity(self, old: Interval, t: float) -> None:
         """Refuse a restart after which w_dot at an end node jumps by END_JUMP_MAX or more.
 
-        Across a restart the new interval continues the old one; more than LOAD_NEAR from the
-        load (where the impulses cut by the restart lie) the velocity is continuous to a
-        fraction of a percent. At the ends the boundary forcing is rebuilt from the free field's
-        history; if that history does not stand for an outgoing field, the ends jump at every
-        restart and the jumps feed the next restart's history: the free field grows with no
-        source. Measured, of max |w_dot|: at most 0.22 % at the ends in sound runs (Fig. 8's
-        case at dx 0.1 m, 500 Hz; 0.12 % at 1.05 c_min, cubic load, dx 0.2 m, 2000 Hz); up to
-        97 % in the latter where samples before an interval's start entered the history.
+        Across a restart the new interval continues the old one; beyond the reach of the
+        load's impulses that the restart cuts (LOAD_NEAR, or two bending wavelengths at f_max,
+        whichever is longer) the velocity is continuous to a fraction of a percent. At the
+        ends the boundary forcing is rebuilt from the free field's history; if that history
+        does not stand for an outgoing field, the ends jump at every restart and the jumps
+        feed the next restart's history: the free field grows with no source. Measured, of
+        max |w_dot|: at most 0.22 % at the ends in sound runs (Fig. 8's case at dx 0.1 m,
+        500 Hz; 0.12 % at 1.05 c_min, cubic load, dx 0.2 m, 2000 Hz); up to 97 % in the
+        latter where samples before an interval's start entered the history.
         """
         M = self.track.M
         nodes = np.r_[0:4, M - 4:M]
-        nodes = nodes[np.abs(self.track.x[nodes] - self.load_position(t)) > LOAD_NEAR]
+        f_max = self.track.params.numerics.f_max
+        wavelength = 2 * np.pi / (self.track.rho * (2 * np.pi * f_max) ** 2) ** 0.25
+        near = max(LOAD_NEAR, 2 * wavelength)
+        nodes = nodes[np.abs(self.track.x[nodes] - self.load_position(t)) > near]
         if nodes.size == 0:
             return
         probe = np.array([t + 1e-7])                     # the limit from above
