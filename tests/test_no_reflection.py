@@ -7,6 +7,7 @@ discontinuity at a restart show up as a difference from it.
 import numpy as np
 import pytest
 
+from tools import CONFIG
 from transrad_ros.config import load_params
 from transrad_ros.core.benchmark import benchmark_for
 from transrad_ros.core.error import relative_error
@@ -68,7 +69,7 @@ def test_restarts_keep_the_radiated_field_outgoing():
     events: measured 2.28e-2 (left, x < 5 m) and 1.26e-2 (right, x > 45 m), 2.2e-2 and 5.2e-3
     without events (the start-up). Without the history terms (tests/knockouts.py
     boundary_history) 7.43e-2 and 1.31e-2."""
-    case = load_params('config/fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0'])
+    case = load_params(CONFIG / 'fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0'])
     sim = Simulation(case)
     res = sim.run(restarts=np.linspace(0.0, sim.track.duration, 12)[1:-1])
     e = relative_error(res.w, benchmark_for(case, res.x, res.t, f_max=500.0))

@@ -7,6 +7,7 @@ is measured by benchmarks/convergence.py (`make convergence`) and reported in th
 import numpy as np
 import pytest
 
+from tools import CONFIG
 from transrad_ros.config import load_params
 from transrad_ros.core import law
 from transrad_ros.core.solver import NumericalInstability, PlasticAtBoundary, Simulation
@@ -42,7 +43,7 @@ class Recording(Simulation):
 
 @pytest.fixture(scope='module')
 def soft_to_stiff():
-    sim = Recording(load_params('config/soft_to_stiff.yaml', COARSE))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', COARSE))
     return sim, sim.run()
 
 
@@ -67,21 +68,21 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
 @pytest.fixture(scope='module')
 def converged():
     """The resolution at which A_pl converges (dx 0.1 m, 2000 Hz: config/soft_to_stiff.yaml)."""
-    sim = Recording(load_params('config/soft_to_stiff.yaml', []))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', []))
     return sim, sim.run()
 
 
 @pytest.fixture(scope='module')
 def converged_hat():
     """The same case with the load shared linearly between nodes (numerics.load = hat)."""
-    sim = Recording(load_params('config/soft_to_stiff.yaml', ['numerics.load=hat']))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.load=hat']))
     return sim, sim.run()
 
 
 @pytest.fixture(scope='module')
 def converged_cubic():
     """The same case with Keys' cubic kernel over four nodes (numerics.load = cubic)."""
-    sim = Recording(load_params('config/soft_to_stiff.yaml', ['numerics.load=cubic']))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.load=cubic']))
     return sim, sim.run()
 
 
@@ -154,7 +155,7 @@ def test_every_sample_before_a_restart_comes_from_the_interval_before_it():
     to 1.3e-4 s where the samples past the scanned chunk came from the next interval, before its
     start (at 4000 Hz, dx 0.1 m that made the ends' free field grow until the foundation
     "yielded" at x = 0.9 m)."""
-    sim = Gaps(load_params('config/soft_to_stiff.yaml', SUPERCRITICAL + [
+    sim = Gaps(load_params(CONFIG / 'soft_to_stiff.yaml', SUPERCRITICAL + [
         'domain.dx=0.2', 'numerics.f_max=2000', 'numerics.t_end=0.08']))
     sim.run()
     assert len(sim.events) > 10
@@ -166,7 +167,7 @@ def test_supercritical_cubic_run_at_4000_hz_yields_only_at_the_transition():
     """The case of issue 13: measured 242 events, yield over 30.5-35.1 m, A_pl -3.158e-4 m^2
     (-2.930e-4 at 2000 Hz, -3.063e-4 at 3000 Hz); before the samples past the scanned chunk
     came from the interval they belong to, the run was refused for yielding at x = 0.9 m."""
-    sim = Simulation(load_params('config/soft_to_stiff.yaml', SUPERCRITICAL + [
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', SUPERCRITICAL + [
         'numerics.f_max=4000']))
     sim.run()
     yielded = sim.track.x[sim.w_pl < 0]
@@ -184,21 +185,21 @@ def test_a_boundary_forcing_that_breaks_continuity_is_refused_as_unstable():
         def _history_forcing(self, i, end):
             return 3.0 * super()._history_forcing(i, end)
 
-    sim = Tripled(load_params('config/fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0']))
+    sim = Tripled(load_params(CONFIG / 'fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0']))
     with pytest.raises(NumericalInstability, match='left end'):
         sim.run(restarts=np.linspace(0.0, sim.track.duration, 12)[1:-1])
 
 
 def test_stiff_to_soft_does_not_deform():
-    sim = Simulation(load_params('config/stiff_to_soft.yaml', COARSE))
+    sim = Simulation(load_params(CONFIG / 'stiff_to_soft.yaml', COARSE))
     res = sim.run()
     assert not sim.events and np.all(sim.w_pl == 0.0)                 # Fig. 9
     assert np.abs(res.w).max() < sim.track.u_el
 
 
 def test_yielding_next_to_a_boundary_is_refused():
-    params = load_params('config/soft_to_stiff.yaml', COARSE + ['transition.x_tc=1.5',
-                                                                'domain.L=20.0'])
+    params = load_params(CONFIG / 'soft_to_stiff.yaml',
+                         COARSE + ['transition.x_tc=1.5', 'domain.L=20.0'])
     with pytest.raises(PlasticAtBoundary, match='boundary'):
         Simulation(params).run()
 
@@ -226,7 +227,7 @@ def balance(sim, res):
 
 def test_energy_balance_of_the_linear_run():
     """Measured: 0.12 % at dx 0.1 m, 500 Hz; the accounting itself needs dx <= 0.1 m."""
-    sim = Simulation(load_params('config/soft_to_stiff.yaml',
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml',
                                  COARSE + ['foundation.plastic=false']))
     _, rel = balance(sim, sim.run())
     assert abs(rel) < 3e-3
@@ -249,7 +250,7 @@ def newmark():
     """A_pl of an independent integrator of the same beam and law (core/newmark.py: no
     frequency band, no restarts, the load shared linearly between nodes) at dx 0.1, 0.05 m."""
     from transrad_ros.core.newmark import plastic_area
-    return [plastic_area(load_params('config/soft_to_stiff.yaml', [f'domain.dx={dx}']),
+    return [plastic_area(load_params(CONFIG / 'soft_to_stiff.yaml', [f'domain.dx={dx}']),
                          dt=1e-5) for dx in (0.1, 0.05)]
 
 

@@ -10,15 +10,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import load_params
+from ..config import load_params, parameter_help
 from ..core import law
 from ..core.energy import power_input, under_load
 from ..core.params import ParameterError
-from ..core.solver import NumericalInstability, PlasticAtBoundary, Simulation
+from ..core import method
 
 
 def parse(argv=None):
-    ap = argparse.ArgumentParser(prog='transrad-simulate', description=__doc__)
+    ap = argparse.ArgumentParser(prog='transrad-simulate', description=__doc__,
+                                 epilog=parameter_help(),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('case', nargs='?', help='YAML file of parameter groups (or ROS params)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a parameter, e.g. --set load.speed=1.0')
@@ -31,7 +33,7 @@ def parse(argv=None):
 def run_case(params, artificial_events: int = 0, simulation: bool = False):
     """Run a case; returns (Result, seconds), or (Result, seconds, Simulation)."""
     t0 = time.perf_counter()
-    sim = Simulation(params)
+    sim = method.simulation(params, restarts=artificial_events > 0)
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
     wall = time.perf_counter() - t0
@@ -68,7 +70,10 @@ def main(argv=None) -> int:
         return 2
     try:
         res, wall, sim = run_case(params, args.artificial_events, simulation=True)
-    except (PlasticAtBoundary, NumericalInstability) as exc:
+    except ParameterError as exc:
+        print(f'transrad-simulate: {exc}', file=sys.stderr)
+        return 2
+    except (method.PlasticAtBoundary, method.NumericalInstability, method.ZoneExceeded) as exc:
         print(f'transrad-simulate: {exc}', file=sys.stderr)
         return 3
     out = Path(args.output)

@@ -4,13 +4,20 @@ Both nodes read the case from the same parameters: the core's dataclass fields u
 dotted names (``beam.EI``, ``load.speed``, ...), so one ``/**`` section of a parameters file
 gives the train and the track the same c_min, domain and speed.
 """
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+import sys
 
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+import rclpy.logging
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+import yaml
+
+from transrad_ros.core.describe import PARAMETERS
 from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
 
-#: Odometry in: reliable and deep, so that a 1 kHz burst reaches the recorder whole.
+#: Odometry out of the train simulator: reliable and deep, so that a 1 kHz burst arrives whole.
 ODOMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
@@ -37,19 +44,54 @@ def _coerce(name, value, default):
     return type(default)(value)
 
 
+def command_line_parameters(args, node_name):
+    """Return the ``-p name:=value`` arguments of a command line that apply to a node.
+
+    rcl applies a ``-p`` like a ``/**`` section, which a node-specific section of a
+    parameters file then overrides, whatever the order on the command line. Passed to the
+    node as ``parameter_overrides``, these win over every parameters file, as a user expects.
+
+    Parameters
+    ----------
+    args : list of str or None
+        The command line (default sys.argv); only ``--ros-args`` sections are read.
+    node_name : str
+        The node's name, for ``-p node_name:name:=value``.
+
+    Returns
+    -------
+    list of rclpy.parameter.Parameter
+        Values parsed as YAML, as rcl parses them; a later one of a name wins.
+    """
+    found = {}
+    inside = False
+    tokens = iter(sys.argv if args is None else args)
+    for token in tokens:
+        if token in ('--ros-args', '--'):
+            inside = token == '--ros-args'
+        elif inside and token in ('-p', '--param'):
+            name, _, text = next(tokens, '').partition(':=')
+            target, _, name = name.rpartition(':')
+            if name and target in ('', node_name):
+                found[name] = Parameter(name, value=yaml.safe_load(text))
+    return list(found.values())
+
+
 def read_parameters(node, settings):
     """Declare the case and the node's settings, and check both.
 
     The node must be created with ``automatically_declare_parameters_from_overrides=True``:
     every name of the parameters file is then declared, so that a misspelt one is refused
-    here instead of being silently ignored.
+    here instead of being silently ignored. Every parameter is then described and read-only
+    (:func:`describe`).
 
     Parameters
     ----------
     node : rclpy.node.Node
         The node, straight after construction.
     settings : dict
-        The node's own parameters and their defaults (their types are enforced).
+        The node's own parameters: name -> :class:`transrad_ros.core.describe.Setting` (the
+        default's type is enforced).
 
     Returns
     -------
@@ -63,7 +105,7 @@ def read_parameters(node, settings):
     ParameterError
         Naming the first unknown or invalid parameter.
     """
-    defaults = {**to_flat(Params()), **settings}
+    defaults = {**to_flat(Params()), **{name: s.default for name, s in settings.items()}}
     for name, default in defaults.items():
         if not node.has_parameter(name):
             node.declare_parameter(name, default)
@@ -73,26 +115,70 @@ def read_parameters(node, settings):
     if unknown:
         raise ParameterError(f'unknown parameter {unknown[0]!r}; known: {sorted(defaults)}')
     core = {name: node.get_parameter(name).value for name in to_flat(Params())}
-    values = {name: _coerce(name, node.get_parameter(name).value, default)
-              for name, default in settings.items()}
-    return from_flat(core), values
+    values = {name: _coerce(name, node.get_parameter(name).value, setting.default)
+              for name, setting in settings.items()}
+    case = from_flat(core)
+    describe(node, {**PARAMETERS, **settings})
+    return case, values
 
 
-def refuse_changes(node):
-    """Refuse ``ros2 param set`` after start-up: the case and settings are read once."""
-    from rcl_interfaces.msg import SetParametersResult
+def describe(node, specs):
+    """Give each parameter its descriptor, read-only: the case and settings are read once.
 
-    def callback(parameters):
-        names = ', '.join(p.name for p in parameters)
-        return SetParametersResult(
-            successful=False, reason=f'{names}: parameters are read at start-up; restart')
+    ``ros2 param describe`` then shows the description with its unit and the allowed values,
+    and ``ros2 param set`` is refused.
 
-    node.add_on_set_parameters_callback(callback)
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, its parameters declared.
+    specs : dict
+        Name -> :class:`transrad_ros.core.describe.Spec`.
+    """
+    for name, spec in specs.items():
+        unit = f' [{spec.unit}]' if spec.unit else ''
+        node.set_descriptor(name, ParameterDescriptor(
+            type=node.get_parameter(name).type_.value, description=spec.description + unit,
+            additional_constraints=spec.constraint, read_only=True))
 
 
-def stamp_seconds(stamp):
-    """Return a builtin_interfaces/Time as seconds (float)."""
-    return stamp.sec + 1e-9 * stamp.nanosec
+def odometry_qos(reliability):
+    """Return the odometry subscription's profile: deep history, the given reliability.
+
+    Parameters
+    ----------
+    reliability : str
+        ``best_effort`` (sensor data: matches every publisher) or ``reliable`` (matches
+        reliable publishers only).
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=ODOMETRY_QOS.depth,
+                      reliability=ReliabilityPolicy[reliability.upper()],
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+class SequenceGaps:
+    """Count the messages lost between those received, from the publisher's sequence numbers.
+
+    DDS numbers each publisher's messages 1, 2, ...; a gap between two received ones is a
+    loss (in transport, or dropped from a full history). A number at or below the last one
+    is taken as a new publisher (a restart), so two publishers at once are not told apart.
+    """
+
+    def __init__(self):
+        self.lost = 0
+        self._last = None
+
+    def receive(self, sequence):
+        """Account for a received message's sequence number; None (unknown) is skipped."""
+        if sequence is None:
+            return
+        if self._last is not None and sequence > self._last + 1:
+            self.lost += sequence - self._last - 1
+        self._last = sequence
 
 
 def set_stamp(stamp, seconds):
@@ -112,7 +198,8 @@ def run_node(name, make, body, args=None):
     name : str
         Logger name for a failed start.
     make : callable
-        Returns the node; may raise ParameterError (or OSError: a file it cannot create).
+        ``make(args)`` returns the node; may raise ParameterError (or OSError: a file it
+        cannot create).
     body : callable
         ``body(node, executor)`` spins; it cleans up after itself in ``finally``.
     args : list of str, optional
@@ -121,13 +208,17 @@ def run_node(name, make, body, args=None):
     Returns
     -------
     int
-        Exit status: 1 if the node could not start, else 0.
+        Exit status: 1 if the node could not start (invalid arguments or parameters), else 0.
     """
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as error:   # rcl: a missing or malformed --params-file, bad arguments
+        rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
+        return 1
     node = executor = None
     try:
         try:
-            node = make()
+            node = make(args)
         except (ParameterError, OSError) as error:
             rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
             return 1
