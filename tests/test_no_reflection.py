@@ -68,7 +68,8 @@ def test_restarts_keep_the_radiated_field_outgoing():
     error e(x) of Eq. 75 against the benchmark cut at 500 Hz near the ends, with 10 artificial
     events: measured 2.28e-2 (left, x < 5 m) and 1.26e-2 (right, x > 45 m), 2.2e-2 and 5.2e-3
     without events (the start-up). Without the history terms (tests/knockouts.py
-    boundary_history) 7.43e-2 and 1.31e-2."""
+    boundary_history) the run is refused as NumericalInstability (w_dot jumps 2.6 % at the
+    left end); without that refusal e is 7.43e-2 and 1.31e-2."""
     case = load_params(CONFIG / 'fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0'])
     sim = Simulation(case)
     res = sim.run(restarts=np.linspace(0.0, sim.track.duration, 12)[1:-1])
