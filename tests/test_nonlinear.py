@@ -1,7 +1,8 @@
 """The event-driven nonlinear solver on the paper's cases (Sects. 4.2, Figs. 8 and 9).
 
-A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the convergence of A_pl is
-measured by benchmarks/convergence.py (`make convergence`) and reported in the README.
+A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the runs at the resolution at
+which A_pl converges (2000 Hz) and the Newmark check are marked slow. The convergence of A_pl
+is measured by benchmarks/convergence.py (`make convergence`) and reported in the README.
 """
 import numpy as np
 import pytest
@@ -9,19 +10,28 @@ import pytest
 from tools import CONFIG
 from transrad_ros.config import load_params
 from transrad_ros.core import law
-from transrad_ros.core.solver import PlasticAtBoundary, Simulation
+from transrad_ros.core.solver import NumericalInstability, PlasticAtBoundary, Simulation
 
 COARSE = ['domain.dx=0.1', 'numerics.f_max=500.0']
 
 
 class Recording(Simulation):
-    """Checks continuity of w and w_dot across every restart (Eqs. 17, 18)."""
+    """Records the jumps of w and w_dot across every restart (Eqs. 17, 18), and for every
+    node that leaves branch A the time since its settlement crossed u_el, (u - u_el) / u_dot
+    at the restart."""
 
     jumps: list
+    lags: list
 
     def _restart_here(self, t, u_peak=None):
         old = self.interval
+        count = len(self.events)
         super()._restart_here(t, u_peak)
+        changes = self.events[-1].changes if len(self.events) > count else []
+        u, u_dot = -self.w, -self.w_dot
+        self.lags = getattr(self, 'lags', []) + [
+            (u[n] - self.track.u_el) / u_dot[n] for n, a, b in changes
+            if (a, b) == (law.A, law.B)]
         probe = np.array([t + 1e-7])         # the limit from above
         w_old, v_old = old.state_at(self.track, probe)
         w_new, v_new = self.interval.state_at(self.track, probe)
@@ -81,6 +91,7 @@ def worst_jump(run):
     return np.array(sim.jumps)[:, 3].max() / np.abs(res.w_dot).max()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('run', ['converged_hat', 'converged_cubic'])
 def test_w_dot_is_continuous_at_every_event(run, request):
     """Measured, max jump / max |w_dot|: 0.26 % with either kernel (dx 0.1 m, 2000 Hz);
@@ -88,9 +99,10 @@ def test_w_dot_is_continuous_at_every_event(run, request):
     sim, res = request.getfixturevalue(run)
     assert len(sim.events) > 50
     assert worst_jump((sim, res)) < 5e-3
-    assert np.array(sim.jumps)[:, 2].max() < 2e-4 * np.abs(res.w).max()
+    assert np.array(sim.jumps)[:, 2].max() < 1.2e-4 * np.abs(res.w).max()
 
 
+@pytest.mark.slow
 def test_w_dot_jump_with_nodal_impulses(soft_to_stiff, converged):
     """With the paper's nodal impulses (Eq. 25) a restart cuts through the band-limited
     response to the impulses next to the load: linear restarts without a branch change jump
@@ -99,11 +111,17 @@ def test_w_dot_jump_with_nodal_impulses(soft_to_stiff, converged):
     assert worst_jump(converged) < min(0.015, worst_jump(soft_to_stiff))
 
 
-def test_events_are_located_between_samples(soft_to_stiff):
+def test_nodes_leave_branch_a_within_one_snap_of_the_crossing(soft_to_stiff):
+    """An event is located between samples (brentq on the interval's own solution) and the
+    restart follows at the next load position on a node or mid-cell, at most dx / (2 v)
+    later: no node may have crossed u_el longer ago than that when it leaves A. Measured
+    (dx 0.1 m, 500 Hz; dt = 2.3 dx / (2 v)): at most 0.96 dx / (2 v) over 7 switches; with
+    the root finding off (tests/knockouts.py event_location) 4.3, five of 8 above 1.1, and
+    69 events fall to 40, A_pl -5.50e-5 m^2 to -6.16e-5."""
     sim, _ = soft_to_stiff
-    dt = sim.track.grid.dt
-    phases = np.array([(e.t / dt) % 1.0 for e in sim.events])
-    assert np.any((phases > 0.05) & (phases < 0.95))
+    lags = np.array(sim.lags) / (0.5 * sim.track.dx / sim.v)
+    assert lags.size > 5
+    assert lags.min() > -0.05 and lags.max() < 1.2
 
 
 def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
@@ -115,6 +133,61 @@ def test_events_go_on_with_the_load_in_the_right_domain(soft_to_stiff):
     assert np.array(sim.jumps)[beyond, 2].max() < 3e-3 * np.abs(res.w).max()
     assert res.x_load[-1] > sim.track.L + 5.0
     assert len(sim.restarts) == len(sim.events)        # every restart switches a branch
+
+
+SUPERCRITICAL = ['load.speed=1.05', 'numerics.load=cubic']
+
+
+class Gaps(Simulation):
+    """Records, at every restart, how much of the time before it has no output samples yet."""
+
+    gaps: list
+
+    def _restart_here(self, t, u_peak=None):
+        self.gaps = getattr(self, 'gaps', []) + [t - self.k_next * self.track.grid.dt]
+        super()._restart_here(t, u_peak)
+
+
+def test_every_sample_before_a_restart_comes_from_the_interval_before_it():
+    """An event's restart waits for the load on a node or mid-cell, up to dx / (2 v) = 2.3e-4 s
+    here (1.05 c_min, dx 0.2 m, 2000 Hz), longer than the two samples (dt 7.8e-5 s) scanned
+    after a restart. Measured: no gap at any of 18 restarts; 10 of 19 restarts with gaps of up
+    to 1.3e-4 s where the samples past the scanned chunk came from the next interval, before its
+    start (at 4000 Hz, dx 0.1 m that made the ends' free field grow until the foundation
+    "yielded" at x = 0.9 m)."""
+    sim = Gaps(load_params(CONFIG / 'soft_to_stiff.yaml', SUPERCRITICAL + [
+        'domain.dx=0.2', 'numerics.f_max=2000', 'numerics.t_end=0.08']))
+    sim.run()
+    assert len(sim.events) > 10
+    assert max(sim.gaps) < 1e-12
+
+
+@pytest.mark.slow
+def test_supercritical_cubic_run_at_4000_hz_yields_only_at_the_transition():
+    """The case of issue 13: measured 242 events, yield over 30.5-35.1 m, A_pl -3.158e-4 m^2
+    (-2.930e-4 at 2000 Hz, -3.063e-4 at 3000 Hz); before the samples past the scanned chunk
+    came from the interval they belong to, the run was refused for yielding at x = 0.9 m."""
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', SUPERCRITICAL + [
+        'numerics.f_max=4000']))
+    sim.run()
+    yielded = sim.track.x[sim.w_pl < 0]
+    assert yielded.min() > 30.0 and yielded.max() < 36.0
+    assert len(sim.restarts) == len(sim.events)             # every restart switches a branch
+
+
+def test_a_boundary_forcing_that_breaks_continuity_is_refused_as_unstable():
+    """A restart whose ends jump feeds the next restart's history a field that is not
+    outgoing, and the free field grows with no source: the solver refuses the run as
+    unstable, not as plasticity. Fig. 7's case (dx 0.1 m, 500 Hz, 10 restarts) with the history
+    forcing tripled: refused at a jump of 4.1 % of max |w_dot| at the left end (2 % refuses;
+    sound runs: at most 0.22 % at the ends)."""
+    class Tripled(Simulation):
+        def _history_forcing(self, i, end):
+            return 3.0 * super()._history_forcing(i, end)
+
+    sim = Tripled(load_params(CONFIG / 'fig7.yaml', ['domain.dx=0.1', 'numerics.f_max=500.0']))
+    with pytest.raises(NumericalInstability, match='left end'):
+        sim.run(restarts=np.linspace(0.0, sim.track.duration, 12)[1:-1])
 
 
 def test_stiff_to_soft_does_not_deform():
@@ -131,6 +204,7 @@ def test_yielding_next_to_a_boundary_is_refused():
         Simulation(params).run()
 
 
+@pytest.mark.slow
 def test_second_passage_meets_the_deformed_track(soft_to_stiff):
     first, _ = soft_to_stiff
     second = Simulation(first.track.params, track=first.track, foundation=first.foundation)
@@ -156,17 +230,19 @@ def test_energy_balance_of_the_linear_run():
     sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml',
                                  COARSE + ['foundation.plastic=false']))
     _, rel = balance(sim, sim.run())
-    assert abs(rel) < 5e-3
+    assert abs(rel) < 3e-3
 
 
-@pytest.mark.parametrize('run', ['converged', 'converged_hat', 'converged_cubic'])
-def test_energy_balance_of_a_nonlinear_run_closes_to_one_percent(run, request):
+@pytest.mark.slow
+@pytest.mark.parametrize('run, tolerance', [('converged', 2e-3), ('converged_hat', 7e-3),
+                                            ('converged_cubic', 1.5e-3)])
+def test_energy_balance_of_a_nonlinear_run_closes(run, tolerance, request):
     """Load work = beam energy change + viscous + foundation (stored and hysteresis)
     + flux out of [5, 45] m. Measured at 2000 Hz: -0.06 % (impulses; 4.8 % at 500 Hz, 1.2 % at
     1000 Hz, the velocity lost at restarts), 0.33 % (hat), 0.04 % (cubic)."""
     terms, rel = balance(*request.getfixturevalue(run))
     assert terms['foundation'] > 0                        # the foundation took energy
-    assert abs(rel) < 1e-2
+    assert abs(rel) < tolerance
 
 
 @pytest.fixture(scope='module')
@@ -178,6 +254,7 @@ def newmark():
                          dt=1e-5) for dx in (0.1, 0.05)]
 
 
+@pytest.mark.slow
 def test_plastic_area_agrees_with_newmark_time_stepping(converged, newmark):
     """Measured, Newmark: -7.360e-5 m^2 at dx 0.1 m and -7.503e-5 at 0.05 m (dt 1e-5 s;
     2.5e-6 s changes them by 2e-4), -7.55e-5 extrapolated as dx^2 (-7.65e-5 as dx); the
@@ -190,8 +267,9 @@ def test_plastic_area_agrees_with_newmark_time_stepping(converged, newmark):
     assert abs(sim.w_pl.sum() * sim.track.dx / reference - 1.0) < 0.015
 
 
+@pytest.mark.slow
 def test_hat_load_agrees_with_newmark_on_the_same_grid(converged_hat, newmark):
     """The same discrete model (stencil, law, load shared between nodes) integrated two ways:
     measured, Laplace -7.340e-5 m^2 against Newmark -7.360e-5 at dx 0.1 m, 0.27 % apart."""
     sim, _ = converged_hat
-    assert abs(sim.w_pl.sum() * sim.track.dx / newmark[0] - 1.0) < 0.01
+    assert abs(sim.w_pl.sum() * sim.track.dx / newmark[0] - 1.0) < 6e-3

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from . import law
 from .params import ParameterError, Params
-from .solver import PlasticAtBoundary, Simulation
+from .solver import NumericalInstability, PlasticAtBoundary, Simulation
 from .superposition import Superposition, ZoneExceeded
 from .track import Track
 
-__all__ = ['PlasticAtBoundary', 'ZoneExceeded', 'simulation']
+__all__ = ['NumericalInstability', 'PlasticAtBoundary', 'ZoneExceeded', 'simulation']
 
 
 def simulation(params: Params, track: Track | None = None,

@@ -28,10 +28,16 @@ from .track import Track
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
+END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the largest |w_dot|
+LOAD_NEAR = 1.0         # [m] and 2 bending wavelengths at f_max: the load's cut impulses' reach
 
 
 class PlasticAtBoundary(RuntimeError):
     """The foundation yielded next to a boundary, where it is assumed linear."""
+
+
+class NumericalInstability(RuntimeError):
+    """A restart made the solution jump at an end: the run feeds energy in with no source."""
 
 
 @dataclass
@@ -103,6 +109,7 @@ class Simulation:
         self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
         self._returned = 0                  # chunks already handed out by advance()
         self._last_t, self._last_w_dot = self.T, self.w_dot
+        self._w_dot_max = np.abs(self.w_dot).max()      # the largest |w_dot| output so far
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
         self.interval = self._solve()
 
@@ -185,6 +192,15 @@ class Simulation:
             # restarts without any branch change per passage before, each a w_dot jump
             t_r = self.restart_time(t_e + 2 * EVENT_XTOL, after=True)
             chunk = CHUNK
+            k_r = int(np.ceil(t_r / g.dt))
+            if k_r > k_end:
+                # every sample before the restart is this interval's, also past the chunk
+                # where the snap (up to dx / (2 v)) outlasts it: the next interval's transform
+                # stands for nothing before its start, and these samples enter the output, the
+                # event scan and the boundary histories (tests/test_nonlinear.py)
+                count = k_r - self.k_next
+                w, v = self.interval.sample(self.track, self.k_next, count)
+                t = (self.k_next + np.arange(count)) * g.dt
             keep = t < t_r
             self._commit(t[keep], w[keep], v[keep], self.k_next + int(keep.sum()))
             self._restart_here(t_r, u_peak)
@@ -203,6 +219,7 @@ class Simulation:
         self.k_next = k_end
         if t.size:
             self._last_t, self._last_w_dot = t[-1], v[-1]
+            self._w_dot_max = max(self._w_dot_max, np.abs(v).max())
 
     # -- nonlinear events ------------------------------------------------------------------
     def _first_event(self, t, w, v):
@@ -258,6 +275,7 @@ class Simulation:
 
     def _restart_here(self, t: float, u_peak=None) -> None:
         """Restart at t: state from the current interval, switch branches, solve anew."""
+        old = self.interval
         w, v = self.interval.state_at(self.track, np.array([t]))
         h = 0.25 / self.track.params.numerics.f_max
         # w_ddot0 (Eq. 29) as the velocity's difference over h, taken from the interval that
@@ -286,6 +304,39 @@ class Simulation:
             self.coefficient_log.append((t, self.coef))
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
+        self._check_continuity(old, t)
+
+    def _check_continuity(self, old: Interval, t: float) -> None:
+        """Refuse a restart after which w_dot at an end node jumps by END_JUMP_MAX or more.
+
+        Across a restart the new interval continues the old one; beyond the reach of the
+        load's impulses that the restart cuts (LOAD_NEAR, or two bending wavelengths at f_max,
+        whichever is longer) the velocity is continuous to a fraction of a percent. At the
+        ends the boundary forcing is rebuilt from the free field's history; if that history
+        does not stand for an outgoing field, the ends jump at every restart and the jumps
+        feed the next restart's history: the free field grows with no source. Measured, of
+        max |w_dot|: at most 0.22 % at the ends in sound runs (Fig. 8's case at dx 0.1 m,
+        500 Hz; 0.12 % at 1.05 c_min, cubic load, dx 0.2 m, 2000 Hz); up to 97 % in the
+        latter where samples before an interval's start entered the history.
+        """
+        M = self.track.M
+        nodes = np.r_[0:4, M - 4:M]
+        f_max = self.track.params.numerics.f_max
+        wavelength = 2 * np.pi / (self.track.rho * (2 * np.pi * f_max) ** 2) ** 0.25
+        near = max(LOAD_NEAR, 2 * wavelength)
+        nodes = nodes[np.abs(self.track.x[nodes] - self.load_position(t)) > near]
+        if nodes.size == 0:
+            return
+        probe = np.array([t + 1e-7])                     # the limit from above
+        jump = np.abs(self.interval.state_at(self.track, probe, nodes)[1]
+                      - old.state_at(self.track, probe, nodes)[1])[0]
+        if jump.max() >= END_JUMP_MAX * self._w_dot_max:
+            side = 'left' if nodes[jump.argmax()] < 4 else 'right'
+            raise NumericalInstability(
+                f'the restart at t = {t:.6f} s made w_dot jump by {jump.max():.3g} m/s at the '
+                f'{side} end ({100 * jump.max() / self._w_dot_max:.1f} % of the largest '
+                f'|w_dot|): the boundary forcing no longer continues the free field, which '
+                'would grow with no source; the run is numerically unstable')
 
     def _check_edges(self) -> None:
         b = self.foundation.branch
