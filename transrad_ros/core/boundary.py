@@ -167,7 +167,7 @@ class TraceTransform:
         self.last = (self.last[0], self.last[1] + delta[-1])
 
     def upto(self, T: float, value_T: np.ndarray) -> np.ndarray:
-        """int trace(t) exp(-s t) dt from the first sample to T (width, n), reaching value_T."""
+        """Return int trace(t) exp(-s t) dt from the first sample to T (width, n), at value_T."""
         s = self.s
         eT = np.exp(-s * T)
         if self.first is None:
