@@ -7,12 +7,12 @@ from typing import Callable
 import yaml
 
 from ..core.params import ParameterError
-from ..core.method import PlasticAtBoundary, ZoneExceeded
+from ..core.method import NumericalInstability, PlasticAtBoundary, ZoneExceeded
 
-# what a command refuses, and its exit code: a parameter, a file or YAML (2); yield at an end
-# or outside the superposition's zone (3)
+# what a command refuses, and its exit code: a parameter, a file or YAML (2); yield at an end,
+# outside the superposition's zone, or a run that grows with no source (3)
 REFUSALS = ((ParameterError, 2), (OSError, 2), (yaml.YAMLError, 2), (PlasticAtBoundary, 3),
-            (ZoneExceeded, 3))
+            (ZoneExceeded, 3), (NumericalInstability, 3))
 
 
 def refusing(prog: str, body: Callable[[], int]) -> int:

@@ -27,7 +27,7 @@ import numpy as np
 from .energy import (free_field_flux, power_input, spectral_energy_density, spectral_integral,
                      under_load)
 from .params import Params, from_flat, to_flat
-from .method import PlasticAtBoundary, simulation
+from .method import NumericalInstability, PlasticAtBoundary, simulation
 from .solver import Simulation
 from .track import check_resolution
 
@@ -159,10 +159,11 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
             out.update({f'{k}_2': v for k, v in
                         _passage(params, second, t, P_lin, P_soft, spectra).items()})
         out['status'] = 'ok'
-    except PlasticAtBoundary:
+    except (PlasticAtBoundary, NumericalInstability) as refused:
         suffixes = ('', '_2') if passages == 2 else ('',)
         out.update({f'{k}{s}': math.nan for k in names for s in suffixes})
-        out['status'] = 'plastic_at_boundary'
+        out['status'] = ('plastic_at_boundary' if isinstance(refused, PlasticAtBoundary)
+                         else 'numerically_unstable')
     out['wall_s'] = time.perf_counter() - t0
     return out
 
