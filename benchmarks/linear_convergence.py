@@ -1,7 +1,8 @@
 """Convergence of the linear solution in dx at fixed f_max: the tables of docs/convergence.md.
 
-Run with ``.venv/bin/python benchmarks/linear_convergence.py`` (about 10 min on 2 cores);
-prints Markdown. e(x) is Eq. (75) at each node; a table entry is its largest value.
+Run with ``.venv/bin/python benchmarks/linear_convergence.py`` (about 20 min on a shared
+2-core machine); prints Markdown. e(x) is Eq. (75) at each node; a table entry is its
+largest value.
 
 - Homogeneous track (config/fig7.yaml with p = 1, L = 20 m): against the exact eigenfield,
   at nodes 2.5 m or more from the ends.
