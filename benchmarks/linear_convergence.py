@@ -14,14 +14,14 @@ Resolutions the track refuses (core/track.py) are marked as such.
 """
 import numpy as np
 
-from transrad_ros.config import load_params
+from transrad_ros.config import load_params, shipped_config
 from transrad_ros.core.benchmark import benchmark_for
 from transrad_ros.core.eigenfield import Eigenfield
 from transrad_ros.core.error import relative_error
 from transrad_ros.core.params import ParameterError, scaled
 from transrad_ros.core.solver import Simulation
 
-CASE = 'config/fig7.yaml'
+CASE = shipped_config('fig7.yaml')
 DX = (0.2, 0.1, 0.05, 0.025)
 F_MAX = (1000.0, 2000.0, 4000.0)
 F_RESOLVED = 8000.0
