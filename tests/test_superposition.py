@@ -67,6 +67,7 @@ def test_hermite_peak_finds_the_maximum_of_a_cubic():
     assert abs(got[0] - u(t_peak)) < 1e-13
 
 
+@pytest.mark.slow
 def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
     """Branch A halved on 8 nodes: a linear track that both methods solve exactly.
 
