@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from transrad_ros.core.energy import power_input, under_load
+from transrad_ros.core.energy import train_power
 from transrad_ros.core.params import ParameterError, with_overrides
 from transrad_ros.core.method import simulation
 
@@ -347,8 +347,7 @@ class Follower:
     def _batch(self, sim, frames):
         """Frames as a Batch, adding their power input to the passage's energy."""
         t = self.t_entry + frames.t
-        power = power_input(self.params.load.F0,
-                            under_load(sim.track.x, frames.w_dot, frames.x_load))
+        power = train_power(self.params, sim.track.x, frames.w_dot, frames.x_load)[0]
         t_all, p_all = np.append(self._last_power[0], t), np.append(self._last_power[1], power)
         ok = np.isfinite(p_all)
         self.energy += float(np.trapezoid(p_all[ok], t_all[ok]))

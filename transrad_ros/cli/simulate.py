@@ -12,7 +12,7 @@ import numpy as np
 
 from ..config import load_params, parameter_help
 from ..core import law
-from ..core.energy import power_input, under_load
+from ..core.energy import train_power, under_load
 from ..core.params import ParameterError
 from ..core import method
 
@@ -44,12 +44,14 @@ def outputs(params, res, sim) -> tuple[dict, dict]:
     """Arrays for result.npz and numbers for summary.json of a finished run."""
     w_under = under_load(res.x, res.w, res.x_load)
     v_under = under_load(res.x, res.w_dot, res.x_load)
-    power = power_input(params.load.F0, v_under)
+    power, power_axles = train_power(params, res.x, res.w_dot, res.x_load)
+    energy_axles = np.trapezoid(np.nan_to_num(power_axles), res.t, axis=0)
     ev = [(e.t, n, a, b) for e in sim.events for n, a, b in e.changes]
     ev = np.array(ev, dtype=float).reshape(-1, 4)
     arrays = dict(x=res.x, t=res.t, w=res.w, x_load=res.x_load, w_pl=sim.w_pl,
                   branch=sim.branch, w_under_load=w_under, w_dot_under_load=v_under,
-                  power_input=power, event_t=ev[:, 0], event_node=ev[:, 1].astype(int),
+                  power_input=power, power_input_axles=power_axles, event_t=ev[:, 0],
+                  event_node=ev[:, 1].astype(int),
                   event_from=ev[:, 2].astype(int), event_to=ev[:, 3].astype(int))
     numbers = {'A_pl_m2': float(np.trapezoid(sim.w_pl, res.x)),
                'w_pl_min_m': float(sim.w_pl.min()), 'events': len(sim.events),
@@ -57,6 +59,8 @@ def outputs(params, res, sim) -> tuple[dict, dict]:
                'branches_at_end': {law.NAMES[b]: int(np.sum(sim.branch == b))
                                    for b in range(5)},
                'max_power_input_W': float(np.nanmax(power)),
+               'energy_input_J': float(energy_axles.sum()),
+               'energy_input_axles_J': energy_axles.tolist(),
                'min_w_under_load_m': float(np.nanmin(w_under))}
     return arrays, numbers
 

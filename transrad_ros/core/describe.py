@@ -43,6 +43,11 @@ PARAMETERS = {
     'load.speed': Spec('m/s or c_min', 'load speed, in load.speed_unit', 'finite, > 0'),
     'load.speed_unit': Spec('', 'unit of load.speed: m/s or the soft side\'s c_min',
                             "'c_min' or 'm/s'"),
+    'train.axle_offsets': Spec('m', 'distance of each axle behind the leading axle',
+                               'finite, starts at 0, strictly increasing, the last '
+                               '<= 4 domain.L'),
+    'train.axle_loads': Spec('N', 'load of each axle; empty: every axle at load.F0',
+                             'finite, > 0, one per axle, or empty'),
     'domain.L': Spec('m', 'length of the computational domain [0, L]', 'finite, > 0'),
     'domain.dx': Spec('m', 'node spacing', 'finite, > 0; L / dx an integer >= 16'),
     'numerics.f_max': Spec('Hz', 'maximum frequency of the Laplace inversion', 'finite, > 0'),

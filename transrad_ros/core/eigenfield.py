@@ -83,3 +83,32 @@ class Eigenfield:
 def c_min(rho: float, k: float) -> float:
     """Minimum phase velocity (4 k / rho^2)^(1/4) of a beam on a Winkler foundation."""
     return (4.0 * k / rho ** 2) ** 0.25
+
+
+class TrainField:
+    """Steady state of a train on a homogeneous track: the axles' eigenfields, summed.
+
+    The track is linear, so axle j, ``offsets[j]`` metres behind the leading axle with
+    ``ratios[j]`` times the load of ``eigen``, adds ``ratios[j] * eigen(xi + offsets[j])``;
+    xi = x - x_lead is measured from the leading axle. It has the interface of
+    :class:`Eigenfield` that the solver and the boundaries use: ``v``, calls, ``velocity``
+    and ``laplace_at``.
+    """
+
+    def __init__(self, eigen: Eigenfield, offsets: np.ndarray, ratios: np.ndarray):
+        self.eigen, self.offsets, self.ratios = eigen, offsets, ratios
+        self.v = eigen.v
+
+    def __call__(self, xi, deriv: int = 0) -> np.ndarray:
+        """d^n w / dx^n at xi = x - x_lead (real)."""
+        xi = np.asarray(xi, dtype=float)
+        return sum(r * self.eigen(xi + d, deriv) for d, r in zip(self.offsets, self.ratios))
+
+    def velocity(self, xi) -> np.ndarray:
+        """dw/dt = -v dw/dx."""
+        return -self.v * self(xi, 1)
+
+    def laplace_at(self, xi0: float, s: np.ndarray, deriv: int = 0) -> np.ndarray:
+        """Laplace transform over local time at a point xi0 from the leading axle at t' = 0."""
+        return sum(r * self.eigen.laplace_at(xi0 + d, s, deriv)
+                   for d, r in zip(self.offsets, self.ratios))

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .params import Params
 from .stencil import fornberg
 
 
@@ -32,6 +33,35 @@ def power_input(F0: float, w_dot_under: np.ndarray) -> np.ndarray:
     return -F0 * w_dot_under
 
 
+def train_power(params: Params, x: np.ndarray, w_dot: np.ndarray,
+                x_lead) -> tuple[np.ndarray, np.ndarray]:
+    """Power input of the train [W]: in all, and of each axle.
+
+    Parameters
+    ----------
+    params : Params
+        The case; its train gives the axles' offsets and loads.
+    x : ndarray (M,)
+        Node coordinates [m].
+    w_dot : ndarray (K, M)
+        Nodal velocities [m/s] of K frames.
+    x_lead : array_like (K,)
+        The leading axle's position [m] in each frame.
+
+    Returns
+    -------
+    total : ndarray (K,)
+        The sum over the axles inside [0, L]; NaN while none is.
+    axles : ndarray (K, J)
+        :func:`power_input` of each axle, NaN while it is outside [0, L].
+    """
+    x_lead = np.asarray(x_lead, dtype=float)
+    axles = np.stack([power_input(F, under_load(x, w_dot, x_lead - d))
+                      for d, F in zip(params.train.axle_offsets, params.axle_loads())], axis=-1)
+    inside = np.isfinite(axles).any(axis=-1)
+    return np.where(inside, np.nansum(axles, axis=-1), np.nan), axles
+
+
 def _derivative(w: np.ndarray, j, order: int, dx: float) -> np.ndarray:
     """d^order w / dx^order at node(s) j of fields (time, node): central 9-point stencil.
 
@@ -42,14 +72,17 @@ def _derivative(w: np.ndarray, j, order: int, dx: float) -> np.ndarray:
     return windows @ fornberg(range(-4, 5), order) / dx ** order
 
 
-def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b) -> dict:
+def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b,
+                   offsets=(0.0,)) -> dict:
     """Terms of the energy balance of the beam segment [a, b] over a run (scaled by EI).
 
     The equation of motion times w_dot, integrated over [a, b] and time: the work of the load
     equals the change of kinetic and bending energy, plus viscous dissipation, plus the work
     done on the foundation (stored and hysteresis), plus the net flux out of [a, b], with the
     flux S = w''' w_dot - w'' w_dot'. Everything comes from the sampled solution, so the
-    residual measures the solution, not the method.
+    residual measures the solution, not the method. A train's axles, ``offsets`` [m] behind
+    the leading one at ``x_load``, carry ``F0`` each or one value of ``F0`` each; the load's
+    work is theirs summed.
     """
     dx = x[1] - x[0]
     ja, jb = int(round((a - x[0]) / dx)), int(round((b - x[0]) / dx))
@@ -67,8 +100,12 @@ def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b) -> di
     c_t = np.array([coefficient_log[i][1].c[seg] for i in which])
     R_t = np.array([coefficient_log[i][1].R_h[seg] for i in which])
     v = w_dot[:, seg]
-    inside = (x_load >= a) & (x_load <= b)
-    p_load = np.where(inside, -F0 * np.nan_to_num(under_load(x, w_dot, x_load)), 0.0)
+    p_load = 0.0
+    for d, F in zip(offsets, np.broadcast_to(F0, len(offsets))):
+        x_axle = x_load - d
+        inside = (x_axle >= a) & (x_axle <= b)
+        p_load = p_load + np.where(inside, -F * np.nan_to_num(under_load(x, w_dot, x_axle)),
+                                   0.0)
 
     def flux(j):
         return (_derivative(w, j, 3, dx) * w_dot[:, j]

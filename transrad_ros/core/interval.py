@@ -89,7 +89,18 @@ class Interval:
 
 
 def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> None:
-    """Add the Laplace-domain moving load at the nodes ahead of it to F (M, n).
+    """Add the Laplace-domain moving loads of the train's axles to F (M, n).
+
+    ``x_load`` is the leading axle's position at the interval's start; every axle is a load
+    term of its own (the load enters the right-hand side linearly), an axle still behind
+    x = 0 reaching the nodes later (its part in the left domain is the boundary's).
+    """
+    for offset, load in zip(track.offsets, track.loads):
+        _add_axle(F, track, x_load - offset, v, load)
+
+
+def _add_axle(F: np.ndarray, track: Track, x_load: float, v: float, F0: float) -> None:
+    """Add one axle's load F0 (scaled) at the nodes ahead of x_load to F (M, n).
 
     'impulse' (Eq. 25): node i receives -(F0/v) exp(-s t_i) at its arrival time t_i.
     'hat', 'cubic': the same impulse spread by a kernel (core/load.py), Eq. (25) times the
@@ -98,28 +109,38 @@ def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> Non
     instead of 1.3 %, dx 0.1 m, 2000 Hz; README). A node the kernel covers at the interval's
     start takes the exact transform of the part still to come. Nodes fully ahead, t_i =
     t_first + m dx/v, scale the track's table of exp(-s m dx/v).
+
+    An axle left of x = 0 is the left domain's (its eigenfield forcing) until it passes
+    x = 0: node 0 then takes the part of its kernel after that, half the impulse, as it does
+    from the leading axle entering at the start. Measured (two axles 2.5 m apart, Fig. 8
+    track, linear, impulse load, 1000 Hz): the train then differs from the sum of the
+    shifted single-axle runs by 8.9e-4 of max|w| at the entry, 4.0e-3 with the whole
+    impulse or none.
     """
     s = track.grid.s
     u = (track.x - x_load) / v                   # arrival at each node, local time
+    entering = x_load < 0
     kernel = KERNELS.get(track.params.numerics.load)
     if kernel is not None:
         tau = track.dx / v
-        reach = kernel.support * tau
-        for i in np.flatnonzero(np.abs(u) < reach):
-            F[i] -= (track.F0 / v) * np.exp(-s * u[i]) * kernel.transform(s * tau, -u[i] / tau)
+        near = np.abs(u) < kernel.support * tau
+        near[0] |= entering
+        for i in np.flatnonzero(near):
+            r0 = max(-u[i] / tau, 0.0) if entering and i == 0 else -u[i] / tau
+            F[i] -= (F0 / v) * np.exp(-s * u[i]) * kernel.transform(s * tau, r0)
         spread = kernel.transform(s * tau, -kernel.support)
-        ahead = np.flatnonzero(u >= reach)
     else:
         # a node under the load (to round-off) takes half its impulse: the other half is in
         # the band-limited state the interval starts from. Deciding this by the sign of a
         # round-off residue quadrupled the error of a restart (1.9e-5 against 4.5e-6 m).
-        at = np.abs(u) < 1e-9 * track.dx / v
-        F[at] -= 0.5 * track.F0 / v
+        near = np.abs(u) < 1e-9 * track.dx / v
+        near[0] |= entering
+        F[near] -= 0.5 * (F0 / v) * np.exp(-np.outer(u[near], s))
         spread = 1.0
-        ahead = np.flatnonzero((u > 0) & ~at)
+    ahead = np.flatnonzero((u > 0) & ~near)
     if ahead.size:
         i1 = ahead[0]
-        scale = -(track.F0 / v) * spread * np.exp(-s * u[i1])
+        scale = -(F0 / v) * spread * np.exp(-s * u[i1])
         F[i1:] += track.node_delays(v)[:track.M - i1] * scale
 
 

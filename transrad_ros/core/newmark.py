@@ -7,8 +7,12 @@ frequency band, no restarts, no event location (branches switch after the step i
 threshold is crossed, an O(dt) error), the point load shared between its two nearest nodes
 instead of nodal impulses, and a domain 40 m longer at each end whose outer 25 m absorb the
 waves (damping rising to 200 times the track's) instead of non-reflective boundaries.
+A train is its axles' loads, each shared between its two nearest nodes, and the sum of their
+eigenfields as the initial conditions.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -23,8 +27,32 @@ EXTENSION, SPONGE = 40.0, 25.0      # [m] added at each end; the absorbing part 
 BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable, no damping
 
 
+@dataclass
+class Passage:
+    """A Newmark passage over [0, L]: plastic deformation and when each node first yielded.
+
+    ``w_pl`` [m] (M,) on the track's nodes; ``first_yield`` [s] (M,): the end of the step in
+    which the node left branch A (NaN: never); ``switches``: branch changes in all.
+    """
+
+    x: np.ndarray
+    w_pl: np.ndarray
+    first_yield: np.ndarray
+    switches: int
+
+    @property
+    def A_pl(self) -> float:
+        """Plastic deformation area [m^2] (<= 0), by the rectangle rule of the nodes."""
+        return float(self.w_pl.sum() * (self.x[1] - self.x[0]))
+
+
 def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
-    """A_pl [m^2] over [0, L] after the load has run from x = 0 to ``x_end``."""
+    """A_pl [m^2] over [0, L] after the leading axle has run from x = 0 to ``x_end``."""
+    return passage(params, dt, x_end).A_pl
+
+
+def passage(params: Params, dt: float, x_end: float = 60.0) -> Passage:
+    """Run the train's leading axle from x = 0 to ``x_end`` [m] in steps dt [s]."""
     tr, sc = Track(params), scaled(params)
     dx, n_ext = tr.dx, int(round(EXTENSION / tr.dx))
     x = np.arange(-n_ext, tr.M + n_ext) * dx
@@ -38,13 +66,15 @@ def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
     offsets = np.arange(-4, 5)
     D4 = sp.diags([np.full(x.size - abs(o), CENTRAL_D4[o + 4]) for o in offsets], offsets,
                   format='csc') / dx ** 4
-    rho, F0, v = sc.rho, sc.F0, sc.v
+    rho, v = sc.rho, sc.v
 
     def load(t):
         f = np.zeros(x.size)
-        s = (v * t - x[0]) / dx
-        j = int(np.floor(s))
-        f[j:j + 2] = -F0 / dx * np.array([1.0 + j - s, s - j])
+        for d, F in zip(tr.offsets, tr.loads):
+            s = (v * t - d - x[0]) / dx
+            j = int(np.floor(s))
+            if 0 <= j < x.size - 1:
+                f[j:j + 2] -= F / dx * np.array([1.0 + j - s, s - j])
         return f
 
     def branch_operator():
@@ -52,7 +82,10 @@ def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
         lu = splu((D4 + sp.diags(k + GAMMA / (BETA * dt) * c + rho / (BETA * dt ** 2))).tocsc())
         return lu, k, c, R_h
 
-    w, w_dot = tr.eigen[0](x), tr.eigen[0].velocity(x)        # input initial conditions
+    field = tr.train_field(tr.eigen[0])
+    w, w_dot = field(x), field.velocity(x)                  # input initial conditions
+    first_yield = np.full(x.size, np.nan)
+    switches = 0
     lu, k, c, R_h = branch_operator()
     w_ddot = (load(0.0) - D4 @ w - k * w + R_h - c * w_dot) / rho
     for i in range(int(np.ceil(x_end / v / dt))):
@@ -65,8 +98,13 @@ def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
         a_new = (w_new - w) / (BETA * dt ** 2) - w_dot / (BETA * dt) - (0.5 / BETA - 1) * w_ddot
         w_dot = w_dot + dt * ((1 - GAMMA) * w_ddot + GAMMA * a_new)
         w, w_ddot = w_new, a_new
-        if fnd.switch_branches(-w, -w_dot):
+        changes = fnd.switch_branches(-w, -w_dot)
+        if changes:
+            switches += len(changes)
+            left_a = [n for n, _, _ in changes if np.isnan(first_yield[n])]
+            first_yield[left_a] = t
             lu, k, c, R_h = branch_operator()
             w_ddot = (load(t) - D4 @ w - k * w + R_h - c * w_dot) / rho    # the new force
     inside = (x >= 0.0) & (x <= tr.L)
-    return float(fnd.w_pl[inside].sum() * dx)
+    return Passage(x=x[inside], w_pl=fnd.w_pl[inside], first_yield=first_yield[inside],
+                   switches=switches)

@@ -15,6 +15,9 @@ DAMPING_MODELS = ('ratio', 'constant')
 LOAD_MODELS = ('impulse', 'hat', 'cubic')
 METHODS = ('sequential', 'superposition')
 SPEED_UNITS = ('c_min', 'm/s')
+# A passage is one frequency grid over its duration, which the train lengthens: its Green's
+# functions (Y x M x n, 0.4 GB for one axle at 2000 Hz, dx 0.1 m) grow with it.
+TRAIN_DOMAINS_MAX = 4.0
 
 
 class ParameterError(ValueError):
@@ -120,6 +123,49 @@ class Load:
 
 
 @dataclass(frozen=True)
+class Train:
+    """The axles of the train: offsets [m] behind the leading axle and loads [N].
+
+    ``axle_offsets`` starts at 0 (the leading axle, whose position the result carries and the
+    node's odometry gives) and increases strictly; ``axle_loads`` holds one load per axle, or
+    none: every axle then carries ``load.F0``. The elastic limit u_el stays a single axle's
+    of ``load.F0`` (Sect. 3): it is the foundation's, not the train's.
+    """
+
+    axle_offsets: tuple = (0.0,)
+    axle_loads: tuple = ()
+
+    def __post_init__(self):
+        """Hold any sequence given (a list, a ROS array) as a tuple: the case stays hashable."""
+        for name in ('axle_offsets', 'axle_loads'):
+            value = getattr(self, name)
+            if not isinstance(value, (tuple, str)) and hasattr(value, '__iter__'):
+                object.__setattr__(self, name, tuple(value))
+
+    def validate(self) -> None:
+        offsets, loads = self.axle_offsets, self.axle_loads
+        if not offsets or offsets[0] != 0.0:
+            raise ParameterError(
+                f'train.axle_offsets must start with 0.0 (the leading axle), got {offsets!r}')
+        for d in offsets:
+            _non_negative('train.axle_offsets', d)
+        if any(b <= a for a, b in zip(offsets, offsets[1:])):
+            raise ParameterError(
+                f'train.axle_offsets must increase strictly (distances behind the leading '
+                f'axle, in order), got {offsets!r}')
+        if loads and len(loads) != len(offsets):
+            raise ParameterError(
+                f'train.axle_loads must hold one load per axle of train.axle_offsets '
+                f'({len(offsets)}), or none, got {len(loads)}: {loads!r}')
+        for F in loads:
+            _positive('train.axle_loads', F)
+
+    def length(self) -> float:
+        """Distance from the leading to the last axle [m]."""
+        return float(self.axle_offsets[-1])
+
+
+@dataclass(frozen=True)
 class Domain:
     """Computational domain [0, L] with node spacing dx [m]."""
 
@@ -184,19 +230,25 @@ class Numerics:
 
 @dataclass(frozen=True)
 class Params:
-    """One case: beam, foundation, transition, load, domain and numerics."""
+    """One case: beam, foundation, transition, load, train, domain and numerics."""
 
     beam: Beam = field(default_factory=Beam)
     foundation: Foundation = field(default_factory=Foundation)
     transition: Transition = field(default_factory=Transition)
     load: Load = field(default_factory=Load)
+    train: Train = field(default_factory=Train)
     domain: Domain = field(default_factory=Domain)
     numerics: Numerics = field(default_factory=Numerics)
 
     def validate(self) -> 'Params':
-        for part in (self.beam, self.foundation, self.transition, self.load, self.domain,
-                     self.numerics):
+        for part in (self.beam, self.foundation, self.transition, self.load, self.train,
+                     self.domain, self.numerics):
             part.validate()
+        if self.train.length() > TRAIN_DOMAINS_MAX * self.domain.L:
+            raise ParameterError(
+                f'train.axle_offsets: a train of {self.train.length():g} m is longer than '
+                f'{TRAIN_DOMAINS_MAX:g} domains (domain.L = {self.domain.L:g} m): the passage '
+                'is solved in one frequency grid whose size grows with the train')
         if self.transition.x_tc >= self.domain.L:
             raise ParameterError(
                 f'transition.x_tc must lie inside (0, domain.L={self.domain.L}), '
@@ -215,10 +267,14 @@ class Params:
         return float(self.load.speed) * self.soft_c_min()
 
     def duration(self) -> float:
-        """Return the simulated time [s]: t_end, or until the load is ``tail`` m past x = L."""
+        """Return the simulated time [s]: t_end, or until the last axle is ``tail`` m past L."""
         if self.numerics.t_end > 0:
             return self.numerics.t_end
-        return (self.domain.L + self.numerics.tail) / self.velocity()
+        return (self.domain.L + self.numerics.tail + self.train.length()) / self.velocity()
+
+    def axle_loads(self) -> tuple[float, ...]:
+        """Each axle's load [N]: ``train.axle_loads``, or ``load.F0`` for every axle."""
+        return self.train.axle_loads or (self.load.F0,) * len(self.train.axle_offsets)
 
     def nodes(self) -> int:
         return int(round(self.domain.L / self.domain.dx)) + 1
@@ -236,6 +292,10 @@ def to_flat(params: Params) -> dict[str, Any]:
 
 
 def _coerce(name: str, value: Any, like: Any) -> Any:
+    if isinstance(like, tuple):         # a list of numbers (a ROS DOUBLE_ARRAY)
+        if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, '__iter__'):
+            raise ParameterError(f'{name} must be a list of numbers, got {value!r}')
+        return tuple(_coerce(name, item, 0.0) for item in value)
     if isinstance(like, bool):
         if isinstance(value, str) and value.lower() in ('true', 'false'):
             return value.lower() == 'true'

@@ -95,7 +95,7 @@ class Simulation:
         self.coefficient_log = [(0.0, self.coef)]      # (from time, foundation law) pairs
         self.history = [TraceTransform(tr.grid.s, tr.grid.dt, 2) for _ in (0, 1)]
         # each semi-infinite domain's reference: an eigenfield and its load's x at t = 0
-        self.references = [(end.reference, self.x0) for end in tr.ends]
+        self.references = [(tr.train_field(end.reference), self.x0) for end in tr.ends]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []
         self.events: list[Event] = []
@@ -327,12 +327,15 @@ class Simulation:
         still a solution there). The right domain's reference becomes the eigenfield of the
         new velocity on the load's new trajectory, which is a valid reference while the load
         has not reached x = L; its free-field history is corrected by the difference of the
-        two references. Once the load is past L the change is not followed (returns False).
-        A speed too slow for the grid (:meth:`Track.check_speed`) is refused.
+        two references. Once the load is past L the change is not followed (returns False),
+        nor while a train's last axle is still left of x = 0, where the left domain's
+        reference carries it on the old trajectory. A speed too slow for the grid
+        (:meth:`Track.check_speed`) is refused.
         """
         self.track.check_speed(v)
         t = self.restart_time(t)
-        if float(self.load_position(t)) >= self.track.L or t >= self.track.duration:
+        x_t = float(self.load_position(t))
+        if x_t >= self.track.L or x_t < self.track.offsets[-1] or t >= self.track.duration:
             return False
         self._emit(t)
         if t <= self.T:                      # an event restarted past t already
@@ -341,7 +344,8 @@ class Simulation:
         self.x0, self.v = x_t - v * t, v
         end = self.track.ends[1]
         old = self.references[1]
-        new = (Eigenfield(end.rho, end.c, end.k_d, self.track.F0, v), self.x0)
+        new = (self.track.train_field(Eigenfield(end.rho, end.c, end.k_d, self.track.F0, v)),
+               self.x0)
         past = np.arange(self.k_next) * self.track.grid.dt
         if past.size:
             xi_old = end.x_end - (old[1] + old[0].v * past)

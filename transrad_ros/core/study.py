@@ -24,8 +24,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .energy import (free_field_flux, power_input, spectral_energy_density, spectral_integral,
-                     under_load)
+from .energy import free_field_flux, spectral_energy_density, spectral_integral, train_power
 from .params import Params, from_flat, to_flat
 from .method import PlasticAtBoundary, simulation
 from .solver import Simulation
@@ -35,7 +34,7 @@ from .solver import Simulation
 # Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz, or the
 # hat load (numerics.load), whose spectrum vanishes at v/dx: down to 0.24 c_min.
 STUDY_DEFAULTS = {'domain.dx': 0.1, 'numerics.f_max': 2000.0}
-SCHEMA = 3          # bump when run_one's definitions change: old cache entries then miss
+SCHEMA = 4          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
@@ -63,17 +62,25 @@ def cache_key(params: Params, passages: int = 1, spectra: bool = False) -> str:
 
 
 def soft_power(sim: Simulation) -> float:
-    """Steady-state power input on the soft side, P_soft = F0 v w^e'(0) [W] (Fig. 16)."""
+    """Steady-state power input on the soft side [W] (Fig. 16).
+
+    P_soft = sum_j F_j v w'(x_j) over the axles, w the train's steady state there; one
+    axle: F0 v w^e'(0).
+    """
     tr = sim.track
     soft = 0 if tr.params.transition.direction == 'soft_to_stiff' else 1
-    return float(tr.params.load.F0 * tr.v * tr.eigen[soft](np.array([0.0]), 1)[0])
+    slope = tr.train_field(tr.eigen[soft])(-tr.offsets, 1)
+    return float(tr.v * np.dot(tr.params.axle_loads(), slope))
 
 
 def _power(params: Params, sim: Simulation,
-           spectra: bool) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Return times [s], power input P^in [W] (NaN where the load is outside), radiation."""
+           spectra: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Return times [s], power input P^in [W] in all and per axle, and the radiation.
+
+    The power is :func:`~.energy.train_power`'s: NaN where no axle (or that axle) is inside.
+    """
     res = sim.run()
-    return (res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load)),
+    return (res.t, *train_power(params, res.x, res.w_dot, res.x_load),
             _radiated(params, sim, res, spectra))
 
 
@@ -92,7 +99,7 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     for name, x_c, medium, sign in (('left', x_tc - SECTION, 0, -1.0),
                                     ('right', x_tc + SECTION, 1, 1.0)):
         S, parts = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
-                                   sim.track.eigen[medium], x_c)
+                                   sim.track.train_field(sim.track.eigen[medium]), x_c)
         scale = sign * params.beam.EI
         out[f'E_{name}'] = float(scale * S.sum() * dt)
         if spectra:
@@ -104,14 +111,20 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     return out
 
 
+def _energy(t, P) -> np.ndarray:
+    """Energy input [J]: the time integral of P^in (..., and per axle in the last axis)."""
+    return np.trapezoid(np.nan_to_num(P), t, axis=0)
+
+
 def _passage(params: Params, sim: Simulation, t, P_lin, P_soft, spectra: bool) -> dict:
     """Results of one finished passage against the linear run's power input P_lin."""
-    _, P, radiated = _power(params, sim, spectra)
+    _, P, P_axles, radiated = _power(params, sim, spectra)
     return {**radiated, 'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
             'P_max_norm': float(np.nanmax(P) / P_soft),
-            'dE_in': float(np.trapezoid(np.nan_to_num(P - P_lin), t))}       # Eq. (78)
+            'E_in': float(_energy(t, P)), 'E_in_axles': _energy(t, P_axles).tolist(),
+            'dE_in': float(_energy(t, P - P_lin))}       # Eq. (78)
 
 
 def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = False) -> dict:
@@ -131,7 +144,10 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     dict
         ``A_pl`` [m^2] (<= 0), ``w_pl_min`` [m], ``events``, ``P_max_norm`` (max of P^in over
         the run divided by ``P_soft`` [W]), ``P_lin_max_norm`` (the same for the linear
-        system), ``dE_in`` [J] (Eq. 78: the integral of P^in - P^in_lin over the run),
+        system), ``E_in`` [J] (the integral of P^in over the run: the train's work, summed
+        over its axles), ``E_in_axles`` [J] (the same per axle, leading axle first; both
+        ``_lin`` for the linear system too), ``dE_in`` [J] (Eq. 78: the integral of
+        P^in - P^in_lin over the run),
         ``E_left``, ``E_right`` [J] (radiated free-field energy, Fig. 13; ``_lin`` for the
         linear system) and with ``spectra`` their spectra (``Es_left``, ``Es_right``,
         ``Es_df``, ``Es_int_left``, ``Es_int_right`` and the same with ``_lin``), with
@@ -146,10 +162,12 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     linear = case({**overrides, 'foundation.plastic': False})
     lin = simulation(linear)
     P_soft = soft_power(lin)
-    t, P_lin, radiated_lin = _power(linear, lin, spectra)
+    t, P_lin, P_lin_axles, radiated_lin = _power(linear, lin, spectra)
     out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
+           'E_in_lin': float(_energy(t, P_lin)),
+           'E_in_axles_lin': _energy(t, P_lin_axles).tolist(),
            **{f'{k}_lin': v for k, v in radiated_lin.items()}}
-    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in', 'E_left', 'E_right')
+    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in', 'E_left', 'E_right')
     try:
         first = simulation(params, track=lin.track)      # the same case: reuse its operators
         out.update(_passage(params, first, t, P_lin, P_soft, spectra))
@@ -161,6 +179,7 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     except PlasticAtBoundary:
         suffixes = ('', '_2') if passages == 2 else ('',)
         out.update({f'{k}{s}': math.nan for k in names for s in suffixes})
+        out.update({f'E_in_axles{s}': [math.nan] * len(P_lin_axles[0]) for s in suffixes})
         out['status'] = 'plastic_at_boundary'
     out['wall_s'] = time.perf_counter() - t0
     return out

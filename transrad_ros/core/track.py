@@ -10,7 +10,7 @@ import numpy as np
 
 from . import profile
 from .boundary import SemiInfinite
-from .eigenfield import Eigenfield
+from .eigenfield import Eigenfield, TrainField
 from .laplace import FrequencyGrid
 from .operator import BeamOperator, Factorised
 from .params import ParameterError, Params, scaled
@@ -30,6 +30,9 @@ class Track:
         sc = scaled(params)
         self.sc = sc
         self.rho, self.F0, self.v = sc.rho, sc.F0, sc.v
+        # the axles: distances behind the leading one [m], loads (scaled) and over F0
+        self.offsets = np.asarray(params.train.axle_offsets, dtype=float)
+        self.loads = np.asarray(params.axle_loads()) / params.beam.EI
         dom, tr, fnd = params.domain, params.transition, params.foundation
         self.M = params.nodes()
         self.dx = dom.dx
@@ -115,10 +118,19 @@ class Track:
                 f'{ratio * v / f_max:.3g} m or load.speed >= {f_max * self.dx / ratio:.1f} m/s'
                 + ('' if load != 'impulse' else ', or numerics.load = hat'))
 
+    def train_field(self, eigen: Eigenfield) -> TrainField:
+        """Return the train's steady state made of ``eigen``, the field of one axle of F0."""
+        return TrainField(eigen, self.offsets, self.loads / eigen.F0)
+
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
-        """Input initial conditions (Eqs. 35-37): the entry side's eigenfield."""
+        """Input initial conditions (Eqs. 35-37): the train's field on the entry side.
+
+        ``x_load`` is the leading axle's position; the field is the sum of the axles'
+        eigenfields.
+        """
+        field = self.train_field(self.eigen[0])
         xi = self.x - x_load
-        return self.eigen[0](xi), self.eigen[0].velocity(xi)
+        return field(xi), field.velocity(xi)
 
     def end_slopes(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """dw/dx at x = 0 and x = L from the nodal field (..., M), one-sided O(dx^6)."""
