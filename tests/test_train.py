@@ -131,3 +131,35 @@ def test_train_power_sums_its_axles_power():
     assert np.allclose(total[both], axles[both].sum(axis=1), rtol=1e-14, atol=0)
     entering = ~np.isfinite(axles[:, 1]) & np.isfinite(axles[:, 0])
     assert np.array_equal(total[entering], axles[entering, 0])
+
+
+@pytest.mark.slow
+def test_a_bogie_on_fig8_matches_newmark():
+    """Fig. 8 under a two-axle bogie (2.5 m): A_pl, the yielded nodes and when each yielded.
+
+    Superposition (hat load, dx 0.1 m, 2000 Hz) against Newmark on the same grid (dt
+    1e-5 s), both with the train's axles: A_pl -1.82437e-4 against -1.82503e-4 m^2
+    (0.036 %), the same 16 nodes yielded (x = 32.7-33.0 and 34.0-35.1 m), each first within
+    34 us of Newmark's (the step h = 37 us; Newmark switches after its step); 255 branch
+    changes against 246. Without its second axle the solver's A_pl is the single axle's,
+    -7.36e-5 m^2: 60 % short.
+    """
+    from transrad_ros.core import newmark
+    from transrad_ros.core.superposition import Superposition
+
+    params = load_params(shipped_config('train_bogie.yaml'), ['numerics.load=hat'])
+    dt = 1e-5
+    sim = Superposition(params)
+    sim.run()
+    reference = newmark.passage(params, dt)
+    A_pl = float(sim.w_pl.sum() * sim.track.dx)
+    assert A_pl == pytest.approx(reference.A_pl, rel=1e-3)
+    yielded = np.flatnonzero(sim.w_pl < 0)
+    assert np.array_equal(yielded, np.flatnonzero(reference.w_pl < 0))
+    first = {}
+    for event in sim.events:
+        for node, _, _ in event.changes:
+            first.setdefault(node, event.t)
+    assert sorted(first) == list(yielded)
+    late = np.array([first[n] for n in yielded]) - reference.first_yield[yielded]
+    assert np.abs(late).max() <= sim.h + dt

@@ -5,11 +5,13 @@ implausible messages and recognises time jumps (a stamp far ahead, or a new run 
 t = 0), after which the timeline starts again. :class:`Follower` runs the passages of one
 train after another from the accepted samples. Before the load reaches x = 0 the output is
 the steady state under it; from its entry the streaming solver advances to each stamp; when
-the load is ``numerics.tail`` past x = L the passage ends and the next train starts a new
-one. The next train meets the foundation the last one left (plastic deformation and branch
+the last axle is ``numerics.tail`` past x = L the passage ends and the next train starts a
+new one. The odometry is the leading axle's; the axles behind it are the case's
+(``train.axle_offsets``). The next train meets the foundation the last one left (plastic deformation and branch
 state carry over). The solver moves the load at piecewise-constant velocity: a speed change
 beyond the velocity tolerance restarts it at that stamp (not followed once the load is past
-x = L, where the right boundary's reference could no longer follow).
+x = L, where the right boundary's reference could no longer follow, nor while a train's last
+axle is still left of x = 0, where the left one's could not).
 
 The node (``transrad_ros.nodes.track_response``) wires these to topics, a worker thread and
 the recorder.
@@ -302,7 +304,8 @@ class Follower:
             self.velocity = sample.v
         self._events.append((sample.t, f'train {sample.train} speed {sample.v:.3f} m/s: '
                                        + ('solver restarted' if followed else
-                                          'not followed, the load is past x = L')))
+                                          'not followed, the load is past x = L or '
+                                          'the last axle not yet past x = 0')))
 
     def _prepare(self, sample):
         spare, self._spare = self._spare, None

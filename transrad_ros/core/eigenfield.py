@@ -50,15 +50,14 @@ class Eigenfield:
         """dw^e/dt = -v dw^e/dx."""
         return -self.v * self(xi, 1)
 
+    def wavelength(self) -> float:
+        """Return the shortest wavelength of the field [m]: 2 pi over its largest Re k."""
+        return 2 * np.pi / np.abs(np.concatenate([self.behind, self.ahead]).real).max()
+
     def peak(self) -> tuple[float, float]:
         """(xi, w) of the largest downward displacement."""
-        from scipy.optimize import minimize_scalar
-        lam = 2 * np.pi / np.abs(np.concatenate([self.behind, self.ahead]).real).max()
-        xi = np.linspace(-2 * lam, 2 * lam, 4001)
-        i = int(np.argmin(self(xi)))
-        res = minimize_scalar(lambda z: float(self(np.array([z]))[0]),
-                              bracket=(xi[i - 1], xi[i], xi[i + 1]))
-        return float(res.x), float(res.fun)
+        lam = self.wavelength()
+        return _lowest(self, -2 * lam, 2 * lam, lam)
 
     def laplace_at(self, xi0: float, s: np.ndarray, deriv: int = 0) -> np.ndarray:
         """Laplace transform over local time t' of d^n w^e/dx^n at a fixed point.
@@ -78,6 +77,16 @@ class Eigenfield:
             upper = 0.0 if np.isinf(t2) else np.exp(lam * t2)
             total += np.sum(coef * (upper - np.exp(lam * t1)) / lam, axis=-1)
         return total
+
+
+def _lowest(field, lo: float, hi: float, lam: float) -> tuple[float, float]:
+    """(xi, w) of the minimum of field(xi) on [lo, hi]: a scan at lam / 1000, then Brent."""
+    from scipy.optimize import minimize_scalar
+    xi = np.linspace(lo, hi, int(np.ceil(1000 * (hi - lo) / lam)) + 1)
+    i = int(np.argmin(field(xi)))
+    res = minimize_scalar(lambda z: float(field(np.array([z]))[0]),
+                          bracket=(xi[i - 1], xi[i], xi[i + 1]))
+    return float(res.x), float(res.fun)
 
 
 def c_min(rho: float, k: float) -> float:
@@ -107,6 +116,11 @@ class TrainField:
     def velocity(self, xi) -> np.ndarray:
         """dw/dt = -v dw/dx."""
         return -self.v * self(xi, 1)
+
+    def peak(self) -> tuple[float, float]:
+        """(xi, w) of the largest downward displacement, xi from the leading axle."""
+        lam = self.eigen.wavelength()
+        return _lowest(self, -self.offsets[-1] - 2 * lam, 2 * lam, lam)
 
     def laplace_at(self, xi0: float, s: np.ndarray, deriv: int = 0) -> np.ndarray:
         """Laplace transform over local time at a point xi0 from the leading axle at t' = 0."""

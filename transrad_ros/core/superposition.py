@@ -11,9 +11,11 @@ corrections of the nodes that leave branch A (zone.py). Only the candidate nodes
 stepped in time; the full field is assembled for the frames that are asked for.
 
 Y holds the nodes whose elastic settlement comes within half the gap between the steady
-state and u_el (settlement >= u_el (1 + 1/q) / 2), the nodes that are already deformed or
-whose foundation differs from the track's branch A (a foundation passed in), and
-``MARGIN`` metres on either side. A node outside Y whose settlement reaches that level in
+state and u_el (settlement >= (u_steady + u_el) / 2, u_steady the train's peak steady-state
+settlement on the soft side: u_el / q for a single axle of F0), the nodes that are already
+deformed or whose foundation differs from the track's branch A (a foundation passed in),
+and ``MARGIN`` metres on either side. (A bogie's steady state is 1.06 u_el / q at 0.95
+c_min: the single axle's level put all 362 nodes of the soft side in Y, 20 times slower.) A node outside Y whose settlement reaches that level in
 the frames is added and the passage solved again (:meth:`Superposition.run`); while
 streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
 
@@ -74,7 +76,7 @@ class Superposition:
         self.h = tr.grid.dt / self.substeps
         self._window = max(1, int(round(WINDOW / tr.grid.dt)))      # frames per window
         self.steps = int(np.ceil(tr.duration / self.h)) + 2
-        self.level = tr.u_el * (1.0 + 1.0 / fnd.q) / 2.0
+        self.level = (tr.u_steady + tr.u_el) / 2.0
         self.green = green_of(tr)
         self._elastic_cache = None
         self.zone = self._zone(self._candidates())

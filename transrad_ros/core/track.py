@@ -61,6 +61,8 @@ class Track:
         soft = 0 if tr.direction == 'soft_to_stiff' else 1
         # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
         self.u_el = fnd.q * abs(self.eigen[soft].peak()[1])
+        # the train's peak steady-state settlement there: u_el / q for a single axle of F0
+        self.u_steady = abs(self.train_field(self.eigen[soft]).peak()[1])
         rate = 0.05 * self.grid.omega[-1]
         self.ends = [SemiInfinite(side, x_end, sc.rho, c_ends[i], kA_ends[i], self.grid,
                                   self.eigen[i], rate)
