@@ -71,3 +71,24 @@ def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
     assert (follower.passages, follower.state) == (3, 'in_domain')
     follower.reset(0.0, 'requested', undeform=True)
     assert not follower.w_pl.any() and not follower.branch.any()
+
+
+def test_a_train_passage_ends_when_its_last_axle_is_tail_past_the_domain():
+    """The odometry is the leading axle's: a train 5 m long is done 5 m later than one axle.
+
+    Leading axle at L + tail + 2 m: a single axle's passage is over (checked), the train's
+    goes on; at L + tail + 6 m it is done. Without the train's length in Params.duration()
+    the train's passage ends with the single axle's.
+    """
+    L, tail = CASE.domain.L, CASE.numerics.tail
+    train = with_overrides(CASE, train={'axle_offsets': (0.0, 5.0)})
+    states = {}
+    for name, case in (('axle', CASE), ('train', train)):
+        follower = Follower(case, 0.02)
+        states[name] = []
+        for x in (-1.0, L + tail + 2.0, L + tail + 6.0):
+            for _ in follower.follow(Sample((x + 1.0) / V, x, V, 1, -1.0), 0.02):
+                pass
+            states[name].append(follower.state)
+    assert states == {'axle': ['approaching', 'done', 'done'],
+                      'train': ['approaching', 'in_domain', 'done']}

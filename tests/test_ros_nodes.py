@@ -666,3 +666,28 @@ def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path
     assert 'truncated' in capsys.readouterr().err
     summary = json.loads((tmp_path / 'replay' / 'killed_summary.json').read_text())
     assert summary['frames'] == frames and summary['odometry_messages'] == 200
+
+
+def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
+    """train.axle_offsets and axle_loads are DOUBLE_ARRAYs; track/parameters carries them."""
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.parameter_client import AsyncParameterClient
+
+    received = []
+    ros.node.create_subscription(String, '/track/parameters', received.append, LATCHED_QOS)
+    train = {'axle_offsets': [0.0, 2.5], 'axle_loads': [80000.0, 60000.0]}
+    config = params_file(tmp_path / 'case.yaml', case={**CASE, 'train': train})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config))
+    wait_until(lambda: received, 60, 'the parameters')
+    case = json.loads(received[0].data)['case']
+    assert (case['train.axle_offsets'], case['train.axle_loads']) == ([0.0, 2.5], [8e4, 6e4])
+    client = AsyncParameterClient(ros.node, 'track_response')
+    assert client.wait_for_services(timeout_sec=30)
+    future = client.get_parameters(['train.axle_offsets'])
+    wait_until(future.done, 30, 'the parameter')
+    value = future.result().values[0]
+    assert value.type == ParameterType.PARAMETER_DOUBLE_ARRAY
+    assert list(value.double_array_value) == [0.0, 2.5]
+    code, log = stop(node)
+    assert code == 0, log

@@ -5,7 +5,9 @@ records each message (:class:`~transrad_ros.passage.Gate`) and hands the newest 
 of each train to a worker thread; the worker runs the passages
 (:class:`~transrad_ros.passage.Follower`) and publishes what it computes, so a slow solver
 never stalls message handling, and one that lags by more than a passage still computes every
-passage.
+passage. The odometry is the train's leading axle; the axles behind it are the case's
+(``train.axle_offsets``, ``train.axle_loads``, published in ``track/parameters``), and a
+passage ends when the last of them is ``numerics.tail`` past x = L.
 
 A time jump (a stamp more than ``time_jump_forward`` s ahead of the newest accepted one, or
 more than ``time_jump_backward`` s behind it, e.g. a simulator restarted at t = 0) resets
