@@ -11,7 +11,8 @@ import pytest
 
 from transrad_ros.config import load_params, shipped_config
 from transrad_ros.core.energy import train_power
-from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
+from transrad_ros.core.params import (ParameterError, Params, from_flat, to_flat,
+                                      with_overrides)
 from transrad_ros.core.solver import Simulation
 
 CASE = 'config/soft_to_stiff.yaml'              # Fig. 8 at dx 0.1 m, 2000 Hz
@@ -163,3 +164,26 @@ def test_a_bogie_on_fig8_matches_newmark():
     assert sorted(first) == list(yielded)
     late = np.array([first[n] for n in yielded]) - reference.first_yield[yielded]
     assert np.abs(late).max() <= sim.h + dt
+
+
+def test_a_bogies_steady_power_is_its_axles_on_the_steady_state(homogeneous_case):
+    """On a homogeneous track each axle's power is -F_j w_dot of the train's steady state.
+
+    The computed field's mean power while both axles are inside [0, L] (0.95 c_min, 2.5 m)
+    against F_j v w'(x_j), w the sum of the eigenfields: 891 and 61602 W against 844 and
+    61626 W (the trailing axle's field lifts the beam under the leading one, which alone
+    would put in 33.0 kW), 7.5e-4 of the total at most; in all 62493 against soft_power's
+    62470 W (3.7e-4).
+    """
+    from transrad_ros.core.study import soft_power
+
+    params = with_overrides(homogeneous_case, train={'axle_offsets': (0.0, 2.5)})
+    sim = Simulation(params)
+    res = sim.run()
+    total, axles = train_power(params, res.x, res.w_dot, res.x_load)
+    inside = (res.x_load > 7.5) & (res.x_load < 17.5)
+    field = sim.track.train_field(sim.track.eigen[0])
+    steady = params.load.F0 * sim.track.v * field(-sim.track.offsets, 1)
+    assert soft_power(sim) == pytest.approx(steady.sum(), rel=1e-12)
+    assert np.abs(np.nanmean(axles[inside], axis=0) - steady).max() < 2e-3 * steady.sum()
+    assert np.nanmean(total[inside]) == pytest.approx(soft_power(sim), rel=1e-3)
