@@ -7,11 +7,12 @@ train after another from the accepted samples. Before the load reaches x = 0 the
 the steady state under it; from its entry the streaming solver advances to each stamp; when
 the last axle is ``numerics.tail`` past x = L the passage ends and the next train starts a
 new one. The odometry is the leading axle's; the axles behind it are the case's
-(``train.axle_offsets``). The next train meets the foundation the last one left (plastic deformation and branch
-state carry over). The solver moves the load at piecewise-constant velocity: a speed change
-beyond the velocity tolerance restarts it at that stamp (not followed once the load is past
-x = L, where the right boundary's reference could no longer follow, nor while a train's last
-axle is still left of x = 0, where the left one's could not).
+(``train.axle_offsets``). The next train meets the foundation the last one left (plastic
+deformation and branch state carry over). The solver moves the load at piecewise-constant
+velocity: a speed change beyond the velocity tolerance restarts it at that stamp (not
+followed once the load is past x = L, where the right boundary's reference could no longer
+follow, nor while a train's last axle is still left of x = 0, where the left one's could
+not).
 
 The node (``transrad_ros.nodes.track_response``) wires these to topics, a worker thread and
 the recorder.

@@ -15,8 +15,9 @@ state and u_el (settlement >= (u_steady + u_el) / 2, u_steady the train's peak s
 settlement on the soft side: u_el / q for a single axle of F0), the nodes that are already
 deformed or whose foundation differs from the track's branch A (a foundation passed in),
 and ``MARGIN`` metres on either side. (A bogie's steady state is 1.06 u_el / q at 0.95
-c_min: the single axle's level put all 362 nodes of the soft side in Y, 20 times slower.) A node outside Y whose settlement reaches that level in
-the frames is added and the passage solved again (:meth:`Superposition.run`); while
+c_min: the single axle's level put all 362 nodes of the soft side in Y, 20 times slower.)
+A node outside Y whose settlement reaches that level in the frames is added and the
+passage solved again (:meth:`Superposition.run`); while
 streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
 
 It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
