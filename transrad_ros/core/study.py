@@ -54,10 +54,12 @@ def case(overrides: Mapping[str, Any]) -> Params:
     return from_flat({**STUDY_DEFAULTS, **overrides})
 
 
-def cache_key(params: Params, passages: int = 1, spectra: bool = False) -> str:
-    """SHA-256 of the flat parameters, run_one's options, SCHEMA and CODE_VERSION."""
+def cache_key(params: Params, passages: int = 1, spectra: bool = False,
+              study: str = 'run_one') -> str:
+    """SHA-256 of the flat parameters, the options of :func:`run`, SCHEMA and CODE_VERSION."""
     text = json.dumps({'params': to_flat(params), 'passages': passages, 'spectra': spectra,
-                       'schema': SCHEMA, 'code': CODE_VERSION}, sort_keys=True)
+                       'study': study, 'schema': SCHEMA, 'code': CODE_VERSION},
+                      sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -185,6 +187,78 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     return out
 
 
+SHAKEDOWN_TOL = 0.01       # growth of A_pl in a passage, over A_pl, below which it has shaken down
+
+
+def shakedown(A_pl: Sequence[float], tol: float = SHAKEDOWN_TOL) -> dict:
+    """Say whether the settlement A_pl(n) after each passage n has shaken down, and how fast.
+
+    Returns ``shakedown`` (True when the last passage added less than ``tol`` of the
+    accumulated |A_pl|; None with fewer than two passages), ``growth_last`` (that share)
+    and ``rate_last`` [m^2 per passage] (the last passage's increment of A_pl, <= 0).
+    """
+    a = np.asarray(A_pl, dtype=float)
+    if a.size < 2 or not np.all(np.isfinite(a)):
+        return {'shakedown': None, 'growth_last': math.nan, 'rate_last': math.nan}
+    rate = float(a[-1] - a[-2])
+    growth = abs(rate) / abs(a[-1]) if a[-1] != 0 else 0.0
+    return {'shakedown': bool(growth < tol), 'growth_last': float(growth), 'rate_last': rate}
+
+
+def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
+    """Run ``passages`` trains one after another, each over the foundation the last one left.
+
+    Parameters
+    ----------
+    overrides : mapping
+        Flat parameter overrides on top of :data:`STUDY_DEFAULTS` (see :func:`case`).
+    passages : int
+        Number of trains, >= 1.
+
+    Returns
+    -------
+    dict
+        ``rows``: per passage n = 1.. the results of :func:`run_one` for one passage
+        (``A_pl`` the settlement accumulated up to it, ``w_pl_min``, ``events``,
+        ``P_max_norm``, ``E_in``, ``E_in_axles``, ``dE_in``, ``E_left``, ``E_right``) and
+        ``zone_from``, ``zone_to`` [m] (the yielded nodes' extent, NaN if none); then
+        :func:`shakedown` of the A_pl column, ``P_soft`` [W], ``status`` (``'ok'``, or
+        ``'plastic_at_boundary'`` with the rows up to the passage that yielded there) and
+        ``wall_s`` [s]. Passage 2's row is run_one's ``_2`` results (Fig. 17).
+    """
+    if not (isinstance(passages, int) and passages >= 1):
+        raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
+    t0 = time.perf_counter()
+    params = case(overrides)
+    linear = case({**overrides, 'foundation.plastic': False})
+    lin = simulation(linear)
+    P_soft = soft_power(lin)
+    t, P_lin, _, _ = _power(linear, lin, False)
+    rows, foundation, status = [], None, 'ok'
+    try:
+        for n in range(passages):
+            sim = simulation(params, track=lin.track, foundation=foundation)
+            row = _passage(params, sim, t, P_lin, P_soft, False)
+            yielded = sim.track.x[sim.w_pl < 0]
+            rows.append({'passage': n + 1, **row,
+                         'zone_from': float(yielded.min()) if yielded.size else math.nan,
+                         'zone_to': float(yielded.max()) if yielded.size else math.nan})
+            foundation = sim.foundation
+    except PlasticAtBoundary:
+        status = 'plastic_at_boundary'
+    return {'rows': rows, **shakedown([r['A_pl'] for r in rows]), 'P_soft': P_soft,
+            'status': status, 'wall_s': time.perf_counter() - t0}
+
+
+def run(point: Mapping[str, Any], study: str = 'run_one', **options) -> dict:
+    """Compute one point of a sweep: :func:`run_one`, or :func:`run_settlement`.
+
+    ``study`` names which (``'run_one'`` or ``'settlement'``); this is the entry point of
+    :func:`serial` and of the Dask workers.
+    """
+    return {'run_one': run_one, 'settlement': run_settlement}[study](point, **options)
+
+
 class Cache:
     """One JSON file per run, ``DIR/<cache_key>.json``, holding the parameters and result."""
 
@@ -214,9 +288,9 @@ Compute = Callable[..., Iterable[tuple[int, dict]]]
 
 
 def serial(points: Sequence[Mapping[str, Any]], **options) -> Iterable[tuple[int, dict]]:
-    """Compute in this process: (index, ``run_one(point, **options)``) in order."""
+    """Compute in this process: (index, ``run(point, **options)``) in order."""
     for i, point in enumerate(points):
-        yield i, run_one(point, **options)
+        yield i, run(point, **options)
 
 
 def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
@@ -233,7 +307,8 @@ def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
         ``compute(missing_points, **options)`` yields ``(index into missing_points, result)``
         in any order; :func:`serial` by default, a Dask client's in ``transrad-study``.
     **options
-        :func:`run_one`'s keyword options (``passages``, ``spectra``), part of the cache key.
+        :func:`run`'s keyword options (``study``, ``passages``, ``spectra``), part of the
+        cache key.
 
     Returns
     -------
