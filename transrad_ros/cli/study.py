@@ -7,7 +7,11 @@ parameters and of the core's source (an interrupted sweep resumes), and writes
 2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there); --axis replaces the
 values of one axis of the figure's grid. ``fig14`` writes the spectra of the radiated energy
 of the Fig. 8 case, one row per frequency. ``design`` answers: the shortest l_t whose |A_pl|
-stays within --bound, for the p, speed and damping given by --set.
+stays within --bound, for the p, speed and damping given by --set. ``settlement`` runs
+--passages trains (100) one after another over each case of the paper's (l_t 0.1 and 2 m,
+zeta 0.05 and 0.20, 0.95 c_min) under a single axle and a four-axle car, each meeting the
+foundation the last one left: a row per passage in results.csv, |A_pl| against the passage
+in settlement.png/.svg, and whether it shakes down (the last passage adding less than 1 %).
 """
 from __future__ import annotations
 
@@ -61,7 +65,8 @@ class Study:
     passages: int = 1
 
 
-A_PL = Quantity('A_pl', r'$|A_{pl}|$ [m$^2$]', magnitude=True)
+LABELS_A_PL = r'$|A_{pl}|$ [m$^2$]'
+A_PL = Quantity('A_pl', LABELS_A_PL, magnitude=True)
 STUDIES = {
     'fig10': Study('A_pl against transition length (Fig. 10)', LT, V, ZETA,
                    {LT: [0.0, 0.5, 1.0, 2.0, 4.0], V: [0.95, 1.05], ZETA: [0.05, 0.20]},
@@ -100,14 +105,18 @@ STUDIES = {
                              legend=('1st', '2nd'))), passages=2),
 }
 DESIGN_SCAN = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0]
+TRAIN = 'train.axle_offsets'
+# settlement: the paper's case (0.95 c_min) under a single axle and a four-axle car
+SETTLEMENT = {LT: [0.1, 2.0], ZETA: [0.05, 0.20], V: [0.95],
+              TRAIN: [[0.0], [0.0, 2.5, 17.5, 20.0]]}
 
 
 def parse(argv=None):
     ap = argparse.ArgumentParser(prog='transrad-study', description=__doc__,
                                  epilog=parameter_help(),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('name', choices=[*STUDIES, 'fig14', 'design'],
-                    help='figure to reproduce, or design')
+    ap.add_argument('name', choices=[*STUDIES, 'fig14', 'design', 'settlement'],
+                    help='figure to reproduce, design, or settlement')
     ap.add_argument('--case', help='YAML file of parameter groups (default: Table 1, Fig. 8)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a parameter for every run, e.g. --set domain.dx=0.1')
@@ -125,6 +134,8 @@ def parse(argv=None):
     ap.add_argument('--scan', type=float, nargs='+', default=DESIGN_SCAN, metavar='L_T',
                     help=f'design: transition lengths to scan [m] (default {DESIGN_SCAN})')
     ap.add_argument('--tol', type=float, default=0.1, help='design: final bracket [m]')
+    ap.add_argument('--passages', type=int, default=100,
+                    help='settlement: trains one after another over each case (default 100)')
     args = ap.parse_args(argv)
     if args.name == 'design' and args.bound is None:
         ap.error('design needs --bound')
@@ -138,12 +149,12 @@ def dask_compute(client):
     from dask.distributed import as_completed
     from tqdm import tqdm
 
-    from ..core.study import run_one
+    from ..core.study import run
 
     def compute(points, **options):
         if not points:
             return
-        futures = client.map(run_one, points, pure=False, **options)
+        futures = client.map(run, points, pure=False, **options)
         index = {id(f): i for i, f in enumerate(futures)}
         for future in tqdm(as_completed(futures), total=len(futures), unit='run'):
             yield index[id(future)], future.result()
@@ -330,6 +341,43 @@ def design(args, base: dict, cache: Cache, compute, out: Path) -> tuple:
             'bracket_m': answer['bracket']}, computed
 
 
+def settlement(passages: int, base: dict, cache: Cache, compute, out: Path) -> tuple:
+    """Run N passages over each case of SETTLEMENT; returns (summary, runs computed).
+
+    Writes results.csv (a row per case and passage) and settlement.png/.svg (|A_pl| after
+    each passage, log axis); the summary holds each case's shakedown verdict.
+    """
+    import numpy as np
+
+    points = grid(**SETTLEMENT)
+    curves, computed = run_sweep([{**base, **p} for p in points], cache, compute,
+                                 study='settlement', passages=passages)
+    axes = list(SETTLEMENT)
+    rows = [(p, r) for p, c in zip(points, curves) for r in c['rows']]
+    write_csv(out / 'results.csv', axes, [p for p, _ in rows], [r for _, r in rows])
+    fig, ax = _pyplot().subplots(figsize=(7.0, 4.2))
+    for p, c in zip(points, curves):
+        n = [r['passage'] for r in c['rows']]
+        ax.plot(n, np.abs([r['A_pl'] for r in c['rows']]), marker='o', ms=2,
+                label=f"{len(p[TRAIN])} axle(s), $l_t$ = {p[LT]:g} m, $\\zeta$ = {p[ZETA]:g}")
+    ax.set_xscale('log')
+    ax.set_xlabel('passages')
+    ax.set_ylabel(LABELS_A_PL)
+    ax.grid(alpha=0.3, which='both')
+    ax.legend(fontsize=7)
+    _save(fig, f'Settlement over {passages} passages', out / 'settlement')
+    verdicts = []
+    for p, c in zip(points, curves):
+        verdicts.append({**{a: p[a] for a in axes}, 'status': c['status'],
+                         'shakedown': c['shakedown'], 'growth_last': c['growth_last'],
+                         'rate_last_m2': c['rate_last']})
+        print(f"{len(p[TRAIN])} axle(s), l_t {p[LT]:g} m, zeta {p[ZETA]:g}: "
+              + ('shaken down' if c['shakedown'] else 'still growing' if c['shakedown']
+                 is False else 'undecided')
+              + f" (last passage {c['growth_last']:.2%} of A_pl, {c['rate_last']:.3g} m^2)")
+    return {'passages': passages, 'cases': verdicts}, computed
+
+
 def main(argv=None) -> int:
     args = parse(argv)
     defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
@@ -350,6 +398,8 @@ def main(argv=None) -> int:
             summary, computed = design(args, base, cache, compute, out)
         elif args.name == 'fig14':
             summary, computed = spectra(base, cache, compute, out)
+        elif args.name == 'settlement':
+            summary, computed = settlement(args.passages, base, cache, compute, out)
         else:
             summary, computed = sweep(STUDIES[args.name], axes, base, cache, compute, out)
     wall = time.perf_counter() - t0
