@@ -5,7 +5,8 @@ damping profiles, the foundation law of law.py), but integrated step by step in 
 the average-acceleration Newmark rule instead of the sequential Laplace transform: no
 frequency band, no restarts, no event location (branches switch after the step in which a
 threshold is crossed, an O(dt) error), the point load shared between its two nearest nodes
-instead of nodal impulses, and a domain 40 m longer at each end whose outer 25 m absorb the
+instead of nodal impulses, and a domain 40 m longer at each end (on the left, and the train's
+length) whose outer 25 m absorb the
 waves (damping rising to 200 times the track's) instead of non-reflective boundaries.
 A train is its axles' loads, each shared between its two nearest nodes, and the sum of their
 eigenfields as the initial conditions.
@@ -54,11 +55,14 @@ def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
 def passage(params: Params, dt: float, x_end: float = 60.0) -> Passage:
     """Run the train's leading axle from x = 0 to ``x_end`` [m] in steps dt [s]."""
     tr, sc = Track(params), scaled(params)
+    # the axles behind the leading one start left of x = 0: the extension takes them in ahead
+    # of its sponge (a car's last axle, 20 m back, in the sponge yielded all of [0, 24] m)
     dx, n_ext = tr.dx, int(round(EXTENSION / tr.dx))
-    x = np.arange(-n_ext, tr.M + n_ext) * dx
+    n_left = n_ext + int(np.ceil(tr.offsets[-1] / dx))
+    x = np.arange(-n_left, tr.M + n_ext) * dx
 
     def extended(a):
-        return np.r_[np.full(n_ext, a[0]), a, np.full(n_ext, a[-1])]
+        return np.r_[np.full(n_left, a[0]), a, np.full(n_ext, a[-1])]
     outer = np.maximum(0.0, np.maximum(x[0] + SPONGE - x, x - x[-1] + SPONGE)) / SPONGE
     fnd = Foundation(k={h: extended(tr.k[h]) for h in 'ABCD'},
                      c=extended(tr.c) * (1.0 + 200.0 * outer ** 2), c_S=sc.c_S,

@@ -282,17 +282,21 @@ class Params:
 
 # --- flat name=value access (CLI overrides, ROS parameters) ------------------------------
 def to_flat(params: Params) -> dict[str, Any]:
-    """``{'beam.EI': 6.42e6, ...}``: the dotted names used by YAML, --set and ROS."""
+    """``{'beam.EI': 6.42e6, ...}``: the dotted names used by YAML, --set and ROS.
+
+    A list parameter (``train.axle_offsets``) comes as a list, as YAML and JSON hold it.
+    """
     flat = {}
     for group in fields(params):
         part = getattr(params, group.name)
         for f in fields(part):
-            flat[f'{group.name}.{f.name}'] = getattr(part, f.name)
+            value = getattr(part, f.name)
+            flat[f'{group.name}.{f.name}'] = list(value) if isinstance(value, tuple) else value
     return flat
 
 
 def _coerce(name: str, value: Any, like: Any) -> Any:
-    if isinstance(like, tuple):         # a list of numbers (a ROS DOUBLE_ARRAY)
+    if isinstance(like, list):          # a list of numbers (a ROS DOUBLE_ARRAY)
         if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, '__iter__'):
             raise ParameterError(f'{name} must be a list of numbers, got {value!r}')
         return tuple(_coerce(name, item, 0.0) for item in value)
