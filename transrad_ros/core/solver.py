@@ -94,7 +94,7 @@ class Simulation:
         self.coef = self._coefficients()
         self.coefficient_log = [(0.0, self.coef)]      # (from time, foundation law) pairs
         self.history = [TraceTransform(tr.grid.s, tr.grid.dt, 2) for _ in (0, 1)]
-        # each semi-infinite domain's reference: an eigenfield and its load's x at t = 0
+        # each semi-infinite domain's reference: the train's field, its leading axle's x at 0
         self.references = [(tr.train_field(end.reference), self.x0) for end in tr.ends]
         self.k_next = 0                     # next global grid index to output
         self.restarts: list[float] = []

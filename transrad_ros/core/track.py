@@ -30,7 +30,7 @@ class Track:
         sc = scaled(params)
         self.sc = sc
         self.rho, self.F0, self.v = sc.rho, sc.F0, sc.v
-        # the axles: distances behind the leading one [m], loads (scaled) and over F0
+        # the axles: distances behind the leading one [m] and loads (scaled by EI)
         self.offsets = np.asarray(params.train.axle_offsets, dtype=float)
         self.loads = np.asarray(params.axle_loads()) / params.beam.EI
         dom, tr, fnd = params.domain, params.transition, params.foundation
