@@ -153,3 +153,28 @@ def test_settlement_passage_two_is_fig17s_second_passage():
     assert verdict == {k: curve[k] for k in verdict}
     assert verdict['rate_last'] == pytest.approx(increments[2])
     assert verdict['shakedown'] is (verdict['growth_last'] < study.SHAKEDOWN_TOL)
+
+
+def test_settlement_writes_a_row_per_passage_the_curves_and_the_verdicts(tmp_path,
+                                                                         monkeypatch):
+    """transrad-study settlement on two of its cases (the single axle and the car at l_t
+    0.1 m, zeta 0.05; 200 Hz, dx 0.2 m): results.csv, the figure, summary.json."""
+    pytest.importorskip('dask.distributed')
+    pytest.importorskip('matplotlib')
+    from transrad_ros.cli import study as cli
+    monkeypatch.setitem(cli.SETTLEMENT, cli.ZETA, [0.05])
+    monkeypatch.setitem(cli.SETTLEMENT, cli.LT, [0.1])
+    assert cli.main(['settlement', '--passages', '2', '--set', 'numerics.f_max=200',
+                     '--set', 'domain.dx=0.2', '--workers', '1',
+                     '--cache', str(tmp_path / 'cache'), '-o', str(tmp_path)]) == 0
+    out = tmp_path / 'settlement'
+    assert {'results.csv', 'summary.json', 'settlement.png', 'settlement.svg'} <= {
+        p.name for p in out.iterdir()}
+    with open(out / 'results.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r['train.axle_offsets'], r['passage']) for r in rows] == [
+        ('[0.0]', '1'), ('[0.0]', '2'),
+        ('[0.0, 2.5, 17.5, 20.0]', '1'), ('[0.0, 2.5, 17.5, 20.0]', '2')]
+    assert all(float(r['A_pl']) <= 0 for r in rows)
+    cases = json.loads((out / 'summary.json').read_text())['cases']
+    assert [c['shakedown'] in (True, False) for c in cases] == [True, True]

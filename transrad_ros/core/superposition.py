@@ -262,7 +262,10 @@ class Superposition:
         solved again.
         """
         t_end = self.track.duration if t_end is None else t_end
-        elastic = self.elastic.advance(t_end + 0.5 * self.track.grid.dt)
+        # the samples of Simulation.run (t < t_end + dt/2): advance() stops at the duration,
+        # one sample short where duration / dt is over half-way to the next step (the car's)
+        whole = self.elastic.run(t_end)
+        elastic = Frames(whole.t, whole.w, whole.w_dot, whole.x_load)
         for _ in range(REGROWTH + 1):
             frames = self._corrected(copy.deepcopy(elastic), elastic.t.size + 1)
             if isinstance(frames, Frames):
