@@ -24,8 +24,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .energy import (free_field_flux, power_input, spectral_energy_density, spectral_integral,
-                     under_load)
+from .energy import free_field_flux, spectral_energy_density, spectral_integral, train_power
 from .params import Params, from_flat, to_flat
 from .method import NumericalInstability, PlasticAtBoundary, simulation
 from .solver import Simulation
@@ -36,7 +35,7 @@ from .track import check_resolution
 # Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz, or the
 # hat load (numerics.load), whose spectrum vanishes at v/dx: down to 0.24 c_min.
 STUDY_DEFAULTS = {'domain.dx': 0.1, 'numerics.f_max': 2000.0}
-SCHEMA = 3          # bump when run_one's definitions change: old cache entries then miss
+SCHEMA = 4          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
@@ -56,25 +55,35 @@ def case(overrides: Mapping[str, Any]) -> Params:
     return from_flat({**STUDY_DEFAULTS, **overrides})
 
 
-def cache_key(params: Params, passages: int = 1, spectra: bool = False) -> str:
-    """SHA-256 of the flat parameters, run_one's options, SCHEMA and CODE_VERSION."""
+def cache_key(params: Params, passages: int = 1, spectra: bool = False,
+              study: str = 'run_one') -> str:
+    """SHA-256 of the flat parameters, the options of :func:`run`, SCHEMA and CODE_VERSION."""
     text = json.dumps({'params': to_flat(params), 'passages': passages, 'spectra': spectra,
-                       'schema': SCHEMA, 'code': CODE_VERSION}, sort_keys=True)
+                       'study': study, 'schema': SCHEMA, 'code': CODE_VERSION},
+                      sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
 def soft_power(sim: Simulation) -> float:
-    """Steady-state power input on the soft side, P_soft = F0 v w^e'(0) [W] (Fig. 16)."""
+    """Steady-state power input on the soft side [W] (Fig. 16).
+
+    P_soft = sum_j F_j v w'(x_j) over the axles, w the train's steady state there; one
+    axle: F0 v w^e'(0).
+    """
     tr = sim.track
     soft = 0 if tr.params.transition.direction == 'soft_to_stiff' else 1
-    return float(tr.params.load.F0 * tr.v * tr.eigen[soft](np.array([0.0]), 1)[0])
+    slope = tr.train_field(tr.eigen[soft])(-tr.offsets, 1)
+    return float(tr.v * np.dot(tr.params.axle_loads(), slope))
 
 
 def _power(params: Params, sim: Simulation,
-           spectra: bool) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Return times [s], power input P^in [W] (NaN where the load is outside), radiation."""
+           spectra: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Return times [s], power input P^in [W] in all and per axle, and the radiation.
+
+    The power is :func:`~.energy.train_power`'s: NaN where no axle (or that axle) is inside.
+    """
     res = sim.run()
-    return (res.t, power_input(params.load.F0, under_load(res.x, res.w_dot, res.x_load)),
+    return (res.t, *train_power(params, res.x, res.w_dot, res.x_load),
             _radiated(params, sim, res, spectra))
 
 
@@ -93,7 +102,7 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     for name, x_c, medium, sign in (('left', x_tc - SECTION, 0, -1.0),
                                     ('right', x_tc + SECTION, 1, 1.0)):
         S, parts = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
-                                   sim.track.eigen[medium], x_c)
+                                   sim.track.train_field(sim.track.eigen[medium]), x_c)
         scale = sign * params.beam.EI
         out[f'E_{name}'] = float(scale * S.sum() * dt)
         if spectra:
@@ -105,14 +114,20 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     return out
 
 
+def _energy(t, P) -> np.ndarray:
+    """Energy input [J]: the time integral of P^in (..., and per axle in the last axis)."""
+    return np.trapezoid(np.nan_to_num(P), t, axis=0)
+
+
 def _passage(params: Params, sim: Simulation, t, P_lin, P_soft, spectra: bool) -> dict:
     """Results of one finished passage against the linear run's power input P_lin."""
-    _, P, radiated = _power(params, sim, spectra)
+    _, P, P_axles, radiated = _power(params, sim, spectra)
     return {**radiated, 'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
             'P_max_norm': float(np.nanmax(P) / P_soft),
-            'dE_in': float(np.trapezoid(np.nan_to_num(P - P_lin), t))}       # Eq. (78)
+            'E_in': float(_energy(t, P)), 'E_in_axles': _energy(t, P_axles).tolist(),
+            'dE_in': float(_energy(t, P - P_lin))}       # Eq. (78)
 
 
 def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = False) -> dict:
@@ -132,7 +147,10 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     dict
         ``A_pl`` [m^2] (<= 0), ``w_pl_min`` [m], ``events``, ``P_max_norm`` (max of P^in over
         the run divided by ``P_soft`` [W]), ``P_lin_max_norm`` (the same for the linear
-        system), ``dE_in`` [J] (Eq. 78: the integral of P^in - P^in_lin over the run),
+        system), ``E_in`` [J] (the integral of P^in over the run: the train's work, summed
+        over its axles), ``E_in_axles`` [J] (the same per axle, leading axle first; both
+        ``_lin`` for the linear system too), ``dE_in`` [J] (Eq. 78: the integral of
+        P^in - P^in_lin over the run),
         ``E_left``, ``E_right`` [J] (radiated free-field energy, Fig. 13; ``_lin`` for the
         linear system) and with ``spectra`` their spectra (``Es_left``, ``Es_right``,
         ``Es_df``, ``Es_int_left``, ``Es_int_right`` and the same with ``_lin``), with
@@ -147,10 +165,12 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     linear = case({**overrides, 'foundation.plastic': False})
     lin = simulation(linear)
     P_soft = soft_power(lin)
-    t, P_lin, radiated_lin = _power(linear, lin, spectra)
+    t, P_lin, P_lin_axles, radiated_lin = _power(linear, lin, spectra)
     out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
+           'E_in_lin': float(_energy(t, P_lin)),
+           'E_in_axles_lin': _energy(t, P_lin_axles).tolist(),
            **{f'{k}_lin': v for k, v in radiated_lin.items()}}
-    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'dE_in', 'E_left', 'E_right')
+    names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in', 'E_left', 'E_right')
     try:
         first = simulation(params, track=lin.track)      # the same case: reuse its operators
         out.update(_passage(params, first, t, P_lin, P_soft, spectra))
@@ -162,10 +182,83 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     except (PlasticAtBoundary, NumericalInstability) as refused:
         suffixes = ('', '_2') if passages == 2 else ('',)
         out.update({f'{k}{s}': math.nan for k in names for s in suffixes})
+        out.update({f'E_in_axles{s}': [math.nan] * len(P_lin_axles[0]) for s in suffixes})
         out['status'] = ('plastic_at_boundary' if isinstance(refused, PlasticAtBoundary)
                          else 'numerically_unstable')
     out['wall_s'] = time.perf_counter() - t0
     return out
+
+
+SHAKEDOWN_TOL = 0.01       # growth of A_pl in a passage, over A_pl, below which it has shaken down
+
+
+def shakedown(A_pl: Sequence[float], tol: float = SHAKEDOWN_TOL) -> dict:
+    """Say whether the settlement A_pl(n) after each passage n has shaken down, and how fast.
+
+    Returns ``shakedown`` (True when the last passage added less than ``tol`` of the
+    accumulated |A_pl|; None with fewer than two passages), ``growth_last`` (that share)
+    and ``rate_last`` [m^2 per passage] (the last passage's increment of A_pl, <= 0).
+    """
+    a = np.asarray(A_pl, dtype=float)
+    if a.size < 2 or not np.all(np.isfinite(a)):
+        return {'shakedown': None, 'growth_last': math.nan, 'rate_last': math.nan}
+    rate = float(a[-1] - a[-2])
+    growth = abs(rate) / abs(a[-1]) if a[-1] != 0 else 0.0
+    return {'shakedown': bool(growth < tol), 'growth_last': float(growth), 'rate_last': rate}
+
+
+def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
+    """Run ``passages`` trains one after another, each over the foundation the last one left.
+
+    Parameters
+    ----------
+    overrides : mapping
+        Flat parameter overrides on top of :data:`STUDY_DEFAULTS` (see :func:`case`).
+    passages : int
+        Number of trains, >= 1.
+
+    Returns
+    -------
+    dict
+        ``rows``: per passage n = 1.. the results of :func:`run_one` for one passage
+        (``A_pl`` the settlement accumulated up to it, ``w_pl_min``, ``events``,
+        ``P_max_norm``, ``E_in``, ``E_in_axles``, ``dE_in``, ``E_left``, ``E_right``) and
+        ``zone_from``, ``zone_to`` [m] (the yielded nodes' extent, NaN if none); then
+        :func:`shakedown` of the A_pl column, ``P_soft`` [W], ``status`` (``'ok'``, or
+        ``'plastic_at_boundary'`` with the rows up to the passage that yielded there) and
+        ``wall_s`` [s]. Passage 2's row is run_one's ``_2`` results (Fig. 17).
+    """
+    if not (isinstance(passages, int) and passages >= 1):
+        raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
+    t0 = time.perf_counter()
+    params = case(overrides)
+    linear = case({**overrides, 'foundation.plastic': False})
+    lin = simulation(linear)
+    P_soft = soft_power(lin)
+    t, P_lin, _, _ = _power(linear, lin, False)
+    rows, foundation, status = [], None, 'ok'
+    try:
+        for n in range(passages):
+            sim = simulation(params, track=lin.track, foundation=foundation)
+            row = _passage(params, sim, t, P_lin, P_soft, False)
+            yielded = sim.track.x[sim.w_pl < 0]
+            rows.append({'passage': n + 1, **row,
+                         'zone_from': float(yielded.min()) if yielded.size else math.nan,
+                         'zone_to': float(yielded.max()) if yielded.size else math.nan})
+            foundation = sim.foundation
+    except PlasticAtBoundary:
+        status = 'plastic_at_boundary'
+    return {'rows': rows, **shakedown([r['A_pl'] for r in rows]), 'P_soft': P_soft,
+            'status': status, 'wall_s': time.perf_counter() - t0}
+
+
+def run(point: Mapping[str, Any], study: str = 'run_one', **options) -> dict:
+    """Compute one point of a sweep: :func:`run_one`, or :func:`run_settlement`.
+
+    ``study`` names which (``'run_one'`` or ``'settlement'``); this is the entry point of
+    :func:`serial` and of the Dask workers.
+    """
+    return {'run_one': run_one, 'settlement': run_settlement}[study](point, **options)
 
 
 class Cache:
@@ -197,9 +290,9 @@ Compute = Callable[..., Iterable[tuple[int, dict]]]
 
 
 def serial(points: Sequence[Mapping[str, Any]], **options) -> Iterable[tuple[int, dict]]:
-    """Compute in this process: (index, ``run_one(point, **options)``) in order."""
+    """Compute in this process: (index, ``run(point, **options)``) in order."""
     for i, point in enumerate(points):
-        yield i, run_one(point, **options)
+        yield i, run(point, **options)
 
 
 def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
@@ -216,7 +309,8 @@ def run_sweep(points: Sequence[Mapping[str, Any]], cache: Cache | None = None,
         ``compute(missing_points, **options)`` yields ``(index into missing_points, result)``
         in any order; :func:`serial` by default, a Dask client's in ``transrad-study``.
     **options
-        :func:`run_one`'s keyword options (``passages``, ``spectra``), part of the cache key.
+        :func:`run`'s keyword options (``study``, ``passages``, ``spectra``), part of the
+        cache key.
 
     Returns
     -------

@@ -11,10 +11,13 @@ corrections of the nodes that leave branch A (zone.py). Only the candidate nodes
 stepped in time; the full field is assembled for the frames that are asked for.
 
 Y holds the nodes whose elastic settlement comes within half the gap between the steady
-state and u_el (settlement >= u_el (1 + 1/q) / 2), the nodes that are already deformed or
-whose foundation differs from the track's branch A (a foundation passed in), and
-``MARGIN`` metres on either side. A node outside Y whose settlement reaches that level in
-the frames is added and the passage solved again (:meth:`Superposition.run`); while
+state and u_el (settlement >= (u_steady + u_el) / 2, u_steady the train's peak steady-state
+settlement on the soft side: u_el / q for a single axle of F0), the nodes that are already
+deformed or whose foundation differs from the track's branch A (a foundation passed in),
+and ``MARGIN`` metres on either side. (A bogie's steady state is 1.06 u_el / q at 0.95
+c_min: the single axle's level put all 362 nodes of the soft side in Y, 20 times slower.)
+A node outside Y whose settlement reaches that level in the frames is added and the
+passage solved again (:meth:`Superposition.run`); while
 streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
 
 It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
@@ -74,7 +77,7 @@ class Superposition:
         self.h = tr.grid.dt / self.substeps
         self._window = max(1, int(round(WINDOW / tr.grid.dt)))      # frames per window
         self.steps = int(np.ceil(tr.duration / self.h)) + 2
-        self.level = tr.u_el * (1.0 + 1.0 / fnd.q) / 2.0
+        self.level = (tr.u_steady + tr.u_el) / 2.0
         self.green = green_of(tr)
         self._elastic_cache = None
         self.zone = self._zone(self._candidates())
@@ -123,7 +126,11 @@ class Superposition:
         self._elastic_cache = None
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
                     self._elastic_part)
-        zone.start(self.elastic.w[self._nodes], self.elastic.w_dot[self._nodes])
+        # the zone steps from t = 0; the elastic run may start earlier (Track.t_start): the
+        # corrections of a deformed foundation act from t = 0, when the load is lead metres
+        # inside the left domain and the deformed nodes are at rest to its eigenfield's decay
+        w0, v0 = self.elastic.interval.state_at(self.track, np.array([0.0]))
+        zone.start(w0[0, self._nodes], v0[0, self._nodes])
         return zone
 
     # -- state --------------------------------------------------------------------------------
@@ -259,7 +266,10 @@ class Superposition:
         solved again.
         """
         t_end = self.track.duration if t_end is None else t_end
-        elastic = self.elastic.advance(t_end + 0.5 * self.track.grid.dt)
+        # the samples of Simulation.run (t < t_end + dt/2): advance() stops at the duration,
+        # one sample short where duration / dt is over half-way to the next step (the car's)
+        whole = self.elastic.run(t_end)
+        elastic = Frames(whole.t, whole.w, whole.w_dot, whole.x_load)
         for _ in range(REGROWTH + 1):
             frames = self._corrected(copy.deepcopy(elastic), elastic.t.size + 1)
             if isinstance(frames, Frames):
