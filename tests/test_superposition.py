@@ -73,9 +73,9 @@ def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
 
     The sequential solver solves the softened operator; the superposition solver the
     elastic one plus the corrections (k_A - k) w of the 8 nodes. Measured at 2000 Hz:
-    w 3.8e-5 of max|w| apart (the band limit, not the step), w_dot 1.7e-3 of max|w_dot|.
+    w 4.0e-5 of max|w| apart (the band limit, not the step), w_dot 1.7e-3 of max|w_dot|.
     Without the Green's functions' tails beyond omega_max (green.Green._tails returning
-    zeros) w_dot is 6.1e-3 apart and w 3.9e-5.
+    zeros) w_dot was 6.1e-3 apart and w 3.9e-5.
     """
     tr = converged_track
     params = tr.params
@@ -96,7 +96,7 @@ def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
 def test_hat_load_a_pl_matches_newmark(converged_track):
     """Fig. 8 with the hat load: A_pl against the Newmark check on the same grid.
 
-    Measured: superposition -7.3622e-5 m^2, Newmark -7.3597e-5 (dt 1e-5 s; -7.3663e-5 at
+    Measured: superposition -7.3577e-5 m^2, Newmark -7.3597e-5 (dt 1e-5 s; -7.3663e-5 at
     2e-5): 0.03 % apart; the issue asks for 0.1 %.
     """
     sim = Superposition(converged_track.params, track=converged_track)
@@ -127,8 +127,8 @@ def test_a_pl_converges_as_the_step_falls(converged_track):
 def test_second_passage_agrees_with_the_sequential_solver(converged_track):
     """A second load over the deformed foundation (g non-zero from t = 0), both methods.
 
-    Measured: A_pl after two passages -8.4215e-5 (superposition) and -8.4501e-5 m^2
-    (sequential): 0.34 % apart; the first passage 0.31 %.
+    Measured: A_pl after two passages -8.4121e-5 (superposition) and -8.4434e-5 m^2
+    (sequential): 0.37 % apart; the first passage 0.31 %.
     """
     tr = converged_track
     out = []
@@ -165,7 +165,7 @@ def test_speed_change_agrees_with_the_sequential_solver(converged_track):
     """3 % faster from t = 0.07 s (before the transition), both methods.
 
     A_pl is steep in the speed here (+70 % for +3 %), so a 1.8 % gap is 0.08 % of speed.
-    Measured: -1.2462e-4 (superposition) and -1.2242e-4 m^2 (sequential).
+    Measured: -1.2455e-4 (superposition) and -1.2230e-4 m^2 (sequential).
     """
     tr = converged_track
     values = []
