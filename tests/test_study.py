@@ -135,3 +135,49 @@ def test_axis_replaces_the_values_of_one_axis():
     for bad in ('beam.rho=270', f'{LT}=0.1,-1', LT):
         with pytest.raises(ParameterError):
             sweep_axes(STUDIES['fig13'], 'small', [bad], to_flat(base))
+
+
+def test_settlement_passage_two_is_fig17s_second_passage():
+    """The N-passage curve's second row is run_one's second passage (Fig. 17), exactly.
+
+    A third passage adds less than the second: increments -7.26e-5, -1.18e-5, -7.23e-6 m^2
+    on this coarse case (dx 0.2 m, 500 Hz), 7.9 % growth in the last one: not shaken down.
+    """
+    first = study.run_one(FAST, passages=2)
+    curve = study.run(FAST, study='settlement', passages=3)
+    rows = curve['rows']
+    assert curve['status'] == 'ok' and [r['passage'] for r in rows] == [1, 2, 3]
+    for name in ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in'):
+        assert rows[0][name] == first[name] and rows[1][name] == first[f'{name}_2'], name
+    increments = np.diff([0.0] + [r['A_pl'] for r in rows])
+    assert np.all(increments < 0) and abs(increments[2]) < abs(increments[1])
+    assert rows[2]['zone_from'] <= rows[2]['zone_to'] < FAST['domain.L']
+    verdict = study.shakedown([r['A_pl'] for r in rows])
+    assert verdict == {k: curve[k] for k in verdict}
+    assert verdict['rate_last'] == pytest.approx(increments[2])
+    assert verdict['shakedown'] is (verdict['growth_last'] < study.SHAKEDOWN_TOL)
+
+
+def test_settlement_writes_a_row_per_passage_the_curves_and_the_verdicts(tmp_path,
+                                                                         monkeypatch):
+    """transrad-study settlement on two of its cases (the single axle and the car at l_t
+    0.1 m, zeta 0.05; 200 Hz, dx 0.2 m): results.csv, the figure, summary.json."""
+    pytest.importorskip('dask.distributed')
+    pytest.importorskip('matplotlib')
+    from transrad_ros.cli import study as cli
+    monkeypatch.setitem(cli.SETTLEMENT, cli.ZETA, [0.05])
+    monkeypatch.setitem(cli.SETTLEMENT, cli.LT, [0.1])
+    assert cli.main(['settlement', '--passages', '2', '--set', 'numerics.f_max=200',
+                     '--set', 'domain.dx=0.2', '--workers', '1',
+                     '--cache', str(tmp_path / 'cache'), '-o', str(tmp_path)]) == 0
+    out = tmp_path / 'settlement'
+    assert {'results.csv', 'summary.json', 'settlement.png', 'settlement.svg'} <= {
+        p.name for p in out.iterdir()}
+    with open(out / 'results.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r['train.axle_offsets'], r['passage']) for r in rows] == [
+        ('[0.0]', '1'), ('[0.0]', '2'),
+        ('[0.0, 2.5, 17.5, 20.0]', '1'), ('[0.0, 2.5, 17.5, 20.0]', '2')]
+    assert all(float(r['A_pl']) <= 0 for r in rows)
+    cases = json.loads((out / 'summary.json').read_text())['cases']
+    assert [c['shakedown'] in (True, False) for c in cases] == [True, True]

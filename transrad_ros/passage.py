@@ -5,11 +5,14 @@ implausible messages and recognises time jumps (a stamp far ahead, or a new run 
 t = 0), after which the timeline starts again. :class:`Follower` runs the passages of one
 train after another from the accepted samples. Before the load reaches x = 0 the output is
 the steady state under it; from its entry the streaming solver advances to each stamp; when
-the load is ``numerics.tail`` past x = L the passage ends and the next train starts a new
-one. The next train meets the foundation the last one left (plastic deformation and branch
-state carry over). The solver moves the load at piecewise-constant velocity: a speed change
-beyond the velocity tolerance restarts it at that stamp (not followed once the load is past
-x = L, where the right boundary's reference could no longer follow).
+the last axle is ``numerics.tail`` past x = L the passage ends and the next train starts a
+new one. The odometry is the leading axle's; the axles behind it are the case's
+(``train.axle_offsets``). The next train meets the foundation the last one left (plastic
+deformation and branch state carry over). The solver moves the load at piecewise-constant
+velocity: a speed change beyond the velocity tolerance restarts it at that stamp (not
+followed once the load is past x = L, where the right boundary's reference could no longer
+follow, nor while a train's last axle is still left of x = 0, where the left one's could
+not).
 
 The node (``transrad_ros.nodes.track_response``) wires these to topics, a worker thread and
 the recorder.
@@ -19,7 +22,7 @@ import math
 
 import numpy as np
 
-from transrad_ros.core.energy import power_input, under_load
+from transrad_ros.core.energy import train_power
 from transrad_ros.core.params import ParameterError, with_overrides
 from transrad_ros.core.method import simulation
 
@@ -302,7 +305,8 @@ class Follower:
             self.velocity = sample.v
         self._events.append((sample.t, f'train {sample.train} speed {sample.v:.3f} m/s: '
                                        + ('solver restarted' if followed else
-                                          'not followed, the load is past x = L')))
+                                          'not followed, the load is past x = L or '
+                                          'the last axle not yet past x = 0')))
 
     def _prepare(self, sample):
         spare, self._spare = self._spare, None
@@ -347,8 +351,7 @@ class Follower:
     def _batch(self, sim, frames):
         """Frames as a Batch, adding their power input to the passage's energy."""
         t = self.t_entry + frames.t
-        power = power_input(self.params.load.F0,
-                            under_load(sim.track.x, frames.w_dot, frames.x_load))
+        power = train_power(self.params, sim.track.x, frames.w_dot, frames.x_load)[0]
         t_all, p_all = np.append(self._last_power[0], t), np.append(self._last_power[1], power)
         ok = np.isfinite(p_all)
         self.energy += float(np.trapezoid(p_all[ok], t_all[ok]))

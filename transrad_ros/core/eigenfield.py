@@ -50,15 +50,14 @@ class Eigenfield:
         """dw^e/dt = -v dw^e/dx."""
         return -self.v * self(xi, 1)
 
+    def wavelength(self) -> float:
+        """Return the shortest wavelength of the field [m]: 2 pi over its largest Re k."""
+        return 2 * np.pi / np.abs(np.concatenate([self.behind, self.ahead]).real).max()
+
     def peak(self) -> tuple[float, float]:
         """(xi, w) of the largest downward displacement."""
-        from scipy.optimize import minimize_scalar
-        lam = 2 * np.pi / np.abs(np.concatenate([self.behind, self.ahead]).real).max()
-        xi = np.linspace(-2 * lam, 2 * lam, 4001)
-        i = int(np.argmin(self(xi)))
-        res = minimize_scalar(lambda z: float(self(np.array([z]))[0]),
-                              bracket=(xi[i - 1], xi[i], xi[i + 1]))
-        return float(res.x), float(res.fun)
+        lam = self.wavelength()
+        return _lowest(self, -2 * lam, 2 * lam, lam)
 
     def laplace_at(self, xi0: float, s: np.ndarray, deriv: int = 0) -> np.ndarray:
         """Laplace transform over local time t' of d^n w^e/dx^n at a fixed point.
@@ -80,6 +79,50 @@ class Eigenfield:
         return total
 
 
+def _lowest(field, lo: float, hi: float, lam: float) -> tuple[float, float]:
+    """(xi, w) of the minimum of field(xi) on [lo, hi]: a scan at lam / 1000, then Brent."""
+    from scipy.optimize import minimize_scalar
+    xi = np.linspace(lo, hi, int(np.ceil(1000 * (hi - lo) / lam)) + 1)
+    i = int(np.argmin(field(xi)))
+    res = minimize_scalar(lambda z: float(field(np.array([z]))[0]),
+                          bracket=(xi[i - 1], xi[i], xi[i + 1]))
+    return float(res.x), float(res.fun)
+
+
 def c_min(rho: float, k: float) -> float:
     """Minimum phase velocity (4 k / rho^2)^(1/4) of a beam on a Winkler foundation."""
     return (4.0 * k / rho ** 2) ** 0.25
+
+
+class TrainField:
+    """Steady state of a train on a homogeneous track: the axles' eigenfields, summed.
+
+    The track is linear, so axle j, ``offsets[j]`` metres behind the leading axle with
+    ``ratios[j]`` times the load of ``eigen``, adds ``ratios[j] * eigen(xi + offsets[j])``;
+    xi = x - x_lead is measured from the leading axle. It has the interface of
+    :class:`Eigenfield` that the solver and the boundaries use: ``v``, calls, ``velocity``
+    and ``laplace_at``.
+    """
+
+    def __init__(self, eigen: Eigenfield, offsets: np.ndarray, ratios: np.ndarray):
+        self.eigen, self.offsets, self.ratios = eigen, offsets, ratios
+        self.v = eigen.v
+
+    def __call__(self, xi, deriv: int = 0) -> np.ndarray:
+        """d^n w / dx^n at xi = x - x_lead (real)."""
+        xi = np.asarray(xi, dtype=float)
+        return sum(r * self.eigen(xi + d, deriv) for d, r in zip(self.offsets, self.ratios))
+
+    def velocity(self, xi) -> np.ndarray:
+        """dw/dt = -v dw/dx."""
+        return -self.v * self(xi, 1)
+
+    def peak(self) -> tuple[float, float]:
+        """(xi, w) of the largest downward displacement, xi from the leading axle."""
+        lam = self.eigen.wavelength()
+        return _lowest(self, -self.offsets[-1] - 2 * lam, 2 * lam, lam)
+
+    def laplace_at(self, xi0: float, s: np.ndarray, deriv: int = 0) -> np.ndarray:
+        """Laplace transform over local time at a point xi0 from the leading axle at t' = 0."""
+        return sum(r * self.eigen.laplace_at(xi0 + d, s, deriv)
+                   for d, r in zip(self.offsets, self.ratios))

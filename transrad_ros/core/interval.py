@@ -91,7 +91,18 @@ class Interval:
 
 
 def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> None:
-    """Add the Laplace-domain moving load at the nodes ahead of it to F (M, n).
+    """Add the Laplace-domain moving loads of the train's axles to F (M, n).
+
+    ``x_load`` is the leading axle's position at the interval's start; every axle is a load
+    term of its own (the load enters the right-hand side linearly), an axle still behind
+    x = 0 reaching the nodes later (its part in the left domain is the boundary's).
+    """
+    for offset, load in zip(track.offsets, track.loads):
+        _add_axle(F, track, x_load - offset, v, load)
+
+
+def _add_axle(F: np.ndarray, track: Track, x_load: float, v: float, F0: float) -> None:
+    """Add one axle's load F0 (scaled) at the nodes ahead of x_load to F (M, n).
 
     'impulse' (Eq. 25): node i receives -(F0/v) exp(-s t_i) at its arrival time t_i.
     'hat', 'cubic': the same impulse spread by a kernel (core/load.py), Eq. (25) times the
@@ -99,7 +110,9 @@ def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> Non
     longer cuts through a band-limited impulse (w_dot jumps 0.26 % at events with the hat
     instead of 1.3 %, dx 0.1 m, 2000 Hz; README). A node the kernel covers at the interval's
     start takes the exact transform of the part still to come. Nodes fully ahead, t_i =
-    t_first + m dx/v, scale the track's table of exp(-s m dx/v).
+    t_first + m dx/v, scale the track's table of exp(-s m dx/v). An axle still left of x = 0
+    reaches every node later, node 0 included, as the leading one does from its lead-in
+    (Track.lead): its part in the left domain is the boundary's reference field.
     """
     s = track.grid.s
     u = (track.x - x_load) / v                   # arrival at each node, local time
@@ -108,7 +121,7 @@ def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> Non
         tau = track.dx / v
         reach = kernel.support * tau
         for i in np.flatnonzero(np.abs(u) < reach):
-            F[i] -= (track.F0 / v) * np.exp(-s * u[i]) * kernel.transform(s * tau, -u[i] / tau)
+            F[i] -= (F0 / v) * np.exp(-s * u[i]) * kernel.transform(s * tau, -u[i] / tau)
         spread = kernel.transform(s * tau, -kernel.support)
         ahead = np.flatnonzero(u >= reach)
     else:
@@ -116,12 +129,12 @@ def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> Non
         # the band-limited state the interval starts from. Deciding this by the sign of a
         # round-off residue quadrupled the error of a restart (1.9e-5 against 4.5e-6 m).
         at = np.abs(u) < 1e-9 * track.dx / v
-        F[at] -= 0.5 * track.F0 / v
+        F[at] -= 0.5 * F0 / v
         spread = 1.0
         ahead = np.flatnonzero((u > 0) & ~at)
     if ahead.size:
         i1 = ahead[0]
-        scale = -(track.F0 / v) * spread * np.exp(-s * u[i1])
+        scale = -(F0 / v) * spread * np.exp(-s * u[i1])
         F[i1:] += track.node_delays(v)[:track.M - i1] * scale
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import profile
 from .boundary import SemiInfinite
-from .eigenfield import Eigenfield
+from .eigenfield import Eigenfield, TrainField
 from .laplace import FrequencyGrid
 from .operator import BeamOperator, Factorised
 from .params import ParameterError, Params, scaled
@@ -33,6 +33,9 @@ class Track:
         sc = scaled(params)
         self.sc = sc
         self.rho, self.F0, self.v = sc.rho, sc.F0, sc.v
+        # the axles: distances behind the leading one [m] and loads (scaled by EI)
+        self.offsets = np.asarray(params.train.axle_offsets, dtype=float)
+        self.loads = np.asarray(params.axle_loads()) / params.beam.EI
         dom, tr, fnd = params.domain, params.transition, params.foundation
         self.M = params.nodes()
         self.dx = dom.dx
@@ -73,6 +76,8 @@ class Track:
         soft = 0 if tr.direction == 'soft_to_stiff' else 1
         # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
         self.u_el = fnd.q * abs(self.eigen[soft].peak()[1])
+        # the train's peak steady-state settlement there: u_el / q for a single axle of F0
+        self.u_steady = abs(self.train_field(self.eigen[soft]).peak()[1])
         rate = 0.05 * self.grid.omega[-1]
         self.ends = [SemiInfinite(side, x_end, sc.rho, c_ends[i], kA_ends[i], self.grid,
                                   self.eigen[i], rate)
@@ -110,14 +115,20 @@ class Track:
         """
         return LEAD_EFOLDS / float(-eigen.ahead.imag.max())
 
+    def train_field(self, eigen: Eigenfield) -> TrainField:
+        """Return the train's steady state made of ``eigen``, the field of one axle of F0."""
+        return TrainField(eigen, self.offsets, self.loads / eigen.F0)
+
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
-        """Return the entry side's eigenfield (w, w_dot) at the nodes, the load at x_load <= 0.
+        """Return the entry side's train field (w, w_dot) at the nodes, leading axle at x_load.
 
         The input initial conditions (Eqs. 35-37) at t_start, with x_load = -lead, and the
-        field of a load that has not reached the domain yet.
+        field of a train that has not reached the domain yet: the sum of the axles'
+        eigenfields.
         """
+        field = self.train_field(self.eigen[0])
         xi = self.x - x_load
-        return self.eigen[0](xi), self.eigen[0].velocity(xi)
+        return field(xi), field.velocity(xi)
 
     def end_slopes(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """dw/dx at x = 0 and x = L from the nodal field (..., M), one-sided O(dx^6)."""
