@@ -140,8 +140,9 @@ def test_axis_replaces_the_values_of_one_axis():
 def test_settlement_passage_two_is_fig17s_second_passage():
     """The N-passage curve's second row is run_one's second passage (Fig. 17), exactly.
 
-    A third passage adds less than the second: increments -7.26e-5, -1.18e-5, -7.23e-6 m^2
-    on this coarse case (dx 0.2 m, 500 Hz), 7.9 % growth in the last one: not shaken down.
+    Every passage deforms further: increments -7.25e-5, -1.18e-5, -1.27e-5 m^2 on this
+    coarse case (dx 0.2 m, 500 Hz) since the runs start in the left domain (-7.26e-5,
+    -1.18e-5, -7.23e-6 with the load started on x = 0): not shaken down after three.
     """
     first = study.run_one(FAST, passages=2)
     curve = study.run(FAST, study='settlement', passages=3)
@@ -150,7 +151,7 @@ def test_settlement_passage_two_is_fig17s_second_passage():
     for name in ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in'):
         assert rows[0][name] == first[name] and rows[1][name] == first[f'{name}_2'], name
     increments = np.diff([0.0] + [r['A_pl'] for r in rows])
-    assert np.all(increments < 0) and abs(increments[2]) < abs(increments[1])
+    assert np.all(increments < 0) and np.all(np.abs(increments[1:]) < 0.25 * abs(increments[0]))
     assert rows[2]['zone_from'] <= rows[2]['zone_to'] < FAST['domain.L']
     verdict = study.shakedown([r['A_pl'] for r in rows])
     assert verdict == {k: curve[k] for k in verdict}
