@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from transrad_ros.config import load_params
+from transrad_ros.config import load_params, shipped_config
 from transrad_ros.core.params import ParameterError
 from transrad_ros.core.method import simulation
 
@@ -21,7 +21,7 @@ RUNS = [(0.1, 500.0), (0.1, 1000.0), (0.1, 2000.0), (0.1, 4000.0),
 def row(label, sets):
     t0 = time.perf_counter()
     try:
-        sim = simulation(load_params('config/soft_to_stiff.yaml', sets))
+        sim = simulation(load_params(shipped_config('soft_to_stiff.yaml'), sets))
     except ParameterError as error:
         print(f'| {label} | refused: {str(error)[:60]}... | | |')
         return

@@ -12,13 +12,13 @@ import time
 
 import numpy as np
 
-from transrad_ros.cli.fig7 import DEFAULT_CASE
+from transrad_ros.config import shipped_config
 from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
 from transrad_ros.core.superposition import Superposition
 from transrad_ros.core.track import Track
 
-NONLINEAR = 'config/soft_to_stiff.yaml'
+NONLINEAR = shipped_config('soft_to_stiff.yaml')
 CASES = [
     ('homogeneous track, 20 m, 1000 Hz', ['transition.p=1.0', 'transition.x_tc=10.0',
                                           'domain.L=20.0'], 0),
@@ -26,7 +26,8 @@ CASES = [
     ('Fig. 7 case, 50 m, 1000 Hz', [], 0),
     ('Fig. 7 case, 50 m, 1000 Hz', [], 10),
     ('Fig. 7 case, 50 m, 1000 Hz', [], 100),
-    ('stiff-to-soft, nonlinear, dx 0.1 m, 2000 Hz', 'config/stiff_to_soft.yaml', NONLINEAR),
+    ('stiff-to-soft, nonlinear, dx 0.1 m, 2000 Hz', shipped_config('stiff_to_soft.yaml'),
+     NONLINEAR),
     ('soft-to-stiff, nonlinear, dx 0.1 m, 500 Hz', ['numerics.f_max=500.0'], NONLINEAR),
     ('soft-to-stiff, nonlinear, dx 0.2 m, 1000 Hz', ['domain.dx=0.2', 'numerics.f_max=1000.0'],
      NONLINEAR),
@@ -50,9 +51,9 @@ PARTS = [
 
 
 def case_params(sets, nonlinear):
-    if isinstance(sets, str):
+    if not isinstance(sets, list):
         return load_params(sets, [])
-    return load_params(NONLINEAR if nonlinear else DEFAULT_CASE, sets)
+    return load_params(NONLINEAR if nonlinear else shipped_config('fig7.yaml'), sets)
 
 
 METHOD_CASES = [

@@ -91,9 +91,10 @@ class Superposition:
 
     def _candidates(self, extra=()) -> np.ndarray:
         tr = self.track
-        count = int(np.ceil(tr.duration / tr.grid.dt)) + 1
-        w, _ = self.elastic.interval.sample(tr, 0, count)
-        near = -w.min(axis=0) >= self.level
+        k0 = self.elastic.k_start           # the samples the elastic run will take: one FFT
+        count = int(np.ceil(tr.duration / tr.grid.dt)) + 1 - k0
+        w, _ = self.elastic.interval.sample(tr, k0, count)
+        near = -w[-k0:].min(axis=0) >= self.level       # from t = 0
         fnd = self.foundation
         near |= (fnd.branch != law.A) | (fnd.R_m > 0)
         near |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)
