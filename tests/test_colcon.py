@@ -4,7 +4,10 @@ from pathlib import Path
 import subprocess
 import sys
 
+import pytest
 from tools import cli
+
+pytestmark = pytest.mark.slow     # colcon builds: make test runs them, -m 'not slow' not
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -38,6 +38,8 @@ from transrad_ros.passage import Follower, Sample  # noqa: E402
 from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow     # processes over DDS: make test runs them, -m 'not slow' not
+
 CASE = {'transition': {'x_tc': 10.0}, 'load': {'speed': 0.5, 'speed_unit': 'c_min'},
         'domain': {'L': 20.0, 'dx': 0.1}, 'numerics': {'f_max': 250.0},
         'foundation': {'plastic': False}}
