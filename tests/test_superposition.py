@@ -15,7 +15,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core import law, newmark, zone
 from transrad_ros.core.green import hat_transforms
 from transrad_ros.core.solver import Simulation
-from transrad_ros.core.superposition import Superposition, ZoneExceeded
+from transrad_ros.core.superposition import WINDOW, Superposition, ZoneExceeded
 from transrad_ros.core.track import Track
 
 CASE = CONFIG / 'soft_to_stiff.yaml'            # Fig. 8 at dx 0.1 m, 2000 Hz
@@ -215,7 +215,8 @@ def test_streaming_does_not_depend_on_the_slices(coarse):
     candidate nodes (the zone's own values) they are equal, elsewhere they differ by the
     band limit's precursor of the window's later hats, largest at the window's end next to
     Y. Measured at 500 Hz: 0 between slicings; batch against streamed 0 at Y and 8.4e-5 of
-    max|w| elsewhere (6.2e-4 with 10 ms windows).
+    max|w| elsewhere (6.2e-4 with 10 ms windows). Solving past the window (the zone advanced
+    to the passage's end) fails the check that each call stops at its window.
     """
     sim, res = coarse
 
@@ -225,6 +226,7 @@ def test_streaming_does_not_depend_on_the_slices(coarse):
         while not solver.done:
             t += slice_s
             parts.append(solver.advance(t))
+            assert solver.zone.n * solver.h <= t + WINDOW + 1e-9    # no further than its window
         return solver, np.concatenate([p.w for p in parts])
 
     a, wa = stream(0.02)
