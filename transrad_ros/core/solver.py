@@ -75,7 +75,21 @@ class Result:
     restarts: list
 
 
-class Simulation:
+class FoundationView:
+    """The foundation state a passage's solver holds (``self.foundation``), per node."""
+
+    @property
+    def w_pl(self) -> np.ndarray:
+        """Plastic deformation [m] (<= 0)."""
+        return self.foundation.w_pl
+
+    @property
+    def branch(self) -> np.ndarray:
+        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
+        return self.foundation.branch
+
+
+class Simulation(FoundationView):
     """A run of one case, advanced in time interval by interval."""
 
     def __init__(self, params: Params, track: Track | None = None,
@@ -112,16 +126,6 @@ class Simulation:
         self._w_dot_max = np.abs(self.w_dot).max()      # the largest |w_dot| output so far
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
         self.interval = self._solve()
-
-    @property
-    def w_pl(self) -> np.ndarray:
-        """Plastic deformation [m] (<= 0)."""
-        return self.foundation.w_pl
-
-    @property
-    def branch(self) -> np.ndarray:
-        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
-        return self.foundation.branch
 
     def _coefficients(self) -> Coefficients:
         k, c, R_h = self.foundation.coefficients()

@@ -130,6 +130,14 @@ def _passage(params: Params, sim: Simulation, t, P_lin, P_soft, spectra: bool) -
             'dE_in': float(_energy(t, P - P_lin))}       # Eq. (78)
 
 
+def _reference(overrides: Mapping[str, Any], spectra: bool):
+    """Return the case, its linear run, P_soft and the linear run's :func:`_power`."""
+    params = case(overrides)
+    linear = case({**overrides, 'foundation.plastic': False})
+    lin = simulation(linear)
+    return params, lin, soft_power(lin), _power(linear, lin, spectra)
+
+
 def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = False) -> dict:
     """Run a case and its linear counterpart; return the study's results.
 
@@ -161,11 +169,7 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     if passages not in (1, 2):
         raise ValueError(f'passages must be 1 or 2, got {passages!r}')
     t0 = time.perf_counter()
-    params = case(overrides)
-    linear = case({**overrides, 'foundation.plastic': False})
-    lin = simulation(linear)
-    P_soft = soft_power(lin)
-    t, P_lin, P_lin_axles, radiated_lin = _power(linear, lin, spectra)
+    params, lin, P_soft, (t, P_lin, P_lin_axles, radiated_lin) = _reference(overrides, spectra)
     out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
            'E_in_lin': float(_energy(t, P_lin)),
            'E_in_axles_lin': _energy(t, P_lin_axles).tolist(),
@@ -231,11 +235,7 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
     if not (isinstance(passages, int) and passages >= 1):
         raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
     t0 = time.perf_counter()
-    params = case(overrides)
-    linear = case({**overrides, 'foundation.plastic': False})
-    lin = simulation(linear)
-    P_soft = soft_power(lin)
-    t, P_lin, _, _ = _power(linear, lin, False)
+    params, lin, P_soft, (t, P_lin, _, _) = _reference(overrides, False)
     rows, foundation, status = [], None, 'ok'
     try:
         for n in range(passages):

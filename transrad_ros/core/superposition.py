@@ -35,7 +35,7 @@ from . import law
 from .green import Green
 from .interval import Coefficients
 from .params import Params, with_overrides
-from .solver import Frames, Result, Simulation
+from .solver import FoundationView, Frames, Result, Simulation
 from .track import Track
 from .zone import ElasticPart, Zone
 
@@ -56,7 +56,7 @@ def green_of(track: Track) -> Green:
     return _GREEN[track]
 
 
-class Superposition:
+class Superposition(FoundationView):
     """A passage of the load solved by superposition on the elastic track (module doc)."""
 
     def __init__(self, params: Params, track: Track | None = None,
@@ -135,16 +135,6 @@ class Superposition:
         return zone
 
     # -- state --------------------------------------------------------------------------------
-    @property
-    def w_pl(self) -> np.ndarray:
-        """Plastic deformation [m] (<= 0)."""
-        return self.foundation.w_pl
-
-    @property
-    def branch(self) -> np.ndarray:
-        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
-        return self.foundation.branch
-
     @property
     def events(self):
         return self.zone.events
