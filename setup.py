@@ -15,7 +15,7 @@ setup(
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ],
-    install_requires=['numpy', 'scipy', 'threadpoolctl', 'pyyaml', 'matplotlib',
+    install_requires=['numpy', 'scipy', 'numba', 'threadpoolctl', 'pyyaml', 'matplotlib',
                       'dask[distributed]', 'tqdm'],
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces', 'mcap',

@@ -16,11 +16,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .track import Track
 
 SERIES_BELOW = 0.5          # |s h| below which the half hats' transforms use their series
+RANK_BELOW = 1e-12          # singular values dropped from an exterior block, relative
 QUADRATURE = np.polynomial.legendre.leggauss(8)
 
 
@@ -72,12 +74,47 @@ class Kernels:
     tail_v_first: np.ndarray
 
 
+@numba.njit(numba.void(numba.complex128[:, :], numba.int64, numba.complex128[:, :, :],
+                       numba.complex128[:, :, :], numba.complex128[:, :]), cache=True)
+def _add_field(W, first, U, V, forces):  # pragma: no cover (compiled)
+    """W[k, first + x] += (U[k].T @ (V[k] @ forces[k]))[x] at every frequency k."""
+    rank, sources = V.shape[1], V.shape[2]
+    c = np.empty(rank, dtype=np.complex128)
+    for k in range(W.shape[0]):
+        for q in range(rank):
+            acc = 0j
+            for j in range(sources):
+                acc += V[k, q, j] * forces[k, j]
+            c[q] = acc
+        for q in range(rank):
+            cq = c[q]
+            for x in range(U.shape[2]):
+                W[k, first + x] += U[k, q, x] * cq
+
+
+@dataclass
+class Exterior:
+    """The columns at a run of non-source nodes ``rows``: G[rows, :](s_k) = U[k].T @ V[k].
+
+    ``rows`` are consecutive nodes.
+    """
+
+    rows: np.ndarray
+    U: np.ndarray           # (n, rank, len(rows))
+    V: np.ndarray           # (n, rank, sources)
+
+    def add_field(self, W: np.ndarray, forces: np.ndarray) -> None:
+        """Add the response at ``rows`` to forces (n, sources) at the sources to W (n, M)."""
+        _add_field(W, int(self.rows[0]), self.U, self.V, forces)
+
+
 class Green:
     """The elastic track's Green's functions, one column per node, computed when first asked."""
 
     def __init__(self, track: Track):
         self.track = track
         self._columns: dict[int, np.ndarray] = {}
+        self._exterior: dict[bytes, list[Exterior]] = {}
 
     def columns(self, nodes: np.ndarray) -> list[np.ndarray]:
         """G_j(s) at every node for each source node j: (M, n) complex arrays, cached."""
@@ -97,6 +134,52 @@ class Green:
         if len(nodes) == 0:
             return np.zeros((self.track.grid.n, 0, 0), dtype=complex)
         return np.stack([col[nodes] for col in self.columns(nodes)], axis=-1).transpose(1, 0, 2)
+
+    def exterior(self, nodes: np.ndarray) -> list['Exterior']:
+        """Low-rank factors of the columns of ``nodes`` at every other node, by segment.
+
+        Off the source nodes the field solves the track's homogeneous difference equation:
+        on each maximal run of other nodes the columns span a few solutions at every
+        frequency (4 beside the end of a run of sources, measured), however many sources
+        there are. The range comes from a random sketch of the columns (a fixed seed),
+        checked on a second one and widened until the check holds; the factors keep the
+        singular values above ``RANK_BELOW`` of the largest. Cached by ``nodes``.
+        """
+        key = np.asarray(nodes, dtype=np.int64).tobytes()
+        if key not in self._exterior:
+            self._exterior[key] = self._factor_exterior(nodes)
+        return self._exterior[key]
+
+    def _factor_exterior(self, nodes: np.ndarray) -> list['Exterior']:
+        tr, cols = self.track, self.columns(nodes)
+        others = np.ones(tr.M, dtype=bool)
+        others[nodes] = False
+        index = np.flatnonzero(others)
+        runs = np.split(index, np.flatnonzero(np.diff(index) > 1) + 1)
+        rng = np.random.default_rng(0)
+        out = []
+        for rows in (r for r in runs if r.size and len(cols)):
+            B = np.empty((tr.grid.n, rows.size, len(cols)), dtype=complex)
+            for j, col in enumerate(cols):
+                B[:, :, j] = col[rows].T
+            width = min(len(cols), 8)
+            while True:
+                sketch = rng.standard_normal((len(cols), width)).astype(complex)
+                Q = np.linalg.qr(B @ sketch)[0]
+                u, sv, vh = np.linalg.svd(Q.conj().transpose(0, 2, 1) @ B,
+                                          full_matrices=False)
+                rank = int(np.max(np.sum(sv > RANK_BELOW * sv[:, :1], axis=1)))
+                U = Q @ u[:, :, :rank]
+                V = sv[:, :rank, None] * vh[:, :rank]
+                probe = rng.standard_normal((len(cols), 1)).astype(complex)
+                direct = B @ probe
+                miss = np.abs(direct - U @ (V @ probe)).max()
+                if width == len(cols) or miss <= RANK_BELOW * np.abs(direct).max():
+                    break
+                width = min(len(cols), 2 * width)
+            out.append(Exterior(rows.astype(np.int64), np.ascontiguousarray(U.transpose(0, 2, 1)),
+                                np.ascontiguousarray(V)))
+        return out
 
     def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,
                 steps: int) -> Kernels:

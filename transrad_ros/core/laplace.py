@@ -51,16 +51,28 @@ class FrequencyGrid:
         # Re sum_j G_j exp(2 pi i j k / N) by a real inverse FFT: doubling the mean term
         # makes it the Hermitian extension's (the Nyquist bin is zero-padding, n < N / 2)
         G[0] *= 2.0
-        out = np.fft.irfft(G, n=self.n_fft, axis=0)[:count] * (0.5 * self.n_fft)
+        # along the contiguous axis: twice as fast as along axis 0 for (n, M) spectra
+        G = np.moveaxis(G, 0, -1).copy()
+        out = np.moveaxis(np.fft.irfft(G, n=self.n_fft)[..., :count], -1, 0)
+        out = out * (0.5 * self.n_fft)
         t = delta + self.dt * np.arange(count)
         return out * (self.domega / np.pi
                       * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
 
-    def inverse_at(self, F: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...)."""
+    def inverse_at(self, F: np.ndarray, t: np.ndarray, rate: bool = False):
+        """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...).
+
+        With ``rate`` also s F, the time derivative: returns the pair, from one product.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         kern = np.exp(np.outer(t, self.s)) * self.weights * (self.domega / np.pi)
-        return np.real(np.tensordot(kern, F, axes=(1, 0)))
+        if rate:
+            kern = np.concatenate([kern, kern * self.s])
+        # Re(K F) as one real product: [Re K, -Im K] [Re F; Im F]
+        F = np.asarray(F)
+        stacked = np.concatenate([F.real, F.imag]).reshape(2 * self.n, -1)
+        out = (np.hstack([kern.real, -kern.imag]) @ stacked).reshape((-1,) + F.shape[1:])
+        return (out[:t.size], out[t.size:]) if rate else out
 
     def correction(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(I_a, I_b)(t): exact inverses of 1/s and 1/s^2 beyond omega_max (Eqs. 32, 33)."""

@@ -12,15 +12,108 @@ term is k w - R_h with (k, R_h) the affine coefficients of the node's branch, R 
 
 The peak (u_m, R_m) is the largest loading so far, so reloading past it continues on B and
 a second cycle or a second passage deforms further. Nodes that never left A never separate.
+
+The per-node rules are compiled (numba): the solvers call them at every crossing.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 A, B, C, D, S = range(5)
 NAMES = 'ABCDS'
+
+
+_F, _I = numba.float64[:], numba.int8[:]
+_PATH = numba.types.UniTuple(numba.float64, 3)(*[numba.float64] * 7)
+
+
+@numba.njit(_PATH, cache=True)
+def _path(u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
+    """(R_CD, u_CD, u_pl) of a node's unloading path from its peak (u_m, R_m)."""
+    R_CD = min(ratio * k_A * u_el, R_m)
+    u_CD = u_m - (R_m - R_CD) / k_C
+    u_pl = u_CD - R_CD / k_D if R_m > 0.0 else 0.0
+    return R_CD, u_CD, u_pl
+
+
+@numba.njit(numba.types.UniTuple(numba.float64, 2)(numba.int8, *[numba.float64] * 7), cache=True)
+def _bounds(b, u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
+    """(lower, upper) settlement whose crossing ends branch b of a node."""
+    _, u_CD, u_pl = _path(u_m, R_m, k_A, k_C, k_D, u_el, ratio)
+    if b == A:
+        return -np.inf, u_el
+    if b == C:
+        return u_CD, u_m
+    if b == D:
+        return u_pl, u_CD
+    if b == S:
+        return -np.inf, u_pl
+    return -np.inf, np.inf
+
+
+@numba.njit(numba.types.UniTuple(_F, 5)(_I, _F, _F, _F, _F, _F, _F, numba.float64, numba.float64),
+            cache=True)
+def _state(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
+    """Per node: u_pl, the branch's bounds (lower, upper) and coefficients (k, R_h)."""
+    M = branch.size
+    u_pl, lower, upper = np.empty(M), np.empty(M), np.empty(M)
+    k, R_h = np.empty(M), np.empty(M)
+    for i in range(M):
+        b = branch[i]
+        u_pl[i] = _path(u_m[i], R_m[i], k_A[i], k_C[i], k_D[i], u_el, ratio)[2]
+        lower[i], upper[i] = _bounds(b, u_m[i], R_m[i], k_A[i], k_C[i], k_D[i], u_el, ratio)
+        if b == A:
+            k[i], R_h[i] = k_A[i], 0.0
+        elif b == B:
+            k[i], R_h[i] = k_B[i], (k_A[i] - k_B[i]) * u_el
+        elif b == C:
+            k[i], R_h[i] = k_C[i], R_m[i] - k_C[i] * u_m[i]
+        elif b == D:
+            k[i], R_h[i] = k_D[i], -k_D[i] * u_pl[i]
+        else:
+            k[i], R_h[i] = 0.0, 0.0
+    return u_pl, lower, upper, k, R_h
+
+
+@numba.njit(numba.int64(_I, _F, _F, _F, _F, _F, _F, numba.float64, numba.float64, _F, _F, _F,
+                        numba.int64[:, :]), cache=True)
+def _switch(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio, u, u_dot, u_peak,
+            changes):  # pragma: no cover (compiled)
+    """Move every node to the branch its (u, u_dot) belongs to, in up to 4 passes.
+
+    A pass moves each node across the thresholds of its branch as it stood at the pass's
+    start (a node can cross two at once); a peak on B (u_dot < 0) goes to C with the peak
+    at max(u_peak, u). Writes (node, from, to) rows to ``changes``, pass by pass and node
+    by node within a pass, and returns their number.
+    """
+    count = 0
+    for _ in range(4):
+        moved = False
+        for i in range(branch.size):
+            b = branch[i]
+            lower, upper = _bounds(b, u_m[i], R_m[i], k_A[i], k_C[i], k_D[i], u_el, ratio)
+            new = b
+            if b == B:
+                if u_dot[i] < 0.0:
+                    new = C
+                    um = max(u_peak[i], u[i])
+                    R_m[i] = k_A[i] * u_el + k_B[i] * (um - u_el)
+                    u_m[i] = um
+            elif u[i] > upper:
+                new = B if b == A or b == C else (C if b == D else D)
+            elif u[i] < lower:
+                new = D if b == C else S       # only C and D have a lower bound
+            if new != b:
+                changes[count, 0], changes[count, 1], changes[count, 2] = i, b, new
+                count += 1
+                branch[i] = new
+                moved = True
+        if not moved:
+            break
+    return count
 
 
 @dataclass
@@ -40,21 +133,18 @@ class Foundation:
         self.R_m = np.zeros(M)
 
     # -- derived per-node quantities -----------------------------------------------------
-    @property
-    def R_CD(self) -> np.ndarray:
-        """Reaction at which unloading switches from C to D (<= R_m, as loading left A there)."""
-        return np.minimum(self.switch_ratio * self.k['A'] * self.u_el, self.R_m)
-
-    @property
-    def u_CD(self) -> np.ndarray:
-        """Settlement of the C/D switch on the current unloading path."""
-        return self.u_m - (self.R_m - self.R_CD) / self.k['C']
+    def _state(self):
+        return _state(self.branch, self.u_m, self.R_m, *(self.k[b] for b in 'ABCD'),
+                      self.u_el, self.switch_ratio)
 
     @property
     def u_pl(self) -> np.ndarray:
-        """Plastic settlement: where D reaches zero reaction (0 for virgin nodes)."""
-        yielded = self.R_m > 0
-        return np.where(yielded, self.u_CD - self.R_CD / self.k['D'], 0.0)
+        """Plastic settlement: where D reaches zero reaction (0 for virgin nodes).
+
+        The unloading path from the peak (u_m, R_m) runs on C down to the reaction
+        R_CD = min(switch_ratio k_A u_el, R_m), then on D down to zero at u_pl.
+        """
+        return self._state()[0]
 
     @property
     def w_pl(self) -> np.ndarray:
@@ -63,13 +153,8 @@ class Foundation:
 
     def coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(k, c, R_h) of every node's branch: R = k u + R_h."""
-        b = self.branch
-        kA, kB, kC, kD = (self.k[h] for h in 'ABCD')
-        k = np.choose(b, [kA, kB, kC, kD, np.zeros_like(kA)])
-        R_h = np.choose(b, [np.zeros_like(kA), (kA - kB) * self.u_el,
-                            self.R_m - kC * self.u_m, -kD * self.u_pl, np.zeros_like(kA)])
-        c = np.where(b == S, self.c_S, self.c)
-        return k, c, R_h
+        _, _, _, k, R_h = self._state()
+        return k, np.where(self.branch == S, self.c_S, self.c), R_h
 
     def reaction(self, u: np.ndarray) -> np.ndarray:
         k, _, R_h = self.coefficients()
@@ -81,12 +166,7 @@ class Foundation:
 
         B ends at a peak of u (u_dot = 0), which is not a threshold of u.
         """
-        b = self.branch
-        inf = np.full(b.size, np.inf)
-        lower = np.choose(b, [-inf, -inf, self.u_CD, self.u_pl, -inf])
-        upper = np.choose(b, [np.full(b.size, self.u_el), inf, self.u_m, self.u_CD,
-                              self.u_pl])
-        return lower, upper
+        return self._state()[1:3]
 
     # -- switching -----------------------------------------------------------------------
     def switch_branches(self, u: np.ndarray, u_dot: np.ndarray,
@@ -96,29 +176,10 @@ class Foundation:
         ``u_peak`` gives the located peak of nodes leaving B (else their current u).
         Returns (node, from, to) for each change.
         """
-        changes = []
-        for _ in range(4):                   # a node can cross two thresholds at once
-            lower, upper = self.bounds()
-            b = self.branch
-            up = u > upper
-            down = u < lower
-            peak = (b == B) & (u_dot < 0)
-            new = b.copy()
-            new[(b == A) & up] = B
-            new[(b == C) & up] = B
-            new[(b == C) & down] = D
-            new[(b == D) & up] = C
-            new[(b == D) & down] = S
-            new[(b == S) & up] = D
-            new[peak] = C
-            moved = np.flatnonzero(new != b)
-            if moved.size == 0:
-                break
-            if np.any(peak):
-                i = np.flatnonzero(peak)
-                um = u[i] if u_peak is None else np.maximum(u_peak[i], u[i])
-                self.R_m[i] = self.k['A'][i] * self.u_el + self.k['B'][i] * (um - self.u_el)
-                self.u_m[i] = um
-            changes += [(int(i), int(b[i]), int(new[i])) for i in moved]
-            self.branch = new
-        return changes
+        u = np.ascontiguousarray(u, dtype=float)
+        peak = u if u_peak is None else np.ascontiguousarray(u_peak, dtype=float)
+        changes = np.empty((4 * u.size, 3), dtype=np.int64)
+        count = _switch(self.branch, self.u_m, self.R_m, *(self.k[b] for b in 'ABCD'),
+                        self.u_el, self.switch_ratio, u,
+                        np.ascontiguousarray(u_dot, dtype=float), peak, changes)
+        return [tuple(int(x) for x in row) for row in changes[:count]]

@@ -29,7 +29,6 @@ import copy
 import weakref
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from . import law
 from .green import Green
@@ -37,7 +36,7 @@ from .interval import Coefficients
 from .params import Params, with_overrides
 from .solver import FoundationView, Frames, Result, Simulation
 from .track import Track
-from .zone import ElasticPart, Zone
+from .zone import ElasticPart, Zone, one_blas_thread
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
@@ -188,7 +187,7 @@ class Superposition(FoundationView):
         """
         if frames.t.size == 0:
             return frames
-        with threadpool_limits(limits=1, user_api='blas'):     # small products: see zone.py
+        with one_blas_thread():
             return self._assemble(frames, window)
 
     def _assemble(self, frames: Frames, window: int) -> Frames | np.ndarray:
@@ -199,17 +198,17 @@ class Superposition(FoundationView):
             zone.advance((j + 1) * window * self.substeps)
             if zone.active.any():
                 ghat = zone.hats()
-                Wc = np.zeros((tr.M, g.n), dtype=complex)      # node-major, as the columns
-                for a in np.flatnonzero(zone.active):
-                    Wc += zone.columns[a] * ghat[:, a]
-                Wc = np.ascontiguousarray(Wc.T)
+                Wc = np.zeros((g.n, tr.M), dtype=complex)      # zero at Y: the zone's own
+                for part in zone.exterior:
+                    part.add_field(Wc, ghat)
                 if np.all(np.diff(k[rows]) == 1):
                     t0 = k[rows[0]] * g.dt
                     frames.w[rows] += g.inverse_uniform(Wc, t0, rows.size)
                     frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], t0, rows.size)
                 else:                                   # every stride-th sample only
-                    frames.w[rows] += g.inverse_at(Wc, k[rows] * g.dt)
-                    frames.w_dot[rows] += g.inverse_at(Wc * g.s[:, None], k[rows] * g.dt)
+                    w, w_dot = g.inverse_at(Wc, k[rows] * g.dt, rate=True)
+                    frames.w[rows] += w
+                    frames.w_dot[rows] += w_dot
         zone.write_back(self.foundation)
         nodes = zone.nodes
         steps = k * self.substeps

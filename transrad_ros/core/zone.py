@@ -13,46 +13,68 @@ g, stepped on the grid t_n = n h with g piecewise linear between steps:
 
 implicit in g_n through the lag-0 weight: on fixed branches g is affine in (w, w_dot), so a
 step is one small linear solve, repeated while the branches it leads to change. Switches
-happen inside the step as the law defines them (law.Foundation.switch_branches on the
-state at t_n); the reaction is continuous in u at
-every threshold, so a switch needs no location in time, except for a peak on B, whose
-settlement u_m is located on the cubic Hermite interpolant of (u, u_dot) over the step.
+happen inside the step as the law defines them (law's switching on the state at t_n); the
+reaction is continuous in u at every threshold, so a switch needs no location in time,
+except for a peak on B, whose settlement u_m is located on the cubic Hermite interpolant of
+(u, u_dot) over the step.
 
-The history splits at a block boundary: hats older than one block of B steps enter through
-their Laplace transforms (the far part, one spectral sum per block), the newer ones through
-the weights (the near part, at most 2 B lags).
+The history splits at the start of the current block of B steps: the hats before it enter
+through their Laplace transforms (the far part, one spectral sum per block, the same
+band-limited inverse as the weights, so the split is exact), the block's own through the
+weights (the near part, fewer than B lags). The steps on fixed branches run compiled
+(:func:`_steps`); a step whose end leaves its branch returns to numpy and the law.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
+import numba
 import numpy as np
-from threadpoolctl import threadpool_limits
+from numpy.lib.stride_tricks import sliding_window_view
+
+from threadpoolctl import ThreadpoolController
 
 from . import law
 from .green import Green, hat_transforms
 from .solver import EDGE_NODES, Event, PlasticAtBoundary
 from .track import Track
 
-BLOCK = 128                 # steps per block of the far history (32: 1.4x the run time)
+BLOCK = 128                 # steps per block of the far history
 ITERATIONS = 8              # solves of a step while its branches settle, at most
 TOLERANCE = 1e-12           # on a settled peak's R_h, relative to k_A u_el
 
 
-def hermite_peak(u0, u1, ud0, ud1, h):
+@cache
+def _blas() -> ThreadpoolController:
+    return ThreadpoolController()
+
+
+def one_blas_thread():
+    """Limit BLAS to one thread within a ``with`` (its libraries found once, not per call).
+
+    The zone's and the frames' products are small: threads cost 10-75 times more on this
+    scale on a busy 2-core machine (measured).
+    """
+    return _blas().limit(limits=1, user_api='blas')
+
+
+@numba.vectorize([numba.float64(*[numba.float64] * 5)], cache=True)
+def hermite_peak(u0, u1, ud0, ud1, h):  # pragma: no cover (compiled)
     """Largest value of the cubic Hermite interpolant of (u, u_dot) on a step of length h."""
-    a = 6 * u0 + 3 * h * ud0 - 6 * u1 + 3 * h * ud1
+    a = 6 * u0 + 3 * h * ud0 - 6 * u1 + 3 * h * ud1       # u' = (a th^2 + b th + c) / h
     b = -6 * u0 - 4 * h * ud0 + 6 * u1 - 2 * h * ud1
     c = h * ud0
-    disc = np.sqrt(np.maximum(b * b - 4 * a * c, 0.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        roots = np.stack([(-b - disc) / (2 * a), (-b + disc) / (2 * a),
-                          np.where(b != 0, -c / b, 0.0)])
-    th = np.where(np.isfinite(roots), np.clip(roots, 0.0, 1.0), 0.0)
-    h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
-    h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
-    values = h00 * u0 + h10 * h * ud0 + h01 * u1 + h11 * h * ud1
-    return np.maximum(values.max(axis=0), np.maximum(u0, u1))
+    best = max(u0, u1)
+    disc = np.sqrt(max(b * b - 4 * a * c, 0.0))
+    roots = np.array([(-b - disc) / (2 * a) if a != 0 else 0.0,
+                      (-b + disc) / (2 * a) if a != 0 else 0.0, -c / b if b != 0 else 0.0])
+    for th in roots:
+        th = min(max(th, 0.0), 1.0)
+        h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
+        h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
+        best = max(best, h00 * u0 + h10 * h * ud0 + h01 * u1 + h11 * h * ud1)
+    return best
 
 
 @dataclass
@@ -67,6 +89,152 @@ class ElasticPart:
     a0: np.ndarray
 
 
+_F1, _F2, _F3 = numba.float64[:], numba.float64[:, :], numba.float64[:, :, :]
+_SOLVED = numba.types.UniTuple(_F1, 3)
+
+
+@numba.njit(_SOLVED(_F2, _F1, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2), cache=True)
+def _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v):  # pragma: no cover
+    """g_n = inverse (dk a_w + dc a_v + R_h); w_n, v_n = a + K_0 g_n (written in place)."""
+    Y = a_w.size
+    rhs = dk * a_w + dc * a_v + R_h
+    g_n = np.empty(Y)
+    for i in range(Y):
+        acc = 0.0
+        for j in range(Y):
+            acc += inverse[i, j] * rhs[j]
+        g_n[i] = acc
+    for i in range(Y):
+        acc_w, acc_v = a_w[i], a_v[i]
+        for j in range(Y):
+            acc_w += k0w[i, j] * g_n[j]
+            acc_v += k0v[i, j] * g_n[j]
+        w_n[i], v_n[i] = acc_w, acc_v
+    return g_n, w_n, v_n
+
+
+@numba.njit(cache=True)
+def _coefficients(zone):  # pragma: no cover (compiled)
+    """(k_A - k, c_A - c, R_h, lower, upper) of the zone's nodes on their branches."""
+    (branch, u_m, R_m, fA, fB, fC, fD, c, c_S, u_el, ratio, kA, cA) = zone
+    _, lower, upper, k, R_h = law._state(branch, u_m, R_m, fA, fB, fC, fD, u_el, ratio)
+    dc = cA - np.where(branch == law.S, c_S, c)
+    return kA - k, dc, R_h, lower, upper
+
+
+@numba.njit(cache=True)
+def _system_inverse(dk, dc, k0w, k0v):  # pragma: no cover (compiled)
+    """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step."""
+    system = np.eye(dk.size) - dk[:, None] * k0w - dc[:, None] * k0v
+    return np.linalg.inv(system)
+
+
+@numba.njit(cache=True)
+def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, inverse,
+            changes):  # pragma: no cover (compiled)
+    """Solve step n, whose end leaves its branch: switch as the law says, until settled.
+
+    Each try solves the step on the branches the last one led to and switches from the
+    step's starting state (law._switch) wherever the result crosses the starting bounds
+    or passes a peak on B (located on the Hermite cubic); the step ends on the branches
+    that reproduce themselves. Updates the zone's foundation state and ``inverse`` and
+    returns the number of changes in ``changes`` with (g_n, w_n, v_n).
+    """
+    branch, u_m, R_m, fA, fB, fC, fD = zone[:7]
+    u_el, ratio = zone[9], zone[10]
+    saved_branch, saved_u_m, saved_R_m = branch.copy(), u_m.copy(), R_m.copy()
+    on_b = branch == law.B
+    dk, dc, R_h, lower, upper = _coefficients(zone)
+    Y = a_w.size
+    w_n, v_n = np.empty(Y), np.empty(Y)
+    count = 0
+    for _ in range(ITERATIONS):
+        g_n, w_n, v_n = _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
+        peaking = on_b & (v[n - 1] <= 0.0) & (v_n > 0.0)
+        if peaking.any() or np.any(-w_n > upper) or np.any(-w_n < lower):
+            branch[:] = saved_branch
+            u_m[:] = saved_u_m
+            R_m[:] = saved_R_m
+            peaks = -w_n
+            for i in np.flatnonzero(peaking):
+                peaks[i] = hermite_peak(-w[n - 1, i], -w_n[i], -v[n - 1, i], -v_n[i], h)
+            count = law._switch(branch, u_m, R_m, fA, fB, fC, fD, u_el, ratio, -w_n, -v_n,
+                                peaks, changes)
+        elif count:                             # an earlier try switched: back to the start
+            branch[:] = saved_branch
+            u_m[:] = saved_u_m
+            R_m[:] = saved_R_m
+            count = 0
+        dk_new, dc_new, R_new, _, _ = _coefficients(zone)
+        same = np.all(dk_new == dk) and np.all(dc_new == dc)
+        settled = same and np.max(np.abs(R_new - R_h)) <= scale
+        if not same:
+            inverse[:] = _system_inverse(dk_new, dc_new, k0w, k0v)
+        dk, dc, R_h = dk_new, dc_new, R_new
+        if settled:
+            break
+    # the step's g belongs to the branches it ends on
+    g_n, w_n, v_n = _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
+    return count, g_n, w_n, v_n
+
+
+@numba.njit(cache=True)
+def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_w, tail_v,
+           k0w, k0v, zone, inverse, changes):  # pragma: no cover (compiled)
+    """Solve the steps n..last of the block that starts at n0; stop after an event.
+
+    Step n's state is base + sum over the block's earlier steps m of the weights of lag
+    n - m (``kern_*[l, j, i]``: column j's weight in row i; ``tail_*[l]`` on the diagonal)
+    times g_m, plus the lag-0 weights times g_n = inverse (dk w + dc w_dot + R_h). A step
+    whose end leaves its branch is settled by :func:`_settle`. Returns the last step solved
+    and the number of branch changes in it (``changes``), 0 when it reached ``last``.
+    """
+    Y = g.shape[1]
+    dk, dc, R_h, lower, upper = _coefficients(zone)
+    on_b = zone[0] == law.B
+    a_w, a_v = np.empty(Y), np.empty(Y)
+    w_n, v_n = np.empty(Y), np.empty(Y)
+    while n <= last:
+        q = n - n0
+        a_w[:] = base_w[q]
+        a_v[:] = base_v[q]
+        for m in range(n0, n):
+            lag = n - m
+            for j in range(Y):
+                gm = g[m, j]
+                if gm != 0.0:
+                    a_w[j] += tail_w[lag] * gm
+                    a_v[j] += tail_v[lag] * gm
+                    for i in range(Y):
+                        a_w[i] += kern_w[lag, j, i] * gm
+                        a_v[i] += kern_v[lag, j, i] * gm
+        g_n, w_n, v_n = _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
+        count = 0
+        leaves = np.any(-w_n > upper) or np.any(-w_n < lower) or np.any(
+            on_b & (v[n - 1] <= 0.0) & (v_n > 0.0))
+        if leaves:
+            count, g_n, w_n, v_n = _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone,
+                                           inverse, changes)
+        w[n], v[n], g[n] = w_n, v_n, g_n
+        if count:
+            return n, count
+        if leaves:                           # settled back on its branches: same bounds
+            dk, dc, R_h, lower, upper = _coefficients(zone)
+        n += 1
+    return last, 0
+
+
+@numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
+                       numba.complex128[:, :], numba.int64[:]), cache=True)
+def _respond(S, GT, ghat, cols):  # pragma: no cover (compiled)
+    """S[k, i] += sum over j in cols of GT[k, j, i] ghat[k, j]: the hats' response at Y."""
+    for k in range(S.shape[0]):
+        for j in cols:
+            x = ghat[k, j]
+            for i in range(S.shape[1]):
+                S[k, i] += GT[k, j, i] * x
+
+
 class Zone:
     """The candidate nodes Y, their foundation state and the history of their corrections.
 
@@ -79,21 +247,20 @@ class Zone:
         self.track, self.h, self.elastic = track, h, elastic
         self.nodes = np.asarray(nodes)
         Y = self.nodes.size
-        self.columns = green.columns(self.nodes)                 # Y x (M, n)
-        self.GY = np.ascontiguousarray(green.among(self.nodes))  # (n, Y, Y)
-        self.lags = 2 * BLOCK - 1
-        kern = green.kernels(self.nodes, self.GY, h, self.lags, steps)
-        # near sums as one product: rev[q] = K[lags - q].T, so that g[m_lo:n] meets lags n-m
-        self._rev_w = np.ascontiguousarray(kern.w[::-1].transpose(0, 2, 1))
-        self._rev_v = np.ascontiguousarray(kern.v[::-1].transpose(0, 2, 1))
+        self.exterior = green.exterior(self.nodes)
+        GY = green.among(self.nodes)                                  # (n, Y, Y)
+        self._GT = np.ascontiguousarray(GY.transpose(0, 2, 1))        # column-major per k
+        kern = green.kernels(self.nodes, GY, h, BLOCK - 1, steps + BLOCK)
+        # kern_*[l, j, i] = K[l, i, j]: a column's weights contiguous in the rows
+        self._kern_w = np.ascontiguousarray(kern.w.transpose(0, 2, 1))
+        self._kern_v = np.ascontiguousarray(kern.v.transpose(0, 2, 1))
         eye = np.eye(Y)
-        self._k0w = kern.w[0] + kern.tail_w[0] * eye
-        self._k0v = kern.v[0] + kern.tail_v[0] * eye
+        self._k0w = np.ascontiguousarray(kern.w[0] + kern.tail_w[0] * eye)
+        self._k0v = np.ascontiguousarray(kern.v[0] + kern.tail_v[0] * eye)
+        self._tails = (kern.tail_w, kern.tail_v)
+        # the first step's hat is its right half: its weights less the whole hat's
         self._first = (kern.w_first - kern.w, kern.v_first - kern.v)
-        # the tails over every lag: one scalar kernel on the diagonal, reversed likewise
-        self._tail_rev = np.stack([kern.tail_w[::-1], kern.tail_v[::-1]], axis=1)  # (N+1, 2)
         self._tail_first = (kern.tail_w_first - kern.tail_w, kern.tail_v_first - kern.tail_v)
-        self._since = None                                     # first step with g != 0
         self.sub = law.Foundation(k={b: foundation.k[b][self.nodes] for b in 'ABCD'},
                                   c=foundation.c[self.nodes], c_S=foundation.c_S,
                                   u_el=foundation.u_el, switch_ratio=foundation.switch_ratio)
@@ -110,12 +277,13 @@ class Zone:
         self._hat, _, right = hat_transforms(g.s, h)
         self._right = right - self._hat
         q = np.arange(BLOCK)
-        self._E = np.exp(np.outer(q * h, g.s)) * (g.weights * g.domega / np.pi)  # (B, n)
+        E = np.exp(np.outer(q * h, g.s)) * (g.weights * g.domega / np.pi)      # (B, n)
+        self._E = np.hstack([E.real, -E.imag])      # Re(E F) = [Re E, -Im E] [Re F; Im F]
         self._D = np.exp(-np.outer(g.s, q * h))                                 # (n, B)
         self.ghat_far = np.zeros((g.n, Y), dtype=complex)     # hats m < folded
         self.S = np.zeros((g.n, Y), dtype=complex)             # their response at Y
         self.folded = 0
-        self.block = -1
+        self.block, self.n0 = -1, 0
         self.n = 0                                             # last step solved
         self.events: list[Event] = []
         self.states: list = []                     # (t, branch, u_m, R_m) after each event
@@ -124,14 +292,19 @@ class Zone:
 
     def start(self, w0: np.ndarray, v0: np.ndarray) -> None:
         """Take the state at t = 0 (at Y) and its correction under the current branches."""
-        k, c, R_h = self._coefficients = self.sub.coefficients()
-        self._bounds = self.sub.bounds()
-        self._system = (None, None)
-        self._near = (None, None, None)
+        sub = self.sub
+        k, c, R_h = sub.coefficients()
+        # the compiled steps work on the zone's foundation arrays in place
+        self._state = (sub.branch, sub.u_m, sub.R_m, *(sub.k[b] for b in 'ABCD'), sub.c,
+                       float(sub.c_S), float(sub.u_el), float(sub.switch_ratio), self.kA,
+                       self.cA)
+        self._inverse = _system_inverse(self.kA - k, self.cA - c, self._k0w, self._k0v)
+        self._changes = np.zeros((4 * self.nodes.size, 3), dtype=np.int64)
         self.w[0], self.v[0] = w0, v0
+        self.base_w, self.base_v = self.w[:1], self.v[:1]
+        self._steps(1, 0)           # compiled now (or loaded from numba's cache), not later
         self.g[0] = (self.kA - k) * w0 + (self.cA - c) * v0 + R_h
         self.active |= self.g[0] != 0
-        self._since = 0 if self.active.any() else None
 
     # -- history ---------------------------------------------------------------------------
     def _hats(self, m_a: int, m_b: int) -> np.ndarray:
@@ -159,14 +332,18 @@ class Zone:
         cols = np.flatnonzero(np.any(ghat != 0, axis=0))
         if cols.size:
             self.ghat_far[:, cols] += ghat[:, cols]
-            self.S += np.einsum('kij,kj->ki', self.GY[:, :, cols], ghat[:, cols])
+            _respond(self.S, self._GT, ghat, cols)
 
     def hats(self) -> np.ndarray:
         """Return the transforms of every solved step's hat (the newest one whole), (n, Y)."""
         return self.ghat_far + self._hats(self.folded, self.n + 1)
 
     def _far(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """Return the far part plus w_A at Y on the steps n0..n0+count-1 (a product each)."""
+        """Return w_A plus the far part at Y on the steps n0..n0+count-1.
+
+        The band part is a product of the block's exponentials with the spectra; the
+        Green's functions' tails (on the diagonal) are a product with their Toeplitz matrix.
+        """
         s = self.track.grid.s
         iv = self.elastic()
         t0 = n0 * self.h
@@ -177,15 +354,28 @@ class Zone:
         E = self._E[:count]
         tl = t0 + self.h * np.arange(count) - iv.T
         Ia, Ib = self.track.grid.correction(tl)
-        w = E.real @ Fw.real - E.imag @ Fw.imag + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
-        v = E.real @ Fv.real - E.imag @ Fv.imag + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
+        w = E @ np.concatenate([Fw.real, Fw.imag]) + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
+        v = E @ np.concatenate([Fv.real, Fv.imag]) + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
         at0 = np.abs(tl) < 1e-12            # the transform gives the mean of the jump there
         w[at0], v[at0] = iv.w0, iv.v0
-        return w, v
+        n = n0 + np.arange(count)
+        if self.folded and self.active.any():     # tail[n - m] g_m over the folded m
+            for out, tail in zip((w, v), self._tails):
+                rows = sliding_window_view(tail[::-1], self.folded)
+                top = tail.size - 1
+                out += rows[top - n] @ self.g[:self.folded]
+        g0 = self.g[0]
+        if np.any(g0):
+            for out, tail in zip((w, v), self._tail_first):
+                out += tail[n, None] * g0
+            if self.n0 == 0:                     # the near sums take m = 0 whole
+                for out, first in zip((w, v), self._first):
+                    out[n > 0] += first[n[n > 0]] @ g0
+        return np.ascontiguousarray(w), np.ascontiguousarray(v)
 
     def _start_block(self, b: int) -> None:
         self.block, self.n0 = b, b * BLOCK
-        self._fold(max(0, self.n0 - BLOCK))
+        self._fold(self.n0)
         self.base_w, self.base_v = self._far(self.n0, BLOCK)
 
     def refresh_elastic(self, after: float) -> None:
@@ -199,12 +389,8 @@ class Zone:
 
     # -- stepping --------------------------------------------------------------------------
     def advance(self, n_stop: int) -> None:
-        """Solve the steps up to n_stop (inclusive).
-
-        Its products are small: BLAS runs on one thread here (threads cost 10-75 times more
-        on this scale on a busy 2-core machine, measured).
-        """
-        with threadpool_limits(limits=1, user_api='blas'):
+        """Solve the steps up to n_stop (inclusive), BLAS on one thread."""
+        with one_blas_thread():
             self._advance(min(n_stop, self.w.shape[0] - 1))
 
     def _advance(self, n_stop: int) -> None:
@@ -213,122 +399,33 @@ class Zone:
             b = n // BLOCK
             if b != self.block:
                 self._start_block(b)
-            if not self.active.any() and np.all(self.sub.branch == law.A):
-                n = self._quiet(n, min(n_stop, (b + 1) * BLOCK - 1))
-                if n is None:
-                    continue
-            self._step(n)
+            last = min(n_stop, (b + 1) * BLOCK - 1)
+            done, count = self._steps(n, last)
+            self.active |= np.any(self.g[n:done + 1] != 0, axis=0)
+            self.n = done
+            if count:
+                self._record(done, self._changes[:count])
 
-    def _quiet(self, n: int, last: int):
-        """Take steps n..last while nothing is active: w = w_A until a node would cross u_el.
+    def _steps(self, n: int, last: int) -> tuple[int, int]:
+        return _steps(n, last, self.n0, self.h, self.scale, self.g, self.w,
+                      self.v, self.base_w, self.base_v, self._kern_w, self._kern_v,
+                      *self._tails, self._k0w, self._k0v, self._state, self._inverse,
+                      self._changes)
 
-        Returns the first step that needs solving, or None when all of them were quiet.
-        """
-        rows = slice(n - self.n0, last - self.n0 + 1)
-        crossed = np.flatnonzero(np.any(-self.base_w[rows] > self.sub.u_el, axis=1))
-        end = last if crossed.size == 0 else n + int(crossed[0]) - 1
-        if end >= n:
-            self.w[n:end + 1] = self.base_w[n - self.n0:end - self.n0 + 1]
-            self.v[n:end + 1] = self.base_v[n - self.n0:end - self.n0 + 1]
-            self.n = end
-        return None if crossed.size == 0 else end + 1
-
-    def _step(self, n: int) -> None:
-        q = n - self.n0
-        m_lo = max(0, self.n0 - BLOCK)
-        lag = n - m_lo
-        a_w, a_v = self.base_w[q].copy(), self.base_v[q].copy()
-        if self._since is not None:         # only the columns whose g has been non-zero
-            act, rev_w, rev_v = self._active_kernels()
-            Y = self.nodes.size
-            hist = self.g[m_lo:n, act].ravel()
-            a_w += hist @ rev_w[self.lags - lag:self.lags].reshape(-1, Y)
-            a_v += hist @ rev_v[self.lags - lag:self.lags].reshape(-1, Y)
-            m0 = self._since
-            top = self._tail_rev.shape[0] - 1
-            tail = self._tail_rev[top - (n - m0):top].T @ self.g[m0:n, act]   # (2, act)
-            a_w[act] += tail[0]
-            a_v[act] += tail[1]
-        if np.any(self.g[0]):
-            if m_lo == 0:
-                a_w += self._first[0][n] @ self.g[0]
-                a_v += self._first[1][n] @ self.g[0]
-            a_w += self._tail_first[0][n] * self.g[0]
-            a_v += self._tail_first[1][n] * self.g[0]
+    def _record(self, n: int, changes: np.ndarray) -> None:
+        """Keep step n's branch changes (zone index, from, to) as an event."""
         sub = self.sub
-        saved = None
-        u0, ud0 = -self.w[n - 1], -self.v[n - 1]
-        on_b = sub.branch == law.B
-        lower, upper = self._bounds
-        k, c, R_h = self._coefficients
-        changes = []
-        for _ in range(ITERATIONS):
-            # g is affine in (w, w_dot) on fixed branches: solve the step's system exactly
-            g_n = self._inverse(k, c) @ ((self.kA - k) * a_w + (self.cA - c) * a_v + R_h)
-            w = a_w + self._k0w @ g_n
-            v = a_v + self._k0v @ g_n
-            peaking = on_b & (ud0 >= 0) & (v > 0)
-            if peaking.any() or np.any(-w > upper) or np.any(-w < lower):
-                if saved is None:
-                    saved = sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()
-                sub.branch, sub.u_m, sub.R_m = (x.copy() for x in saved)
-                peaks = None
-                if peaking.any():
-                    peaks = -w.copy()
-                    peaks[peaking] = hermite_peak(u0[peaking], -w[peaking], ud0[peaking],
-                                                  -v[peaking], self.h)
-                changes = sub.switch_branches(-w, -v, peaks)
-            elif changes:                       # an earlier try switched: back to the start
-                sub.branch, sub.u_m, sub.R_m = saved
-                changes = []
-            new = sub.coefficients() if changes else self._coefficients
-            settled = (np.array_equal(k, new[0]) and np.array_equal(c, new[1])
-                       and np.max(np.abs(new[2] - R_h)) <= self.scale)
-            k, c, R_h = new
-            if settled:
-                break
-        if changes:
-            self._coefficients = (k, c, R_h)
-            self._bounds = sub.bounds()
-        # the step's g belongs to the branches it ends on
-        g_n = self._inverse(k, c) @ ((self.kA - k) * a_w + (self.cA - c) * a_v + R_h)
-        self.w[n] = a_w + self._k0w @ g_n
-        self.v[n] = a_v + self._k0v @ g_n
-        self.g[n] = g_n
-        self.active |= g_n != 0
-        if self._since is None and np.any(g_n):
-            self._since = n
-        self.n = n
-        if changes:
-            moves = [(int(self.nodes[i]), a, b) for i, a, b in changes]
-            self.events.append(Event(t=n * self.h, nodes=sorted({m[0] for m in moves}),
-                                     changes=moves))
-            self.states.append((n * self.h, sub.branch.copy(), sub.u_m.copy(),
-                                sub.R_m.copy()))
-            if np.any(self.edge & (sub.branch != law.A)):
-                bad = self.track.x[self.nodes[sub.branch != law.A]]
-                raise PlasticAtBoundary(
-                    f'the foundation yielded at x = {bad.min():.2f}..{bad.max():.2f} m, '
-                    f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
-                    'where the non-reflective boundaries assume a linear foundation: '
-                    'lengthen domain.L or move transition.x_tc')
-
-    def _active_kernels(self):
-        """(active columns, their near weights reversed), rebuilt when a column joins."""
-        act = np.flatnonzero(self.active)
-        if self._near[0] is None or not np.array_equal(self._near[0], act):
-            self._near = (act, np.ascontiguousarray(self._rev_w[:, act]),
-                          np.ascontiguousarray(self._rev_v[:, act]))
-        return self._near
-
-    def _inverse(self, k: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step, kept while k, c hold."""
-        key = (k.tobytes(), c.tobytes())
-        if self._system[0] != key:
-            dk, dc = self.kA - k, self.cA - c
-            system = np.eye(k.size) - dk[:, None] * self._k0w - dc[:, None] * self._k0v
-            self._system = (key, np.linalg.inv(system))
-        return self._system[1]
+        moves = [(int(self.nodes[i]), int(a), int(b)) for i, a, b in changes]
+        self.events.append(Event(t=n * self.h, nodes=sorted({m[0] for m in moves}),
+                                 changes=moves))
+        self.states.append((n * self.h, sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()))
+        if np.any(self.edge & (sub.branch != law.A)):
+            bad = self.track.x[self.nodes[sub.branch != law.A]]
+            raise PlasticAtBoundary(
+                f'the foundation yielded at x = {bad.min():.2f}..{bad.max():.2f} m, '
+                f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
+                'where the non-reflective boundaries assume a linear foundation: '
+                'lengthen domain.L or move transition.x_tc')
 
     def write_back(self, foundation: law.Foundation) -> None:
         """Copy the zone's foundation state into the track-wide one."""
