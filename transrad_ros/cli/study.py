@@ -37,7 +37,7 @@ LT, V, ZETA, P = 'transition.l_t', 'load.speed', 'foundation.zeta', 'transition.
 LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'}
 # Sect. 4.4: damping constant along the track; the flux's stencils need dx <= 0.1 m (at
 # 0.2 m it is off by 40 %)
-RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1}
+RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1, 'numerics.tail': 40.0}
 FIG14 = {LT: 0.1, V: 0.95, ZETA: 0.05, **RADIATION}          # the case of Fig. 8
 
 

@@ -46,7 +46,7 @@ import math
 import numpy as np
 
 __all__ = ['piecewise_homogeneous_response', 'benchmark_for', 'frequency_response',
-           'homogeneous_steady_state']
+           'homogeneous_steady_state', 'free_field_energy', 'free_field_energy_for']
 
 # The default time window ends where the neglected tails are below exp(-_TAIL_EFOLDS)
 # (about 1e-10) of their initial size; _WINDOW_MARGIN is a safety factor on the window.
@@ -107,8 +107,13 @@ def _amplitudes(omega, rho, F0, v, k_left, c_left, k_right, c_right, x_j):
     return gam, amp, p_l, p_r, q
 
 
-def _field(x, omega, rho, F0, v, k_left, c_left, k_right, c_right, x_j, order=0, side=None):
-    """W^(order)(x, omega) for omega >= 0, shape (len(omega), len(x))."""
+def _field(x, omega, rho, F0, v, k_left, c_left, k_right, c_right, x_j, order=0, side=None,
+           particular=True):
+    """W^(order)(x, omega) for omega >= 0, shape (len(omega), len(x)).
+
+    ``particular=False`` leaves out the particular part, the eigenfield's transform: what is
+    left is the free field (the homogeneous part of each half).
+    """
     gam, amp, p_l, p_r, q = _amplitudes(omega, rho, F0, v, k_left, c_left, k_right, c_right,
                                         x_j)
     if side is None:
@@ -122,7 +127,7 @@ def _field(x, omega, rho, F0, v, k_left, c_left, k_right, c_right, x_j, order=0,
         if not mask.any():
             continue
         xs = x[mask]
-        block = (p * q ** order)[:, None] * np.exp(q[:, None] * xs[None, :])
+        block = (p * q ** order * particular)[:, None] * np.exp(q[:, None] * xs[None, :])
         for m in cols:
             g = gam[:, m]
             block += (amp[:, m] * g ** order)[:, None] * np.exp(g[:, None] * (xs - x_j)[None, :])
@@ -307,6 +312,31 @@ def piecewise_homogeneous_response(x, t, *, rho, F0, v, k_left, c_left, k_right,
     return out * (step / math.pi)
 
 
+def _halves(params) -> dict:
+    """The scaled track of a case's abrupt, linear limit (:func:`benchmark_for`), as keywords."""
+    from .params import scaled
+
+    s = scaled(params)
+    fnd = params.foundation
+    k_soft = s.k_soft['A']
+    k_stiff = params.transition.p * k_soft
+    if fnd.damping == 'ratio':
+        c_soft = 2.0 * fnd.zeta * math.sqrt(s.rho * k_soft)
+        c_stiff = 2.0 * fnd.zeta * math.sqrt(s.rho * k_stiff)
+    elif fnd.damping == 'constant':
+        c_soft = c_stiff = s.c_soft
+    else:
+        raise ValueError(f'unknown foundation.damping {fnd.damping!r}')
+    if params.transition.direction == 'soft_to_stiff':
+        left, right = (k_soft, c_soft), (k_stiff, c_stiff)
+    elif params.transition.direction == 'stiff_to_soft':
+        left, right = (k_stiff, c_stiff), (k_soft, c_soft)
+    else:
+        raise ValueError(f'unknown transition.direction {params.transition.direction!r}')
+    return dict(rho=s.rho, F0=s.F0, v=s.v, k_left=left[0], c_left=left[1], k_right=right[0],
+                c_right=right[1], x_j=params.transition.x_tc)
+
+
 def benchmark_for(params, x, t, f_max=None):
     """Benchmark of Sect. 4.1 for a case: the abrupt, linear limit of ``params``.
 
@@ -333,26 +363,55 @@ def benchmark_for(params, x, t, f_max=None):
     numpy.ndarray
         w [m], shape (len(t), len(x)), positive upward (negative under the load).
     """
-    from .params import scaled
-
-    s = scaled(params)
-    fnd = params.foundation
-    k_soft = s.k_soft['A']
-    k_stiff = params.transition.p * k_soft
-    if fnd.damping == 'ratio':
-        c_soft = 2.0 * fnd.zeta * math.sqrt(s.rho * k_soft)
-        c_stiff = 2.0 * fnd.zeta * math.sqrt(s.rho * k_stiff)
-    elif fnd.damping == 'constant':
-        c_soft = c_stiff = s.c_soft
-    else:
-        raise ValueError(f'unknown foundation.damping {fnd.damping!r}')
-    if params.transition.direction == 'soft_to_stiff':
-        left, right = (k_soft, c_soft), (k_stiff, c_stiff)
-    elif params.transition.direction == 'stiff_to_soft':
-        left, right = (k_stiff, c_stiff), (k_soft, c_soft)
-    else:
-        raise ValueError(f'unknown transition.direction {params.transition.direction!r}')
     return piecewise_homogeneous_response(
-        x, t, rho=s.rho, F0=s.F0, v=s.v, k_left=left[0], c_left=left[1], k_right=right[0],
-        c_right=right[1], x_j=params.transition.x_tc,
-        f_max=params.numerics.f_max if f_max is None else f_max)
+        x, t, **_halves(params), f_max=params.numerics.f_max if f_max is None else f_max)
+
+
+def free_field_energy(x, *, rho, F0, v, k_left, c_left, k_right, c_right, x_j, f_max,
+                      n_freq):
+    """Free-field energy through the cross-section x of the piecewise-homogeneous track (Eq. 77).
+
+    The free field is the homogeneous part of each half's solution (the particular part is
+    the eigenfield of that half), so its transform and x-derivatives are closed forms, and
+    Eq. (77) is evaluated as written: with ``V = i omega W``,
+    ``E^f / EI = 1/pi int_0^inf Re(W''' conj V - W'' conj V') d omega
+    = 1/pi int_0^inf omega Im(W''' conj W - W'' conj W') d omega``,
+    by the trapezoidal rule on ``n_freq`` frequencies in ``[0, 2 pi f_max]``. Positive
+    energy flows towards +x. The integrand falls off fast enough that ``f_max`` of a few
+    kHz is the all-frequency limit (see tests/test_energy.py).
+
+    Parameters
+    ----------
+    x : float
+        The cross-section [m]; each side's formula applies on its side of ``x_j``.
+    rho, F0, v, k_left, c_left, k_right, c_right, x_j : float
+        The track, as in :func:`piecewise_homogeneous_response`.
+    f_max : float
+        Upper end [Hz] of the integral.
+    n_freq : int
+        Number of frequencies.
+
+    Returns
+    -------
+    float
+        E^f / EI [m^2 / s ... ], the energy [J] divided by EI.
+    """
+    _check_track(rho, F0, v, k_left, c_left, k_right, c_right, x_j)
+    _check_positive('f_max', f_max)
+    omega = np.linspace(0.0, 2.0 * math.pi * f_max, int(n_freq))
+    track = dict(rho=rho, F0=F0, v=v, k_left=k_left, c_left=c_left, k_right=k_right,
+                 c_right=c_right, x_j=x_j, particular=False)
+    W0, W1, W2, W3 = (_field(np.array([float(x)]), omega, **track, order=m)[:, 0]
+                      for m in range(4))
+    return float(np.trapezoid(omega * np.imag(W3 * np.conj(W0) - W2 * np.conj(W1)), omega)
+                 / math.pi)
+
+
+def free_field_energy_for(params, x, f_max=2000.0, n_freq=20_001) -> float:
+    """Free-field energy [J] through the cross-section x of a case's abrupt linear limit.
+
+    :func:`free_field_energy` of the track of :func:`benchmark_for`, times EI; positive
+    towards +x.
+    """
+    return params.beam.EI * free_field_energy(x, **_halves(params), f_max=f_max,
+                                              n_freq=n_freq)

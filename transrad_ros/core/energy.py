@@ -120,18 +120,22 @@ def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b,
     }
 
 
-def free_field_flux(x, t, w, w_dot, x_load, eigen, x_c):
+def free_field_flux(x, w, w_dot, w_e, w_dot_e, x_c):
     """Free-field power flux S^f(t) through the node nearest x_c (Eq. 76, scaled by EI).
 
-    w^f = w - w^e with w^e the eigenfield of the medium at x_c; positive S^f flows towards
-    +x. Returns S^f and the four signals it is made of: w^f''', w^f_dot, w^f'', w^f_dot'.
+    w^f = w - w^e (Eq. 76), with w^e and w_dot^e the eigenfield of the medium at x_c on the
+    same nodes and times as w and w_dot (time, node): the run of that medium's homogeneous
+    track on the same grid (:func:`~.study.homogeneous`). It carries the same
+    discretisation, band limit and load model as w, so that they cancel in w^f; the
+    analytic eigenfield does not (measured in tests/test_energy.py). Positive S^f flows
+    towards +x. Returns S^f and the four signals it is made of: w^f''', w^f_dot, w^f'',
+    w^f_dot', from the 9-point central stencils.
     """
     dx = x[1] - x[0]
     j = int(np.clip(round((x_c - x[0]) / dx), 4, len(x) - 5))
     nodes = slice(j - 4, j + 5)
-    xi = x[nodes][None, :] - np.asarray(x_load)[:, None]
-    wf = w[:, nodes] - eigen(xi)
-    vf = w_dot[:, nodes] - eigen.velocity(xi)
+    wf = w[:, nodes] - w_e[:, nodes]
+    vf = w_dot[:, nodes] - w_dot_e[:, nodes]
     d1, d2, d3 = (fornberg(range(-4, 5), m) / dx ** m for m in (1, 2, 3))
     parts = (wf @ d3, vf[:, 4], wf @ d2, vf @ d1)
     return parts[0] * parts[1] - parts[2] * parts[3], parts

@@ -14,6 +14,7 @@ caller's (``transrad-study`` uses Dask).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -25,7 +26,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from .energy import free_field_flux, spectral_energy_density, spectral_integral, train_power
-from .params import Params, from_flat, to_flat
+from .params import Params, from_flat, to_flat, with_overrides
 from .method import NumericalInstability, PlasticAtBoundary, simulation
 from .solver import Simulation
 from .track import check_resolution
@@ -35,7 +36,7 @@ from .track import check_resolution
 # Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz, or the
 # hat load (numerics.load), whose spectrum vanishes at v/dx: down to 0.24 c_min.
 STUDY_DEFAULTS = {'domain.dx': 0.1, 'numerics.f_max': 2000.0}
-SCHEMA = 4          # bump when run_one's definitions change: old cache entries then miss
+SCHEMA = 5          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
@@ -87,30 +88,86 @@ def _power(params: Params, sim: Simulation,
             _radiated(params, sim, res, spectra))
 
 
+def homogeneous(params: Params, side: int, grid=None) -> Params:
+    """Return the linear homogeneous track of the medium on ``side`` (0 left, 1 right).
+
+    Its foundation is that side's end of the profile everywhere (branch stiffnesses p times
+    the soft ones on the stiff side, the same damping c as there), the load runs on the
+    same trajectory (its speed in m/s) and, with ``grid`` (a
+    :class:`~.laplace.FrequencyGrid`), the frequency grid is that one, so that the run's
+    frames fall on the case's times. Its run is the eigenfield of that medium on the case's
+    grid (Eq. 34 as the discrete model has it), the w^e of :func:`~.energy.free_field_flux`.
+    """
+    fnd, tr = params.foundation, params.transition
+    stiff = (side == 1) == (tr.direction == 'soft_to_stiff')
+    factor = tr.p if stiff else 1.0
+    zeta = fnd.zeta / math.sqrt(factor) if fnd.damping == 'constant' else fnd.zeta
+    numerics = {} if grid is None else {'df': grid.domega / (2 * math.pi), 'sigma': grid.sigma}
+    return with_overrides(
+        params, transition={'p': 1.0},
+        foundation={**{f'k_{h}': factor * getattr(fnd, f'k_{h}') for h in 'ABCD'},
+                    'zeta': zeta, 'plastic': False},
+        load={'speed': params.velocity(), 'speed_unit': 'm/s'}, numerics=numerics)
+
+
+def radiation_start(track) -> float:
+    """Leading axle's position [m] from which the radiated energy is integrated (Eq. 77).
+
+    The free field of the transition begins as the eigenfield's front ahead of the load
+    reaches the zone: with the load Track.lead before it (5 decay lengths of the front), the
+    energy that has crossed either section is 2e-8 of E^f (the benchmark, tests/
+    test_energy.py). What crossed them before is the transient the load's entry into the
+    domain launched (its discrete near field does not match the continuous one of the
+    entry side), 0.023 J at the right section of Fig. 14's case, 12 % of the linear
+    E^f_right: a wave of 1-2 kHz, faster than the load, that has passed by then.
+    """
+    tr = track.params.transition
+    return tr.x_tc - 0.5 * tr.l_t - track.lead(track.eigen[0])
+
+
+@functools.lru_cache(maxsize=2)       # a case's nonlinear run and its linear twin share them
+def _eigenfield_run(params: Params):
+    return Simulation(params).run()
+
+
+def _eigenfield(params: Params, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return w, w_dot (time, node) of the run of ``params`` at the times t of a case's run."""
+    res = _eigenfield_run(params)
+    if not np.array_equal(res.t, t):
+        raise ValueError('the homogeneous track\'s frames are not the case\'s: give it the '
+                         'case\'s frequency grid (homogeneous(..., grid))')
+    return res.w, res.w_dot
+
+
 def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     """Free-field energy [J] through the cross-sections SECTION m left and right of x_tc.
 
     ``E_left`` is the energy running left (-x) at the left section, ``E_right`` the energy
-    running right at the right one (Eq. 76 integrated over time; Fig. 13). With ``spectra``
-    also their spectral densities (Eq. 77; Fig. 14) per hertz, ``Es_left`` and ``Es_right``
-    [J/Hz] at the frequencies k ``Es_df`` [Hz], k = 0, 1, ..., up to the Nyquist frequency of
-    the run's time grid, and their integrals over frequency ``Es_int_left``, ``Es_int_right``
-    [J], equal to ``E_left``, ``E_right`` (Eq. 77).
+    running right at the right one: Eq. (76) against each medium's eigenfield on the same
+    grid (:func:`homogeneous`), integrated from the frames where the leading axle is past
+    :func:`radiation_start` to the run's end (Eq. 77; Fig. 13). With ``spectra`` also their
+    spectral densities (Eq. 77; Fig. 14) per hertz, ``Es_left`` and ``Es_right`` [J/Hz] at
+    the frequencies k ``Es_df`` [Hz], k = 0, 1, ..., up to the Nyquist frequency of that
+    window, and their integrals over frequency ``Es_int_left``, ``Es_int_right`` [J], equal
+    to ``E_left``, ``E_right``.
     """
     x_tc, dt = params.transition.x_tc, res.t[1] - res.t[0]
+    window = res.x_load >= radiation_start(sim.track)
+    t = res.t[window]
     out = {}
-    for name, x_c, medium, sign in (('left', x_tc - SECTION, 0, -1.0),
-                                    ('right', x_tc + SECTION, 1, 1.0)):
-        S, parts = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
-                                   sim.track.train_field(sim.track.eigen[medium]), x_c)
+    for name, x_c, side, sign in (('left', x_tc - SECTION, 0, -1.0),
+                                  ('right', x_tc + SECTION, 1, 1.0)):
+        w_e, w_dot_e = _eigenfield(homogeneous(params, side, sim.track.grid), res.t)
+        S, parts = free_field_flux(res.x, res.w[window], res.w_dot[window], w_e[window],
+                                   w_dot_e[window], x_c)
         scale = sign * params.beam.EI
         out[f'E_{name}'] = float(scale * S.sum() * dt)
         if spectra:
-            omega, E_s = spectral_energy_density(res.t, parts)
+            omega, E_s = spectral_energy_density(t, parts)
             out[f'Es_{name}'] = (2 * np.pi * scale * E_s).tolist()     # per Hz
-            out[f'Es_int_{name}'] = scale * spectral_integral(omega, E_s, len(res.t))
+            out[f'Es_int_{name}'] = scale * spectral_integral(omega, E_s, len(t))
     if spectra:
-        out['Es_df'] = 1.0 / (len(res.t) * dt)
+        out['Es_df'] = 1.0 / (len(t) * dt)
     return out
 
 
