@@ -75,7 +75,35 @@ def _impulses_for_every_load():
     interval.KERNELS = {}
 
 
+def _analytic_eigenfield():
+    """The radiated energy's w^e is the analytic eigenfield, not the same grid's run."""
+    from transrad_ros.core import study
+    from transrad_ros.core.track import Track
+
+    def analytic(params, t):
+        track = Track(params)
+        field = track.train_field(track.eigen[0])
+        xi = track.x[None, :] - track.v * t[:, None]
+        return field(xi), field.velocity(xi)
+    study._eigenfield = analytic
+
+
+def _radiation_from_the_start():
+    """The radiated energy is integrated from the run's start (load at x = 0)."""
+    from transrad_ros.core import study
+    study.radiation_start = lambda track: -np.inf
+
+
+def _short_radiation_window():
+    """The radiation studies' run ends 10 m past x = L, as before, not 40 m."""
+    from transrad_ros.cli.study import RADIATION
+    RADIATION['numerics.tail'] = 10.0
+
+
 NONLINEAR, NO_REFLECTION = 'tests/test_nonlinear.py', 'tests/test_no_reflection.py'
+ENERGY = 'tests/test_energy.py'
+RADIATED_LINEAR = f'{ENERGY}::test_linear_radiated_energy_matches_the_exact_value_on_both_sides'
+RADIATED_NEWMARK = f'{ENERGY}::test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid'
 KNOCKOUTS = {
     'event_location': (_no_root_finding, [
         f'{NONLINEAR}::test_nodes_leave_branch_a_within_one_snap_of_the_crossing']),
@@ -91,6 +119,10 @@ KNOCKOUTS = {
         f'{NO_REFLECTION}::test_restarts_keep_the_eigenfield']),
     'load_kernels': (_impulses_for_every_load, [
         f'{NO_REFLECTION}::test_load_kernels_remove_the_node_passing_ripple']),
+    'radiation_eigenfield_on_the_grid': (_analytic_eigenfield, [
+        RADIATED_LINEAR, RADIATED_NEWMARK]),
+    'radiation_window_start': (_radiation_from_the_start, [RADIATED_LINEAR]),
+    'radiation_window_end': (_short_radiation_window, [RADIATED_LINEAR]),
 }
 
 

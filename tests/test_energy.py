@@ -3,35 +3,40 @@ import numpy as np
 import pytest
 
 from tools import CONFIG
+from transrad_ros.cli.study import RADIATION
 from transrad_ros.config import load_params
+from transrad_ros.core import newmark
+from transrad_ros.core.benchmark import free_field_energy_for
 from transrad_ros.core.energy import (free_field_flux, spectral_energy_density,
                                       spectral_integral)
+from transrad_ros.core.method import simulation
 from transrad_ros.core.solver import Simulation
+from transrad_ros.core.study import (SECTION, _radiated, case, homogeneous,
+                                     radiation_start)
+from transrad_ros.core.track import Track
 
 SETS = ['domain.dx=0.1', 'numerics.f_max=500.0', 'foundation.damping=constant',
         'foundation.plastic=false']
+# the linear abrupt limit of Fig. 13's case at the study's resolution and window
+ABRUPT = {**RADIATION, 'transition.l_t': 0.0, 'foundation.plastic': False}
 
 
 def flux(sets, x_c, side):
-    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', sets))
+    params = load_params(CONFIG / 'soft_to_stiff.yaml', sets)
+    sim = Simulation(params)
     res = sim.run()
-    S, parts = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
-                               sim.track.eigen[side], x_c)
-    total, _ = free_field_flux(res.x, res.t, res.w, res.w_dot, res.x_load,
-                               _zero_field(sim.track.eigen[side]), x_c)
+    eigen = Simulation(homogeneous(params, side, sim.track.grid)).run()
+    S, parts = free_field_flux(res.x, res.w, res.w_dot, eigen.w, eigen.w_dot, x_c)
+    zero = np.zeros_like(res.w)                 # subtracting nothing leaves the whole field
+    total, _ = free_field_flux(res.x, res.w, res.w_dot, zero, zero, x_c)
     dt = res.t[1] - res.t[0]
     return res.t, S, parts, S.sum() * dt, total.sum() * dt
-
-
-def _zero_field(eigen):
-    """An eigenfield of no load: subtracting it leaves the whole field."""
-    return type(eigen)(eigen.rho, eigen.c, eigen.k, 1e-300, eigen.v)
 
 
 def test_free_field_flux_vanishes_on_a_homogeneous_track():
     _, _, _, E_f, E_total = flux(SETS + ['transition.p=1.0'], 25.0, 0)
     assert abs(E_total) > 1.0e-5                            # the eigenfield carries energy
-    assert abs(E_f) < 1e-3 * abs(E_total)                    # measured 3e-5 at 2000 Hz
+    assert E_f == 0.0                      # the same grid's eigenfield is the run itself
 
 
 def test_flux_in_time_and_from_the_spectrum_agree():
@@ -50,3 +55,63 @@ def test_spectral_integral_is_parseval_for_even_and_odd_lengths(n):
     in_time = np.sum(parts[0] * parts[1] - parts[2] * parts[3]) * 1e-4
     omega, E_s = spectral_energy_density(t, parts)
     assert spectral_integral(omega, E_s, n) == pytest.approx(in_time, rel=1e-10)
+
+
+def test_exact_free_field_energy_is_converged_in_frequency():
+    """Eq. (77) on the benchmark's free field: 97.11341 J left, 0.1942267 J right (Table 1,
+    abrupt, constant damping, 0.95 c_min); the integrand above 1000 Hz adds 4e-11 J."""
+    params = case(ABRUPT)
+    for x_c in (25.0, 45.0):
+        fine = free_field_energy_for(params, x_c, f_max=4000.0, n_freq=400_001)
+        assert free_field_energy_for(params, x_c) == pytest.approx(fine, rel=1e-9)
+    assert free_field_energy_for(params, 25.0) == pytest.approx(-97.11341, rel=1e-6)
+
+
+def test_linear_radiated_energy_matches_the_exact_value_on_both_sides():
+    """E^f of the study (_radiated) against the exact value of the abrupt linear track.
+
+    Measured at dx 0.1 m, 2000 Hz, impulses: left 97.1193 J against 97.1134 (+0.006 %),
+    right 0.19430 J against 0.19423 (+0.04 %). Knocked out (tests/knockouts.py): against
+    the analytic eigenfield instead of the same grid's, the right one is 27 % low (its
+    discretisation, band limit and the load's exit at x = L, 5 m past the section, no
+    longer cancel); integrated from the run's start, 7.6 % high (the load's entry
+    transient); with the study's former tail of 10 m, 2.7 % low (the window).
+    """
+    params = case(ABRUPT)
+    sim = Simulation(params)
+    radiated = _radiated(params, sim, sim.run(), False)
+    x_tc = params.transition.x_tc
+    assert radiated['E_left'] == pytest.approx(-free_field_energy_for(params, x_tc - SECTION),
+                                               rel=2e-4)
+    assert radiated['E_right'] == pytest.approx(free_field_energy_for(params, x_tc + SECTION),
+                                                rel=1.5e-3)
+
+
+def newmark_radiated_right(params, dt):
+    """E^f_right [J] of the Newmark check: the case and the stiff medium's homogeneous track
+    stepped on the same grid, over the study's window (radiation_start to the run's end)."""
+    track = Track(params)
+    x_c = params.transition.x_tc + SECTION
+    j = int(round(x_c / track.dx))
+    probes = np.arange(j - 4, j + 5)
+    x_end = params.duration() * params.velocity()
+    run, eigen = (newmark.passage(p, dt, x_end, probes) for p in (params, homogeneous(params, 1)))
+    window = params.velocity() * run.t >= radiation_start(track)
+    S, _ = free_field_flux(track.x[probes], run.w[window], run.w_dot[window], eigen.w[window],
+                           eigen.w_dot[window], x_c)
+    return params.beam.EI * S.sum() * dt
+
+
+@pytest.mark.slow
+def test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid():
+    """Fig. 14's case (l_t 0.1 m, 0.95 c_min, zeta 0.05) with the hat load, the discrete
+    model Newmark steps (core/newmark.py): E^f_right of the study against Newmark's.
+
+    Measured: 0.47020 J against 0.47125 (dt 1e-5 s), 0.22 % apart (A_pl -7.874e-5 against
+    -7.875e-5 m^2). Knocked out (tests/knockouts.py): against the analytic eigenfield, the
+    study's value is ... low.
+    """
+    params = case({**RADIATION, 'transition.l_t': 0.1, 'numerics.load': 'hat'})
+    sim = simulation(params)
+    radiated = _radiated(params, sim, sim.run(), False)
+    assert radiated['E_right'] == pytest.approx(newmark_radiated_right(params, 1e-5), rel=7e-3)

@@ -33,13 +33,18 @@ class Passage:
     """A Newmark passage over [0, L]: plastic deformation and when each node first yielded.
 
     ``w_pl`` [m] (M,) on the track's nodes; ``first_yield`` [s] (M,): the end of the step in
-    which the node left branch A (NaN: never); ``switches``: branch changes in all.
+    which the node left branch A (NaN: never); ``switches``: branch changes in all; ``t``
+    [s] (K,): the start and the step ends, and ``w``, ``w_dot`` [m, m/s] (K, P) then at the
+    probed nodes.
     """
 
     x: np.ndarray
     w_pl: np.ndarray
     first_yield: np.ndarray
     switches: int
+    t: np.ndarray
+    w: np.ndarray
+    w_dot: np.ndarray
 
     @property
     def A_pl(self) -> float:
@@ -52,17 +57,23 @@ def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
     return passage(params, dt, x_end).A_pl
 
 
-def passage(params: Params, dt: float, x_end: float = 60.0) -> Passage:
-    """Run the train's leading axle from x = 0 to ``x_end`` [m] in steps dt [s]."""
+def passage(params: Params, dt: float, x_end: float = 60.0, probes=()) -> Passage:
+    """Run the train's leading axle from x = 0 to ``x_end`` [m] in steps dt [s].
+
+    ``probes`` are indices of the track's nodes whose w and w_dot the passage records at
+    every step. Past x = L the domain extends with the run, so that the load stays
+    EXTENSION - SPONGE ahead of the sponge.
+    """
     tr, sc = Track(params), scaled(params)
     # the axles behind the leading one start left of x = 0: the extension takes them in ahead
     # of its sponge (a car's last axle, 20 m back, in the sponge yielded all of [0, 24] m)
     dx, n_ext = tr.dx, int(round(EXTENSION / tr.dx))
     n_left = n_ext + int(np.ceil(tr.offsets[-1] / dx))
-    x = np.arange(-n_left, tr.M + n_ext) * dx
+    n_right = n_ext + int(np.ceil(max(0.0, x_end - tr.L) / dx))
+    x = np.arange(-n_left, tr.M + n_right) * dx
 
     def extended(a):
-        return np.r_[np.full(n_left, a[0]), a, np.full(n_ext, a[-1])]
+        return np.r_[np.full(n_left, a[0]), a, np.full(n_right, a[-1])]
     outer = np.maximum(0.0, np.maximum(x[0] + SPONGE - x, x - x[-1] + SPONGE)) / SPONGE
     fnd = Foundation(k={h: extended(tr.k[h]) for h in 'ABCD'},
                      c=extended(tr.c) * (1.0 + 200.0 * outer ** 2), c_S=sc.c_S,
@@ -92,7 +103,11 @@ def passage(params: Params, dt: float, x_end: float = 60.0) -> Passage:
     switches = 0
     lu, k, c, R_h = branch_operator()
     w_ddot = (load(0.0) - D4 @ w - k * w + R_h - c * w_dot) / rho
-    for i in range(int(np.ceil(x_end / v / dt))):
+    steps = int(np.ceil(x_end / v / dt))
+    probed = n_left + np.asarray(probes, dtype=int)
+    w_probed, w_dot_probed = np.empty((steps + 1, probed.size)), np.empty((steps + 1, probed.size))
+    w_probed[0], w_dot_probed[0] = w[probed], w_dot[probed]
+    for i in range(steps):
         t = (i + 1) * dt
         rhs = (load(t) + R_h
                + rho * (w / (BETA * dt ** 2) + w_dot / (BETA * dt) + (0.5 / BETA - 1) * w_ddot)
@@ -102,6 +117,7 @@ def passage(params: Params, dt: float, x_end: float = 60.0) -> Passage:
         a_new = (w_new - w) / (BETA * dt ** 2) - w_dot / (BETA * dt) - (0.5 / BETA - 1) * w_ddot
         w_dot = w_dot + dt * ((1 - GAMMA) * w_ddot + GAMMA * a_new)
         w, w_ddot = w_new, a_new
+        w_probed[i + 1], w_dot_probed[i + 1] = w[probed], w_dot[probed]
         changes = fnd.switch_branches(-w, -w_dot)
         if changes:
             switches += len(changes)
@@ -111,4 +127,5 @@ def passage(params: Params, dt: float, x_end: float = 60.0) -> Passage:
             w_ddot = (load(t) - D4 @ w - k * w + R_h - c * w_dot) / rho    # the new force
     inside = (x >= 0.0) & (x <= tr.L)
     return Passage(x=x[inside], w_pl=fnd.w_pl[inside], first_yield=first_yield[inside],
-                   switches=switches)
+                   switches=switches, t=np.arange(steps + 1) * dt, w=w_probed,
+                   w_dot=w_dot_probed)
