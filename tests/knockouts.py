@@ -1,4 +1,4 @@
-"""Switch off one mechanism of the sequential solver, to show that the tests guarding it fail.
+"""Switch off one mechanism of the solver or the studies, to show that its guards fail.
 
     python tests/knockouts.py [NAME ...]
 
@@ -76,7 +76,7 @@ def _impulses_for_every_load():
 
 
 def _analytic_eigenfield():
-    """The radiated energy's w^e is the analytic eigenfield, not the same grid's run."""
+    """Take the radiated energy's w^e from the analytic eigenfield, not the grid's run."""
     from transrad_ros.core import study
     from transrad_ros.core.track import Track
 
@@ -89,13 +89,13 @@ def _analytic_eigenfield():
 
 
 def _radiation_from_the_start():
-    """The radiated energy is integrated from the run's start (load at x = 0)."""
+    """Integrate the radiated energy from the run's start (load at x = 0)."""
     from transrad_ros.core import study
     study.radiation_start = lambda track: -np.inf
 
 
 def _short_radiation_window():
-    """The radiation studies' run ends 10 m past x = L, as before, not 40 m."""
+    """End the radiation studies' runs 10 m past x = L, as before, not 40 m."""
     from transrad_ros.cli.study import RADIATION
     RADIATION['numerics.tail'] = 10.0
 

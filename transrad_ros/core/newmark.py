@@ -6,8 +6,8 @@ the average-acceleration Newmark rule instead of the sequential Laplace transfor
 frequency band, no restarts, no event location (branches switch after the step in which a
 threshold is crossed, an O(dt) error), the point load shared between its two nearest nodes
 instead of nodal impulses, and a domain 40 m longer at each end (on the left, and the train's
-length) whose outer 25 m absorb the
-waves (damping rising to 200 times the track's) instead of non-reflective boundaries.
+length; on the right, and as far as the load runs past L) whose outer 25 m absorb the waves
+(damping rising to 200 times the track's) instead of non-reflective boundaries.
 A train is its axles' loads, each shared between its two nearest nodes, and the sum of their
 eigenfields as the initial conditions.
 """
