@@ -71,11 +71,12 @@ def test_linear_radiated_energy_matches_the_exact_value_on_both_sides():
     """E^f of the study (_radiated) against the exact value of the abrupt linear track.
 
     Measured at dx 0.1 m, 2000 Hz, impulses: left 97.1193 J against 97.1134 (+0.006 %),
-    right 0.19430 J against 0.19423 (+0.04 %). Knocked out (tests/knockouts.py): against
-    the analytic eigenfield instead of the same grid's, the right one is 27 % low (its
-    discretisation, band limit and the load's exit at x = L, 5 m past the section, no
-    longer cancel); integrated from the run's start, 7.6 % high (the load's entry
-    transient); with the study's former tail of 10 m, 2.7 % low (the window).
+    right 0.19430 J against 0.19423 (+0.04 %). Knocked out (tests/knockouts.py), each
+    fails: against the analytic eigenfield instead of the same grid's, left +0.045 % and
+    right -36 % (the discrete near field of the load, as it passes the section and leaves
+    the domain at x = L 5 m on, no longer cancels); integrated from the run's start, right
+    +7.6 % (the load's entry transient); with the study's former tail of 10 m, left
+    -0.36 % and right -2.7 % (the window).
     """
     params = case(ABRUPT)
     sim = Simulation(params)
@@ -108,8 +109,8 @@ def test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid():
     model Newmark steps (core/newmark.py): E^f_right of the study against Newmark's.
 
     Measured: 0.47020 J against 0.47125 (dt 1e-5 s), 0.22 % apart (A_pl -7.874e-5 against
-    -7.875e-5 m^2). Knocked out (tests/knockouts.py): against the analytic eigenfield, the
-    study's value is ... low.
+    -7.875e-5 m^2); 0.57 and 0.87 % at l_t 1 and 2 m. Knocked out (tests/knockouts.py):
+    against the analytic eigenfield, the study's value is 0.47830 J, 1.5 % high: fails.
     """
     params = case({**RADIATION, 'transition.l_t': 0.1, 'numerics.load': 'hat'})
     sim = simulation(params)
