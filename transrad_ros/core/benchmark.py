@@ -394,7 +394,7 @@ def free_field_energy(x, *, rho, F0, v, k_left, c_left, k_right, c_right, x_j, f
     Returns
     -------
     float
-        E^f / EI [m^2 / s ... ], the energy [J] divided by EI.
+        E^f / EI [1/m]: the energy [J] divided by EI [N m^2].
     """
     _check_track(rho, F0, v, k_left, c_left, k_right, c_right, x_j)
     _check_positive('f_max', f_max)
