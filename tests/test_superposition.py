@@ -272,3 +272,27 @@ def test_stiff_to_soft_does_not_deform_and_needs_no_zone():
     assert np.all(sim.w_pl == 0)
     elastic = Simulation(params, track=sim.track).run()
     assert np.abs(res.w - elastic.w).max() < 1e-12 * np.abs(elastic.w).max()
+
+
+def test_exterior_factors_reproduce_the_green_columns(coarse):
+    """Off Y the field of forces at Y comes from rank-4 factors per run of nodes, exactly.
+
+    Against the columns themselves (Green.columns, the banded solves) for random forces at
+    every frequency: measured 1.4e-15 of the field's largest value, rank 4 on each side.
+    Factors that keep singular values above 1e-3 of the largest (rank 2) miss by 1.6e-6.
+    """
+    sim, _ = coarse
+    track, nodes = sim.track, sim.zone.nodes
+    columns = sim.green.columns(nodes)
+    forces = np.random.default_rng(1).standard_normal((track.grid.n, nodes.size, 2)) @ [1, 1j]
+    direct = sum(col.T * forces[:, j, None] for j, col in enumerate(columns))
+    field = np.zeros((track.grid.n, track.M), dtype=complex)
+    parts = sim.green.exterior(nodes)
+    for part in parts:
+        part.add_field(field, forces)
+    others = np.setdiff1d(np.arange(track.M), nodes)
+    assert [p.U.shape[1] for p in parts] == [4, 4]
+    assert np.array_equal(np.concatenate([p.rows for p in parts]), others)
+    error = np.abs(field[:, others] - direct[:, others]).max()
+    assert error < 5e-15 * np.abs(direct).max()
+    assert np.all(field[:, nodes] == 0)
