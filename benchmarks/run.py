@@ -1,13 +1,17 @@
 """Timings of the solvers: case, method, set-up, run, events, real-time factor.
 
 Run with ``make bench``. Real-time factor = simulated seconds per wall second. The first
-table puts the two methods (numerics.method) side by side on the same track in one run;
-the second streams the superposition solver in 20 ms slices as the node does; the last
-tables time the sequential method on more cases and profile it by the parts of the cost
-model (docs: ../shared/notes/performance.md).
+table puts the two methods (numerics.method) side by side on each case in one run; the
+second streams the superposition solver in 20 ms slices as the node does; the third times
+numba's compilation; the last tables time the sequential method on more cases and profile
+it by the parts of the cost model (docs: ../shared/notes/performance.md).
 """
 import cProfile
+import os
 import pstats
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -62,6 +66,12 @@ METHOD_CASES = [
     ('Fig. 8, zeta 0.20', ['foundation.zeta=0.2']),
     ('supercritical, 1.05 c_min', ['load.speed=1.05']),
 ]
+# the resolutions: the sequential method's converged one (soft_to_stiff.yaml: 2000 Hz), the
+# superposition's at the same, and the node's (track_response.yaml: 1000 Hz, h = dt)
+NODE = ['numerics.f_max=1000.0', 'numerics.substeps=1']
+RESOLUTIONS = [('sequential, 2000 Hz', Simulation, []),
+               ('superposition, 2000 Hz, h = dt/2', Superposition, []),
+               ('superposition, 1000 Hz, h = dt', Superposition, NODE)]
 SLICE = 0.02                # [s] of simulated time per call while streaming
 FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
 
@@ -71,18 +81,21 @@ def area(sim):
 
 
 def methods():
-    """Both methods on one track per case, with the superposition's set-up split."""
+    """Both methods on each case, the superposition's set-up split per track and per speed.
+
+    The run time ratio is the sequential method's run over the row's, in the same process.
+    """
     print('| case | method | set-up per track [s] | set-up per speed [s] | run [s] | events '
           '| candidates | real-time factor (run) | A_pl [m^2] | run time ratio |')
     print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for name, sets in METHOD_CASES + [('Fig. 8, second passage', [])]:
         second = name.endswith('second passage')
-        params = load_params(NONLINEAR, sets)
-        t0 = time.perf_counter()
-        track = Track(params)
-        t_track = time.perf_counter() - t0
-        rows = []
-        for method in (Simulation, Superposition):
+        base = None
+        for label, method, extra in RESOLUTIONS:
+            params = load_params(NONLINEAR, sets + extra)
+            t0 = time.perf_counter()
+            track = Track(params)
+            per_track = time.perf_counter() - t0
             foundation = None
             if second:
                 first = method(params, track=track)
@@ -90,36 +103,36 @@ def methods():
                 foundation = first.foundation
             t0 = time.perf_counter()
             sim = method(params, track=track, foundation=foundation)
-            t1 = time.perf_counter()
-            sim.run()
-            t2 = time.perf_counter()
-            rows.append((method.__name__, t1 - t0, t2 - t1, sim))
-        if not second:      # the Green's functions were computed above: per speed alone now
+            setup = time.perf_counter() - t0
             t0 = time.perf_counter()
-            Superposition(params, track=track)
-            per_speed = time.perf_counter() - t0
-        else:
-            per_speed = rows[1][1]
-        green = rows[1][1] - per_speed
-        base = rows[0][2]
-        for label, setup, run, sim in rows:
-            per_track = t_track + (green if label == 'Superposition' else 0.0)
-            speed = per_speed if label == 'Superposition' else setup
-            Y = sim.zone.nodes.size if label == 'Superposition' else ''
-            print(f'| {name} | {label} | {per_track:.2f} | {speed:.2f} | {run:.2f} '
-                  f'| {len(sim.events)} | {Y} | {sim.track.duration / run:.3f} '
+            sim.run()
+            run = time.perf_counter() - t0
+            base = run if base is None else base
+            per_speed, Y = setup, ''
+            if method is Superposition:
+                Y = sim.zone.nodes.size
+                if not second:   # the Green's functions are cached now: per speed alone
+                    t0 = time.perf_counter()
+                    Superposition(params, track=track)
+                    per_speed = time.perf_counter() - t0
+                    per_track += setup - per_speed
+            print(f'| {name} | {label} | {per_track:.2f} | {per_speed:.2f} | {run:.3f} '
+                  f'| {len(sim.events)} | {Y} | {sim.track.duration / run:.2f} '
                   f'| {area(sim):.4e} | {base / run:.1f} |', flush=True)
 
 
 def streaming():
-    """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz."""
-    print('\n| case | slices | frames | whole passage real-time factor '
-          '| worst slice real-time factor | A_pl [m^2] |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: |')
+    """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz.
+
+    At the node's resolution (config/track_response.yaml: dx 0.1 m, 1000 Hz, one step per
+    sample), the track's and the speed's set-up not timed.
+    """
+    print('\n| case (node resolution) | slices | frames | whole passage real-time factor '
+          '| worst slice real-time factor | events | A_pl [m^2] |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: |')
     for name, sets in METHOD_CASES:
-        params = load_params(NONLINEAR, sets)
+        params = load_params(shipped_config('track_response.yaml'), sets)
         track = Track(params)
-        Superposition(params, track=track)            # the track's set-up, not timed
         sim = Superposition(params, track=track)
         walls, frames, t = [], 0, 0.0
         stride = max(1, int(round(1.0 / (FRAME_RATE * track.grid.dt))))
@@ -130,12 +143,37 @@ def streaming():
             walls.append(time.perf_counter() - t0)
         simulated = min(t, track.duration)
         print(f'| {name} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
-              f'| {SLICE / max(walls):.2f} | {area(sim):.4e} |', flush=True)
+              f'| {SLICE / max(walls):.2f} | {len(sim.events)} | {area(sim):.4e} |',
+              flush=True)
+
+
+COMPILE = """
+import time
+t0 = time.perf_counter()
+from transrad_ros.config import load_params, shipped_config
+from transrad_ros.core.superposition import Superposition
+t1 = time.perf_counter()
+Superposition(load_params(shipped_config('soft_to_stiff.yaml'), ['numerics.f_max=500.0']))
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def compiled():
+    """Import and first set-up with numba's cache empty, then with it filled."""
+    print('\n| numba cache | import [s] | first set-up, 500 Hz [s] |')
+    print('| --- | ---: | ---: |')
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ('empty (compiles)', 'filled (loads)'):
+            out = subprocess.run([sys.executable, '-c', COMPILE], env=env, check=True,
+                                 capture_output=True, text=True).stdout.split()
+            print(f'| {label} | {float(out[0]):.2f} | {float(out[1]):.2f} |', flush=True)
 
 
 def main():
     methods()
     streaming()
+    compiled()
     print()
     print('| case | nodes | frequencies | events | intervals | set-up [s] | run [s] '
           '| simulated [s] | real-time factor | A_pl [m^2] |')
