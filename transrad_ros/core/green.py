@@ -115,6 +115,7 @@ class Green:
         self.track = track
         self._columns: dict[int, np.ndarray] = {}
         self._exterior: dict[bytes, list[Exterior]] = {}
+        self._kernels: dict[tuple, Kernels] = {}
 
     def columns(self, nodes: np.ndarray) -> list[np.ndarray]:
         """G_j(s) at every node for each source node j: (M, n) complex arrays, cached."""
@@ -185,8 +186,15 @@ class Green:
                 steps: int) -> Kernels:
         """Step-grid weights among ``nodes`` from their ``spectra`` (n, Y, Y).
 
-        The band part up to ``lags``, the tails up to ``steps``.
+        The band part up to ``lags``, the tails up to ``steps``; cached by the arguments
+        other than ``spectra`` (which ``nodes`` determine: :meth:`among`).
         """
+        key = (np.asarray(nodes, dtype=np.int64).tobytes(), h, lags, steps)
+        if key not in self._kernels:
+            self._kernels[key] = self._weights(nodes, spectra, h, lags, steps)
+        return self._kernels[key]
+
+    def _weights(self, nodes, spectra, h, lags, steps) -> Kernels:
         g = self.track.grid
         whole, left, right = hat_transforms(g.s, h)
         t = h * np.arange(lags + 1)

@@ -41,7 +41,9 @@ from .zone import ElasticPart, Zone, one_blas_thread
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
+SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
 _GREEN: 'weakref.WeakKeyDictionary[Track, Green]' = weakref.WeakKeyDictionary()
+_ELASTIC: 'weakref.WeakKeyDictionary[Track, dict]' = weakref.WeakKeyDictionary()
 
 
 class ZoneExceeded(RuntimeError):
@@ -55,6 +57,29 @@ def green_of(track: Track) -> Green:
     return _GREEN[track]
 
 
+def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray]:
+    """Return a fresh all-elastic run of the case and its settlement envelope from t = 0.
+
+    The run's first interval is transformed (one FFT of the passage's samples) and the
+    envelope (each node's largest settlement) taken from it once per track and case, for
+    the last ``SPEEDS_KEPT`` cases: the next passage at the same speed finds them ready.
+    Each call returns its own copy of the run (the track shared).
+    """
+    elastic = with_overrides(params, foundation={'plastic': False})
+    runs = _ELASTIC.setdefault(track, {})
+    key = repr(elastic)
+    if key not in runs:
+        sim = Simulation(elastic, track=track)
+        k0 = sim.k_start                    # the samples the run will take, t < 0 included
+        count = int(np.ceil(track.duration / track.grid.dt)) + 1 - k0
+        w, _ = sim.interval.sample(track, k0, count)
+        runs[key] = (sim, -w[-k0:].min(axis=0))
+        while len(runs) > SPEEDS_KEPT:
+            runs.pop(next(iter(runs)))
+    sim, envelope = runs[key]
+    return copy.deepcopy(sim, {id(track): track}), envelope
+
+
 class Superposition(FoundationView):
     """A passage of the load solved by superposition on the elastic track (module doc)."""
 
@@ -64,8 +89,7 @@ class Superposition(FoundationView):
         self.track = track or Track(params)
         tr = self.track
         self.params = params
-        self.elastic = Simulation(with_overrides(params, foundation={'plastic': False}),
-                                  track=tr)
+        self.elastic, self._envelope = elastic_run(params, tr)
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
                            law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
@@ -90,10 +114,7 @@ class Superposition(FoundationView):
 
     def _candidates(self, extra=()) -> np.ndarray:
         tr = self.track
-        k0 = self.elastic.k_start           # the samples the elastic run will take: one FFT
-        count = int(np.ceil(tr.duration / tr.grid.dt)) + 1 - k0
-        w, _ = self.elastic.interval.sample(tr, k0, count)
-        near = -w[-k0:].min(axis=0) >= self.level       # from t = 0
+        near = self._envelope >= self.level
         fnd = self.foundation
         near |= (fnd.branch != law.A) | (fnd.R_m > 0)
         near |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)

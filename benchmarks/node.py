@@ -1,0 +1,102 @@
+"""The track node fed by the train simulator in real time: lag, latency, frames skipped.
+
+Run with ``make bench`` (its last table) or on its own::
+
+    python benchmarks/node.py [--time-scale 1.0] [--passages 2] [--train config/train_car.yaml]
+
+It starts ``track_response`` and ``train_simulator`` as two processes over DDS on the
+shipped config (config/track_response.yaml, as scripts/demo.sh does), listens to
+track/status and prints, per passage, the node's own figures: its real-time factor (solved
+simulated seconds per wall second over the passage) and capacity (per busy second), the
+largest lag behind the odometry stamps seen in a status message, the latency from an
+odometry message to its last frame going out, and the frames published and skipped.
+"""
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import String
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+
+def measure(time_scale: float, passages: int, train: str | None) -> list[dict]:
+    """Run both nodes until the track node has finished every passage; its last statuses."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(random.randrange(100, 200)),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_LOG_DIR=os.environ.get('ROS_LOG_DIR', tempfile.mkdtemp()))
+    os.environ.update(env)
+    out = Path(tempfile.mkdtemp())
+    case = ['--params-file', str(ROOT / 'config' / 'track_response.yaml')]
+    if train:
+        case += ['--params-file', str(ROOT / train)]
+    node = subprocess.Popen([BIN / 'track_response', '--ros-args', *case,
+                             '-p', f'mcap_path:={out}/run.mcap', '-p', f'rrd_path:={out}/run.rrd'],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    listener = rclpy.create_node('bench_listener')
+    statuses, lags = [], []
+    listener.create_subscription(String, 'track/status',
+                                 lambda m: statuses.append(json.loads(m.data)), 100)
+    executor = SingleThreadedExecutor()
+    executor.add_node(listener)
+    simulator = subprocess.Popen(
+        [BIN / 'train_simulator', '--ros-args', *case,
+         '--params-file', str(ROOT / 'config' / 'train_simulator.yaml'),
+         '-p', f'time_scale:={time_scale}', '-p', f'passages:={passages}'],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    done, reports = 0, []
+    deadline = time.monotonic() + 600
+    try:
+        while done < passages and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+            while statuses:
+                status = statuses.pop(0)
+                if status['lag_s'] is not None and status['state'] != 'idle':
+                    lags.append(status['lag_s'])
+                if status['passages_done'] + status['passages_failed'] > done:
+                    done = status['passages_done'] + status['passages_failed']
+                    reports.append(dict(status, max_lag_s=max(lags, default=0.0)))
+                    print(json.dumps(status), file=sys.stderr)
+                    lags = []
+    finally:
+        simulator.wait(timeout=60)
+        node.send_signal(signal.SIGTERM)
+        node.wait(timeout=60)
+        listener.destroy_node()
+        rclpy.shutdown()
+    return reports
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--time-scale', type=float, default=1.0)
+    ap.add_argument('--passages', type=int, default=2)
+    ap.add_argument('--train', help='a train preset to add, e.g. config/train_car.yaml')
+    args = ap.parse_args()
+    reports = measure(args.time_scale, args.passages, args.train)
+    print(f'\ntrack node at time_scale {args.time_scale:g}'
+          f'{", " + args.train if args.train else ""}:\n')
+    print('| passage | real-time factor | capacity | max lag [s] | latency p95 / max [ms] '
+          '| frames published | frames skipped | events |')
+    print('| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    for r in reports:
+        latency = r['latency_s'] or {'p95': float('nan'), 'max': float('nan')}
+        print(f"| {r['passages_done'] + r['passages_failed']} | {r['real_time_factor']:.2f} "
+              f"| {r['capacity']:.2f} | {r['max_lag_s']:.3f} "
+              f"| {1e3 * latency['p95']:.1f} / {1e3 * latency['max']:.1f} "
+              f"| {r['frames_published']} | {r['frames_skipped']} | - |", flush=True)
+
+
+if __name__ == '__main__':
+    main()
