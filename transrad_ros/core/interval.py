@@ -39,7 +39,7 @@ class Interval:
     a0: np.ndarray
     W: np.ndarray           # displacement spectrum (n, M), a view of node-major data
     V: np.ndarray           # velocity spectrum (n, M), likewise
-    _fft: tuple | None = field(default=None, repr=False)    # (k0, w, w_dot) of one FFT
+    _fft: tuple | None = field(default=None, repr=False)    # (k0, w, w_dot) band, one FFT
 
     def state_at(self, track: Track, t: np.ndarray,
                  nodes=slice(None)) -> tuple[np.ndarray, np.ndarray]:
@@ -65,28 +65,33 @@ class Interval:
     def sample(self, track: Track, k0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
         """(w, w_dot) on the global grid t = (k0 + k) dt, k < count.
 
-        Few samples are summed directly; more come from one FFT per interval, whose output
-        (every grid time up to the period's half) is kept for the following calls.
+        Few samples are summed directly; more come from one FFT per interval, whose band
+        part (every grid time up to the period's half) is kept for the following calls:
+        each call completes only its own samples (the high-frequency correction and the
+        known state at t' = 0), so an interval cut short by a restart costs one FFT.
         """
         g = track.grid
         if count * g.n >= g.n_fft * np.log2(g.n_fft):
             cached = self._fft
             if cached is None or not cached[0] <= k0 <= k0 + count <= cached[0] + len(cached[1]):
-                cached = (k0,) + self._sample(track, k0, max(count, g.n_fft // 2))
+                length = max(count, g.n_fft // 2)
+                delta = k0 * g.dt - self.T
+                cached = (k0, g.inverse_uniform(self.W, delta, length),
+                          g.inverse_uniform(self.V, delta, length))
                 self._fft = cached
             i = k0 - cached[0]
-            return cached[1][i:i + count], cached[2][i:i + count]
-        return self._sample(track, k0, count)
-
-    def _sample(self, track: Track, k0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
-        g = track.grid
+            return self._complete(track, k0, cached[1][i:i + count], cached[2][i:i + count])
         delta = k0 * g.dt - self.T
-        tl = delta + g.dt * np.arange(count)
+        return self._complete(track, k0, g.inverse_uniform(self.W, delta, count),
+                              g.inverse_uniform(self.V, delta, count))
+
+    def _complete(self, track: Track, k0: int, w_band: np.ndarray, v_band: np.ndarray):
+        """Add the correction beyond omega_max and the initial state to band samples from k0."""
+        g = track.grid
+        tl = k0 * g.dt - self.T + g.dt * np.arange(w_band.shape[0])
         Ia, Ib = g.correction(tl)
-        w = g.inverse_uniform(self.W, delta, count) + np.outer(Ia, self.w0) \
-            + np.outer(Ib, self.v0)
-        v = g.inverse_uniform(self.V, delta, count) + np.outer(Ia, self.v0) \
-            + np.outer(Ib, self.a0)
+        w = w_band + np.outer(Ia, self.w0) + np.outer(Ib, self.v0)
+        v = v_band + np.outer(Ia, self.v0) + np.outer(Ib, self.a0)
         return self._initial(tl, w, v)
 
 
