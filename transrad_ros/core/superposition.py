@@ -12,10 +12,12 @@ stepped in time; the full field is assembled for the frames that are asked for.
 
 Y holds the nodes whose elastic settlement comes within half the gap between the steady
 state and u_el (settlement >= (u_steady + u_el) / 2, u_steady the train's peak steady-state
-settlement on the soft side: u_el / q for a single axle of F0), the nodes that are already
-deformed or whose foundation differs from the track's branch A (a foundation passed in),
-and ``MARGIN`` metres on either side. (A bogie's steady state is 1.06 u_el / q at 0.95
-c_min: the single axle's level put all 362 nodes of the soft side in Y, 20 times slower.)
+settlement on the soft side: u_el / q for a single axle of F0) with ``MARGIN`` metres on
+either side, and the nodes that are already deformed or whose foundation differs from the
+track's branch A (a foundation passed in). The next passage over a zone that yielded within
+Y so has the same Y, and finds its factors and weights ready (green.py). (A bogie's steady
+state is 1.06 u_el / q at 0.95 c_min: the single axle's level put all 362 nodes of the soft
+side in Y, 20 times slower.)
 A node outside Y whose settlement reaches that level in the frames is added and the
 passage solved again (:meth:`Superposition.run`); while
 streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
@@ -115,18 +117,15 @@ class Superposition(FoundationView):
     def _candidates(self, extra=()) -> np.ndarray:
         tr = self.track
         near = self._envelope >= self.level
-        fnd = self.foundation
-        near |= (fnd.branch != law.A) | (fnd.R_m > 0)
-        near |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)
         near[list(extra)] = True
-        if not self.plastic:
-            near[:] = False
         reach = int(np.ceil(MARGIN / tr.dx))
-        hits = np.flatnonzero(near)
         chosen = np.zeros(tr.M, dtype=bool)
-        for j in hits:
+        for j in np.flatnonzero(near):
             chosen[max(0, j - reach):j + reach + 1] = True
-        return np.flatnonzero(chosen)
+        fnd = self.foundation
+        chosen |= (fnd.branch != law.A) | (fnd.R_m > 0)
+        chosen |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)
+        return np.flatnonzero(chosen) if self.plastic else np.zeros(0, dtype=int)
 
     def _elastic_part(self) -> ElasticPart:
         """Return the elastic interval that holds w_A now, at the zone's nodes."""
