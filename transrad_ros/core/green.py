@@ -116,6 +116,7 @@ class Green:
         self._columns: dict[int, np.ndarray] = {}
         self._exterior: dict[bytes, list[Exterior]] = {}
         self._kernels: dict[tuple, Kernels] = {}
+        self._among: dict[bytes, np.ndarray] = {}
 
     def columns(self, nodes: np.ndarray) -> list[np.ndarray]:
         """G_j(s) at every node for each source node j: (M, n) complex arrays, cached."""
@@ -131,10 +132,17 @@ class Green:
         return [self._columns[int(j)] for j in nodes]
 
     def among(self, nodes: np.ndarray) -> np.ndarray:
-        """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j."""
-        if len(nodes) == 0:
-            return np.zeros((self.track.grid.n, 0, 0), dtype=complex)
-        return np.stack([col[nodes] for col in self.columns(nodes)], axis=-1).transpose(1, 0, 2)
+        """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j.
+
+        Cached by ``nodes``: the array is shared, not to be written to.
+        """
+        key = np.asarray(nodes, dtype=np.int64).tobytes()
+        if key not in self._among:
+            G = np.zeros((self.track.grid.n, len(nodes), len(nodes)), dtype=complex)
+            for j, col in enumerate(self.columns(nodes)):
+                G[:, :, j] = col[nodes].T
+            self._among[key] = G
+        return self._among[key]
 
     def exterior(self, nodes: np.ndarray) -> list['Exterior']:
         """Low-rank factors of the columns of ``nodes`` at every other node, by segment.

@@ -323,8 +323,9 @@ class TrackResponse(Node):
                     self._passage_clock = None
             self._timeline.extend({'t': t, 'text': text} for t, text in events)
         self._mark = now
+        if events:          # one line per report: rclpy's logger reads its caller's source
+            self.get_logger().info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
         for t, text in events:
-            self.get_logger().info(f't = {t:.6f} s: {text}')
             if self._rerun is not None:
                 self._rerun.log_event(t, text)
         if events:
