@@ -128,13 +128,21 @@ def test_fig14_writes_spectra_that_integrate_to_the_radiated_energies(tmp_path):
 def test_axis_replaces_the_values_of_one_axis():
     from transrad_ros.cli.study import LT, STUDIES, sweep_axes
     base = case({})
-    axes = sweep_axes(STUDIES['fig13'], 'small', [f'{LT}=0.1,0.25,3'], to_flat(base))
+    axes = sweep_axes(STUDIES['fig13'].small, [f'{LT}=0.1,0.25,3'], to_flat(base))
     assert axes[LT] == [0.1, 0.25, 3]
     assert {k: v for k, v in axes.items() if k != LT} == {
         k: v for k, v in STUDIES['fig13'].small.items() if k != LT}
-    for bad in ('beam.rho=270', f'{LT}=0.1,-1', LT):
+    for bad in ('beam.rho=270', f'{LT}=0.1,-1', LT, f'{LT}=[0.1'):
         with pytest.raises(ParameterError):
-            sweep_axes(STUDIES['fig13'], 'small', [bad], to_flat(base))
+            sweep_axes(STUDIES['fig13'].small, [bad], to_flat(base))
+
+
+def test_settlement_axis_takes_trains_in_brackets():
+    from transrad_ros.cli.study import SETTLEMENT, TRAIN, sweep_axes
+    axes = sweep_axes(SETTLEMENT, [f'{TRAIN}=[0.0],[0.0,2.5]'], to_flat(case({})))
+    assert axes[TRAIN] == [[0.0], [0.0, 2.5]] and SETTLEMENT[TRAIN][1] == [0, 2.5, 17.5, 20]
+    with pytest.raises(ParameterError):
+        sweep_axes(SETTLEMENT, [f'{TRAIN}=[2.5,0.0]'], to_flat(case({})))
 
 
 def test_settlement_passage_two_is_fig17s_second_passage():

@@ -5,13 +5,14 @@ cluster, or the scheduler given by --scheduler), caches every run under a hash o
 parameters and of the core's source (an interrupted sweep resumes), and writes
 ``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.1 m and f_max
 2000 Hz unless --set says otherwise (A_pl converges to 0.2 % there); --axis replaces the
-values of one axis of the figure's grid. ``fig14`` writes the spectra of the radiated energy
-of the Fig. 8 case, one row per frequency. ``design`` answers: the shortest l_t whose |A_pl|
-stays within --bound, for the p, speed and damping given by --set. ``settlement`` runs
---passages trains (100) one after another over each case of the paper's (l_t 0.1 and 2 m,
-zeta 0.05 and 0.20, 0.95 c_min) under a single axle and a four-axle car, each meeting the
-foundation the last one left: a row per passage in results.csv, |A_pl| against the passage
-in settlement.png/.svg, and whether it shakes down (the last passage adding less than 1 %).
+values of one axis of the figure's grid (or of settlement's). ``fig14`` writes the spectra
+of the radiated energy of the Fig. 8 case, one row per frequency. ``design`` answers: the
+shortest l_t whose |A_pl| stays within --bound, for the p, speed and damping given by
+--set. ``settlement`` runs --passages trains (100) one after another over each case of the
+paper's (l_t 0.1 and 2 m, zeta 0.05 and 0.20, 0.95 c_min) under a single axle and a four-
+axle car, each meeting the foundation the last one left: a row per passage in results.csv,
+|A_pl| against the passage in settlement.png/.svg, and whether it shakes down (the last
+passage adding less than 1 %).
 """
 from __future__ import annotations
 
@@ -142,8 +143,9 @@ def parse(argv=None):
     args = ap.parse_args(argv)
     if args.name == 'design' and args.bound is None:
         ap.error('design needs --bound')
-    if args.axis and args.name not in STUDIES:
-        ap.error(f'--axis applies to the sweeps ({", ".join(STUDIES)}), not {args.name}')
+    if args.axis and args.name not in [*STUDIES, 'settlement']:
+        ap.error(f'--axis applies to the sweeps ({", ".join(STUDIES)}) and settlement, '
+                 f'not {args.name}')
     return args
 
 
@@ -271,18 +273,23 @@ def plot_spectra(f, result: dict, f_max: float, stem: Path) -> None:
     _save(fig, 'Spectral energy density of the free field (Fig. 14)', stem)
 
 
-def sweep_axes(study: Study, size: str, replaced: list[str], base: dict) -> dict:
-    """Return the study's axes for grid ``size``, with each ``NAME=V1,...`` of --axis applied.
+def sweep_axes(axes: dict, replaced: list[str], base: dict) -> dict:
+    """Return a copy of ``axes`` with each ``NAME=V1,...`` of --axis applied.
 
-    Every new value is validated on top of ``base``; a bad one raises ParameterError.
+    The values are a YAML flow sequence without its brackets (``0.1,0.5``; a list value in
+    brackets: ``[0.0],[0.0,2.5]``). Every new value is validated on top of ``base``; a bad
+    one raises ParameterError.
     """
-    axes = dict(getattr(study, size))
+    axes = dict(axes)
     for item in replaced:
         name, sep, values = item.partition('=')
         if not sep or name.strip() not in axes:
             raise ParameterError(f'--axis {item!r}: expected NAME=V1,V2,... with NAME one of '
                                  f'{", ".join(axes)}')
-        axes[name.strip()] = [yaml.safe_load(v) for v in values.split(',')]
+        try:
+            axes[name.strip()] = yaml.safe_load(f'[{values}]')
+        except yaml.YAMLError as bad:
+            raise ParameterError(f'--axis {item!r}: not a list of values ({bad})') from None
         for value in axes[name.strip()]:
             case({**base, name.strip(): value})
     return axes
@@ -344,18 +351,19 @@ def design(args, base: dict, cache: Cache, compute, out: Path) -> tuple:
             'bracket_m': answer['bracket']}, computed
 
 
-def settlement(passages: int, base: dict, cache: Cache, compute, out: Path) -> tuple:
-    """Run N passages over each case of SETTLEMENT; returns (summary, runs computed).
+def settlement(axes: dict, passages: int, base: dict, cache: Cache, compute,
+               out: Path) -> tuple:
+    """Run N passages over each case of ``axes`` (SETTLEMENT); returns (summary, computed).
 
     Writes results.csv (a row per case and passage) and settlement.png/.svg (|A_pl| after
     each passage, log axis); the summary holds each case's shakedown verdict.
     """
     import numpy as np
 
-    points = grid(**SETTLEMENT)
+    points = grid(**axes)
     curves, computed = run_sweep([{**base, **p} for p in points], cache, compute,
                                  study='settlement', passages=passages)
-    axes = list(SETTLEMENT)
+    axes = list(axes)
     rows = [(p, r) for p, c in zip(points, curves) for r in c['rows']]
     write_csv(out / 'results.csv', axes, [p for p, _ in rows], [r for _, r in rows])
     fig, ax = _pyplot().subplots(figsize=(7.0, 4.2))
@@ -391,7 +399,9 @@ def run(args) -> int:
     defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
     base = to_flat(load_params(args.case, defaults + args.set))
     if args.name in STUDIES:
-        axes = sweep_axes(STUDIES[args.name], args.grid, args.axis, base)
+        axes = sweep_axes(getattr(STUDIES[args.name], args.grid), args.axis, base)
+    elif args.name == 'settlement':
+        axes = sweep_axes(SETTLEMENT, args.axis, base)
     out = Path(args.output) / args.name
     out.mkdir(parents=True, exist_ok=True)
     cache = Cache(args.cache)
@@ -403,7 +413,7 @@ def run(args) -> int:
         elif args.name == 'fig14':
             summary, computed = spectra(base, cache, compute, out)
         elif args.name == 'settlement':
-            summary, computed = settlement(args.passages, base, cache, compute, out)
+            summary, computed = settlement(axes, args.passages, base, cache, compute, out)
         else:
             summary, computed = sweep(STUDIES[args.name], axes, base, cache, compute, out)
     wall = time.perf_counter() - t0

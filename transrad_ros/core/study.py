@@ -15,6 +15,7 @@ caller's (``transrad-study`` uses Dask).
 from __future__ import annotations
 
 import functools
+import gc
 import hashlib
 import json
 import math
@@ -302,7 +303,8 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
             rows.append({'passage': n + 1, **row,
                          'zone_from': float(yielded.min()) if yielded.size else math.nan,
                          'zone_to': float(yielded.max()) if yielded.size else math.nan})
-            foundation = sim.foundation
+            foundation, sim = sim.foundation, None
+            gc.collect()    # the zone (a cycle through its solver) freed before the next one
     except PlasticAtBoundary:
         status = 'plastic_at_boundary'
     return {'rows': rows, **shakedown([r['A_pl'] for r in rows]), 'P_soft': P_soft,
