@@ -17,6 +17,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
 from transrad_ros.core.superposition import Superposition
 from transrad_ros.core.track import Track
+from trains import trains
 
 NONLINEAR = shipped_config('soft_to_stiff.yaml')
 CASES = [
@@ -156,6 +157,7 @@ def main():
               f'| {res.t[-1] / wall:.3f} | {np.trapezoid(sim.w_pl, sim.track.x):.3e} |',
               flush=True)
     profile(CASES[-1][0], case_params(CASES[-1][1], True))
+    trains()
 
 
 def profile(name, params):

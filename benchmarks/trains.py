@@ -1,0 +1,53 @@
+"""Timing of the four-axle car over many passages (issue 11): passages per second.
+
+``trains()`` runs the car of ``config/train_car.yaml`` over ``PASSAGES`` passages, each
+over the foundation the last one left (as ``study.run_settlement`` does), by the
+superposition solver, and prints a Markdown table: the set-up (the track, its Green's
+function columns and the first candidate set's factors, the first passage's constructor)
+apart from the passages' own time (constructor and run), per passage and extrapolated to
+the issue's 100 passages. Called at the end of ``benchmarks/run.py`` (``make bench``).
+"""
+import time
+
+import numpy as np
+
+from transrad_ros.config import load_params, shipped_config
+from transrad_ros.core.method import simulation
+from transrad_ros.core.track import Track
+
+PASSAGES = 10
+# the Fig. 8 car at zeta 0.20 and 500 Hz: its candidate set is the whole soft side from the
+# first passage on (360 nodes), so every passage costs the same; at the study's 2000 Hz one
+# (n, Y, Y) array of that zone is 3.5 GB and a passage takes minutes (docs/trains.md)
+CASES = [('four-axle car, Fig. 8, zeta 0.20, dx 0.1 m, 500 Hz',
+          ['foundation.zeta=0.2', 'numerics.f_max=500.0'])]
+
+
+def trains():
+    """Time the car over PASSAGES passages; print set-up, per passage, passages per second."""
+    print('\n| case | passages | set-up [s] | per passage [s] | passages per second '
+          '| 100 passages [min] | Y (first, last) | A_pl after 1, last [m^2] |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | --- | --- |')
+    for name, sets in CASES:
+        params = load_params(shipped_config('train_car.yaml'), sets)
+        t0 = time.perf_counter()
+        track = Track(params)
+        sim = simulation(params, track=track)
+        setup = time.perf_counter() - t0
+        walls, areas, zones = [], [], []
+        for n in range(PASSAGES):
+            t0 = time.perf_counter()
+            if n:
+                sim = simulation(params, track=track, foundation=sim.foundation)
+            sim.run()
+            walls.append(time.perf_counter() - t0)
+            areas.append(np.trapezoid(sim.w_pl, track.x))
+            zones.append(sim.zone.nodes.size)
+        per = sum(walls) / PASSAGES
+        print(f'| {name} | {PASSAGES} | {setup:.1f} | {per:.2f} | {1.0 / per:.3f} '
+              f'| {100 * per / 60:.1f} | {zones[0]}, {zones[-1]} '
+              f'| {areas[0]:.4e}, {areas[-1]:.4e} |', flush=True)
+
+
+if __name__ == '__main__':
+    trains()
