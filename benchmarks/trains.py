@@ -15,12 +15,12 @@ from transrad_ros.config import load_params, shipped_config
 from transrad_ros.core.method import simulation
 from transrad_ros.core.track import Track
 
-PASSAGES = 10
-# the Fig. 8 car at zeta 0.20 and 500 Hz: its candidate set is the whole soft side from the
-# first passage on (360 nodes), so every passage costs the same; at the study's 2000 Hz one
-# (n, Y, Y) array of that zone is 3.5 GB and a passage takes minutes (docs/trains.md)
-CASES = [('four-axle car, Fig. 8, zeta 0.20, dx 0.1 m, 500 Hz',
-          ['foundation.zeta=0.2', 'numerics.f_max=500.0'])]
+PASSAGES = 3
+# the Fig. 8 car at l_t 2 m and 500 Hz: at the study's 2000 Hz a passage takes 1-2 min and
+# the zone outgrows the memory by the second (docs/trains.md); at zeta 0.20 the car yields
+# at x = 0 (PlasticAtBoundary)
+CASES = [('four-axle car, Fig. 8, l_t 2 m, dx 0.1 m, 500 Hz',
+          ['transition.l_t=2.0', 'numerics.f_max=500.0'])]
 
 
 def trains():
