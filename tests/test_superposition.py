@@ -296,3 +296,11 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     error = np.abs(field[:, others] - direct[:, others]).max()
     assert error < 5e-15 * np.abs(direct).max()
     assert np.all(field[:, nodes] == 0)
+
+
+def test_a_zone_too_large_for_the_memory_is_refused(monkeypatch, coarse):
+    """A candidate set whose Green's functions would not fit is refused with its size."""
+    sim, _ = coarse
+    monkeypatch.setattr('transrad_ros.core.superposition.MEMORY_SHARE', 1e-6)
+    with pytest.raises(MemoryError, match=r'candidate set holds 42 nodes .* GB'):
+        Superposition(sim.track.params, track=sim.track)

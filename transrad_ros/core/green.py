@@ -23,6 +23,7 @@ from .track import Track
 
 SERIES_BELOW = 0.5          # |s h| below which the half hats' transforms use their series
 RANK_BELOW = 1e-12          # singular values dropped from an exterior block, relative
+BATCH = 16                  # columns at a time while factoring an exterior block
 QUADRATURE = np.polynomial.legendre.leggauss(8)
 
 
@@ -114,9 +115,20 @@ class Green:
     def __init__(self, track: Track):
         self.track = track
         self._columns: dict[int, np.ndarray] = {}
-        self._exterior: dict[bytes, list[Exterior]] = {}
-        self._kernels: dict[tuple, Kernels] = {}
-        self._among: dict[bytes, np.ndarray] = {}
+        self._kept: tuple[bytes, dict] = (b'', {})     # what one candidate set needs
+
+    def _of(self, nodes: np.ndarray) -> dict:
+        """Return the cache of one candidate set; a new set replaces the last one.
+
+        One is kept, and the columns of its nodes only: the Green's functions among 360
+        nodes at 2000 Hz alone take 3 GB.
+        """
+        key = np.asarray(nodes, dtype=np.int64).tobytes()
+        if self._kept[0] != key:
+            keep = {int(j) for j in nodes}
+            self._columns = {j: c for j, c in self._columns.items() if j in keep}
+            self._kept = (key, {})
+        return self._kept[1]
 
     def columns(self, nodes: np.ndarray) -> list[np.ndarray]:
         """G_j(s) at every node for each source node j: (M, n) complex arrays, cached."""
@@ -134,15 +146,15 @@ class Green:
     def among(self, nodes: np.ndarray) -> np.ndarray:
         """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j.
 
-        Cached by ``nodes``: the array is shared, not to be written to.
+        Cached with ``nodes`` (:meth:`_of`): the array is shared, not to be written to.
         """
-        key = np.asarray(nodes, dtype=np.int64).tobytes()
-        if key not in self._among:
+        cache = self._of(nodes)
+        if 'among' not in cache:
             G = np.zeros((self.track.grid.n, len(nodes), len(nodes)), dtype=complex)
             for j, col in enumerate(self.columns(nodes)):
                 G[:, :, j] = col[nodes].T
-            self._among[key] = G
-        return self._among[key]
+            cache['among'] = G
+        return cache['among']
 
     def exterior(self, nodes: np.ndarray) -> list['Exterior']:
         """Low-rank factors of the columns of ``nodes`` at every other node, by segment.
@@ -152,12 +164,14 @@ class Green:
         frequency (4 beside the end of a run of sources, measured), however many sources
         there are. The range comes from a random sketch of the columns (a fixed seed),
         checked on a second one and widened until the check holds; the factors keep the
-        singular values above ``RANK_BELOW`` of the largest. Cached by ``nodes``.
+        singular values above ``RANK_BELOW`` of the largest. The columns are taken in
+        batches of ``BATCH``, so that no (n, rows, |Y|) block is ever held whole. Cached with
+        ``nodes`` (:meth:`_of`).
         """
-        key = np.asarray(nodes, dtype=np.int64).tobytes()
-        if key not in self._exterior:
-            self._exterior[key] = self._factor_exterior(nodes)
-        return self._exterior[key]
+        cache = self._of(nodes)
+        if 'exterior' not in cache:
+            cache['exterior'] = self._factor_exterior(nodes)
+        return cache['exterior']
 
     def _factor_exterior(self, nodes: np.ndarray) -> list['Exterior']:
         tr, cols = self.track, self.columns(nodes)
@@ -168,21 +182,31 @@ class Green:
         rng = np.random.default_rng(0)
         out = []
         for rows in (r for r in runs if r.size and len(cols)):
-            B = np.empty((tr.grid.n, rows.size, len(cols)), dtype=complex)
-            for j, col in enumerate(cols):
-                B[:, :, j] = col[rows].T
+
+            def times(X):                   # the columns at rows times X (sources, q)
+                out = 0.0
+                for a in range(0, len(cols), BATCH):
+                    part = np.stack([col[rows].T for col in cols[a:a + BATCH]], axis=-1)
+                    out = out + part @ X[a:a + BATCH]
+                return out
+
+            def project(Q):                 # Q^H times the columns at rows: (n, q, sources)
+                return np.concatenate([
+                    Q.conj().transpose(0, 2, 1)
+                    @ np.stack([col[rows].T for col in cols[a:a + BATCH]], axis=-1)
+                    for a in range(0, len(cols), BATCH)], axis=-1)
+
             width = min(len(cols), 8)
             while True:
-                sketch = rng.standard_normal((len(cols), width)).astype(complex)
-                Q = np.linalg.qr(B @ sketch)[0]
-                u, sv, vh = np.linalg.svd(Q.conj().transpose(0, 2, 1) @ B,
-                                          full_matrices=False)
+                sketch = rng.standard_normal((len(cols), width + 1)).astype(complex)
+                both = times(sketch)        # the last column is the check's probe
+                Q = np.linalg.qr(both[:, :, :width])[0]
+                u, sv, vh = np.linalg.svd(project(Q), full_matrices=False)
                 rank = int(np.max(np.sum(sv > RANK_BELOW * sv[:, :1], axis=1)))
                 U = Q @ u[:, :, :rank]
                 V = sv[:, :rank, None] * vh[:, :rank]
-                probe = rng.standard_normal((len(cols), 1)).astype(complex)
-                direct = B @ probe
-                miss = np.abs(direct - U @ (V @ probe)).max()
+                direct = both[:, :, width:]
+                miss = np.abs(direct - U @ (V @ sketch[:, width:])).max()
                 if width == len(cols) or miss <= RANK_BELOW * np.abs(direct).max():
                     break
                 width = min(len(cols), 2 * width)
@@ -195,12 +219,12 @@ class Green:
         """Step-grid weights among ``nodes`` from their ``spectra`` (n, Y, Y).
 
         The band part up to ``lags``, the tails up to ``steps``; cached by the arguments
-        other than ``spectra`` (which ``nodes`` determine: :meth:`among`).
+        other than ``spectra`` (which ``nodes`` determine: :meth:`among`), with ``nodes``.
         """
-        key = (np.asarray(nodes, dtype=np.int64).tobytes(), h, lags, steps)
-        if key not in self._kernels:
-            self._kernels[key] = self._weights(nodes, spectra, h, lags, steps)
-        return self._kernels[key]
+        cache = self._of(nodes)
+        if (h, lags, steps) not in cache:
+            cache[h, lags, steps] = self._weights(nodes, spectra, h, lags, steps)
+        return cache[h, lags, steps]
 
     def _weights(self, nodes, spectra, h, lags, steps) -> Kernels:
         g = self.track.grid

@@ -28,6 +28,7 @@ It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``
 from __future__ import annotations
 
 import copy
+import os
 import weakref
 
 import numpy as np
@@ -43,6 +44,7 @@ from .zone import ElasticPart, Zone, one_blas_thread
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
+MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
 _GREEN: 'weakref.WeakKeyDictionary[Track, Green]' = weakref.WeakKeyDictionary()
 _ELASTIC: 'weakref.WeakKeyDictionary[Track, dict]' = weakref.WeakKeyDictionary()
@@ -50,6 +52,10 @@ _ELASTIC: 'weakref.WeakKeyDictionary[Track, dict]' = weakref.WeakKeyDictionary()
 
 class ZoneExceeded(RuntimeError):
     """A node outside the candidate set came close to yielding while streaming."""
+
+
+class ZoneTooLarge(MemoryError):
+    """The candidate set's Green's functions would not fit in this machine's memory."""
 
 
 def green_of(track: Track) -> Green:
@@ -142,6 +148,17 @@ class Superposition(FoundationView):
         return self._nodes
 
     def _zone(self, nodes: np.ndarray) -> Zone:
+        tr = self.track
+        # G among Y, a product of it while the weights are made, the columns
+        need = 16.0 * tr.grid.n * len(nodes) * (2 * len(nodes) + tr.M)
+        have = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+        if need > MEMORY_SHARE * have:
+            x = tr.x[nodes]
+            raise ZoneTooLarge(
+                f'the candidate set holds {len(nodes)} nodes ({x.min():.1f}..{x.max():.1f} m): '
+                f'its Green\'s functions at {tr.grid.n} frequencies need {need / 1e9:.1f} GB, '
+                f'over {MEMORY_SHARE:.0%} of this machine\'s {have / 1e9:.0f} GB; use '
+                'numerics.method=sequential, or a lower numerics.f_max')
         self._nodes = np.asarray(nodes)
         self._elastic_cache = None
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
