@@ -55,12 +55,14 @@ def test_homogeneous_track_converges_at_fourth_order():
     assert errors[-1] < 5e-5
 
 
+@pytest.mark.slow
 def test_homogeneous_track_matches_the_eigenfield_on_the_fig7_grid():
     """The issue's case, impulses, dx 0.05 m, 2000 Hz: 2.4e-5 (1.9e-3 at x = 5 m before)."""
     error = eigenfield_error(['transition.p=1.0', 'numerics.f_max=2000', 'domain.dx=0.05'])
     assert error < 6e-5
 
 
+@pytest.mark.slow
 def test_jump_converges_against_the_benchmark_cut_at_the_same_frequency():
     """The method's own error at 2000 Hz; measured max e 4.2e-2, 3.7e-3, 2.3e-4 (the stiff
     side's, order 3.8) and soft side 5.4e-3, 2.6e-4, 2.1e-5 at dx 0.2, 0.1, 0.05 m."""

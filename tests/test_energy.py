@@ -57,6 +57,7 @@ def test_spectral_integral_is_parseval_for_even_and_odd_lengths(n):
     assert spectral_integral(omega, E_s, n) == pytest.approx(in_time, rel=1e-10)
 
 
+@pytest.mark.slow
 def test_exact_free_field_energy_is_converged_in_frequency():
     """Eq. (77) on the benchmark's free field: 97.11341 J left, 0.1942267 J right (Table 1,
     abrupt, constant damping, 0.95 c_min); the integrand above 1000 Hz adds 4e-11 J."""
@@ -67,6 +68,7 @@ def test_exact_free_field_energy_is_converged_in_frequency():
     assert free_field_energy_for(params, 25.0) == pytest.approx(-97.11341, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_linear_radiated_energy_matches_the_exact_value_on_both_sides():
     """E^f of the study (_radiated) against the exact value of the abrupt linear track.
 

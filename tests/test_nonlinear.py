@@ -148,6 +148,7 @@ class Gaps(Simulation):
         super()._restart_here(t, u_peak)
 
 
+@pytest.mark.slow
 def test_every_sample_before_a_restart_comes_from_the_interval_before_it():
     """An event's restart waits for the load on a node or mid-cell, up to dx / (2 v) = 2.3e-4 s
     here (1.05 c_min, dx 0.2 m, 2000 Hz), longer than the two samples (dt 7.8e-5 s) scanned

@@ -1,5 +1,6 @@
 """The passage state machine without ROS: odometry checks, time jumps and resets."""
 import numpy as np
+import pytest
 from tools import CONFIG
 
 from transrad_ros.config import load_params
@@ -76,6 +77,7 @@ def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
     assert not follower.w_pl.any() and not follower.branch.any()
 
 
+@pytest.mark.slow
 def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_it():
     """Odometry through the passage state machine, with the node's stride, against run().
 

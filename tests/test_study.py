@@ -18,6 +18,7 @@ FAST = {'domain.L': 50.0, 'domain.dx': 0.2, 'numerics.f_max': 500.0,
         'foundation.plastic': True}
 
 
+@pytest.mark.slow
 def test_tiny_sweep_on_dask_resumes_from_cache(tmp_path):
     pytest.importorskip('dask.distributed')
     from transrad_ros.cli.study import dask_compute, open_client
@@ -100,6 +101,7 @@ def test_design_query_edges_and_quasi_monotone_bumps():
     assert 2.0 < answer['l_t'] <= 2.1
 
 
+@pytest.mark.slow
 def test_fig14_writes_spectra_that_integrate_to_the_radiated_energies(tmp_path):
     pytest.importorskip('dask.distributed')
     pytest.importorskip('matplotlib')
@@ -167,6 +169,7 @@ def test_settlement_passage_two_is_fig17s_second_passage():
     assert verdict['shakedown'] is (verdict['growth_last'] < study.SHAKEDOWN_TOL)
 
 
+@pytest.mark.slow
 def test_settlement_writes_a_row_per_passage_the_curves_and_the_verdicts(tmp_path,
                                                                          monkeypatch):
     """transrad-study settlement on two of its cases (the single axle and the car at l_t

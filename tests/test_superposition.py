@@ -178,6 +178,7 @@ def test_speed_change_agrees_with_the_sequential_solver(converged_track):
     assert abs(values[1] / values[0] - 1) < 2.5e-2
 
 
+@pytest.mark.slow
 def test_far_history_equals_the_near_sum(monkeypatch):
     """The history's split (spectral far part, weights near) does not change the answer.
 
