@@ -143,18 +143,19 @@ class Green:
                 self._columns[j] = np.ascontiguousarray(X[:, q])
         return [self._columns[int(j)] for j in nodes]
 
-    def among(self, nodes: np.ndarray) -> np.ndarray:
+    def among(self, nodes: np.ndarray, by_column: bool = False) -> np.ndarray:
         """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j.
 
-        Cached with ``nodes`` (:meth:`_of`): the array is shared, not to be written to.
+        ``by_column``: indexed [k, j, i] instead, each column contiguous. Cached with
+        ``nodes`` (:meth:`_of`): the arrays are shared, not to be written to.
         """
         cache = self._of(nodes)
         if 'among' not in cache:
             G = np.zeros((self.track.grid.n, len(nodes), len(nodes)), dtype=complex)
             for j, col in enumerate(self.columns(nodes)):
-                G[:, :, j] = col[nodes].T
-            cache['among'] = G
-        return cache['among']
+                G[:, j] = col[nodes].T
+            cache['among'] = (np.ascontiguousarray(G.transpose(0, 2, 1)), G)
+        return cache['among'][by_column]
 
     def exterior(self, nodes: np.ndarray) -> list['Exterior']:
         """Low-rank factors of the columns of ``nodes`` at every other node, by segment.

@@ -270,7 +270,8 @@ class Superposition(FoundationView):
         if t < self.track.duration:
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
-        frames = self.elastic.advance(t)
+        with one_blas_thread():
+            frames = self.elastic.advance(t)
         if stride > 1:
             keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
             frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],

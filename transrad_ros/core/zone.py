@@ -226,14 +226,13 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
                        numba.complex128[:, :], numba.int64[:]), cache=True)
-def _respond(S, G, ghat, cols):  # pragma: no cover (compiled)
-    """S[k, i] += sum over j in cols of G[k, i, j] ghat[k, j]: the hats' response at Y."""
+def _respond(S, GT, ghat, cols):  # pragma: no cover (compiled)
+    """S[k, i] += sum over j in cols of GT[k, j, i] ghat[k, j]: the hats' response at Y."""
     for k in range(S.shape[0]):
-        for i in range(S.shape[1]):
-            acc = 0j
-            for j in cols:
-                acc += G[k, i, j] * ghat[k, j]
-            S[k, i] += acc
+        for j in cols:
+            x = ghat[k, j]
+            for i in range(S.shape[1]):
+                S[k, i] += GT[k, j, i] * x
 
 
 class Zone:
@@ -249,8 +248,9 @@ class Zone:
         self.nodes = np.asarray(nodes)
         Y = self.nodes.size
         self.exterior = green.exterior(self.nodes)
-        self.GY = green.among(self.nodes)                             # (n, Y, Y), shared
-        kern = green.kernels(self.nodes, self.GY, h, BLOCK - 1, steps + BLOCK)
+        GY = green.among(self.nodes)                                  # (n, Y, Y), shared
+        self._GT = green.among(self.nodes, by_column=True)            # [k, j, i]
+        kern = green.kernels(self.nodes, GY, h, BLOCK - 1, steps + BLOCK)
         # kern_*[l, j, i] = K[l, i, j]: a column's weights contiguous in the rows
         self._kern_w = np.ascontiguousarray(kern.w.transpose(0, 2, 1))
         self._kern_v = np.ascontiguousarray(kern.v.transpose(0, 2, 1))
@@ -332,7 +332,7 @@ class Zone:
         cols = np.flatnonzero(np.any(ghat != 0, axis=0))
         if cols.size:
             self.ghat_far[:, cols] += ghat[:, cols]
-            _respond(self.S, self.GY, ghat, cols)
+            _respond(self.S, self._GT, ghat, cols)
 
     def hats(self) -> np.ndarray:
         """Return the transforms of every solved step's hat (the newest one whole), (n, Y)."""
