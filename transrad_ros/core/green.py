@@ -76,7 +76,7 @@ class Kernels:
 
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.int64, numba.complex128[:, :, :],
-                       numba.complex128[:, :, :], numba.complex128[:, :]), cache=True)
+                       numba.complex128[:, :, :], numba.complex128[:, :]), cache=True, nogil=True)
 def _add_field(W, first, U, V, forces):  # pragma: no cover (compiled)
     """W[k, first + x] += (U[k].T @ (V[k] @ forces[k]))[x] at every frequency k."""
     rank, sources = V.shape[1], V.shape[2]

@@ -30,7 +30,7 @@ _F, _I = numba.float64[:], numba.int8[:]
 _PATH = numba.types.UniTuple(numba.float64, 3)(*[numba.float64] * 7)
 
 
-@numba.njit(_PATH, cache=True)
+@numba.njit(_PATH, cache=True, nogil=True)
 def _path(u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
     """(R_CD, u_CD, u_pl) of a node's unloading path from its peak (u_m, R_m)."""
     R_CD = min(ratio * k_A * u_el, R_m)
@@ -39,7 +39,8 @@ def _path(u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
     return R_CD, u_CD, u_pl
 
 
-@numba.njit(numba.types.UniTuple(numba.float64, 2)(numba.int8, *[numba.float64] * 7), cache=True)
+@numba.njit(numba.types.UniTuple(numba.float64, 2)(numba.int8, *[numba.float64] * 7),
+            cache=True, nogil=True)
 def _bounds(b, u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
     """(lower, upper) settlement whose crossing ends branch b of a node."""
     _, u_CD, u_pl = _path(u_m, R_m, k_A, k_C, k_D, u_el, ratio)
@@ -55,7 +56,7 @@ def _bounds(b, u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compi
 
 
 @numba.njit(numba.types.UniTuple(_F, 5)(_I, _F, _F, _F, _F, _F, _F, numba.float64, numba.float64),
-            cache=True)
+            cache=True, nogil=True)
 def _state(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
     """Per node: u_pl, the branch's bounds (lower, upper) and coefficients (k, R_h)."""
     M = branch.size
@@ -79,7 +80,7 @@ def _state(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio):  # pragma: no cov
 
 
 @numba.njit(numba.int64(_I, _F, _F, _F, _F, _F, _F, numba.float64, numba.float64, _F, _F, _F,
-                        numba.int64[:, :]), cache=True)
+                        numba.int64[:, :]), cache=True, nogil=True)
 def _switch(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio, u, u_dot, u_peak,
             changes):  # pragma: no cover (compiled)
     """Move every node to the branch its (u, u_dot) belongs to, in up to 4 passes.

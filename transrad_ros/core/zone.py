@@ -93,7 +93,7 @@ _F1, _F2, _F3 = numba.float64[:], numba.float64[:, :], numba.float64[:, :, :]
 _SOLVED = numba.types.UniTuple(_F1, 3)
 
 
-@numba.njit(_SOLVED(_F2, _F1, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2), cache=True)
+@numba.njit(_SOLVED(_F2, _F1, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2), cache=True, nogil=True)
 def _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v):  # pragma: no cover
     """g_n = inverse (dk a_w + dc a_v + R_h); w_n, v_n = a + K_0 g_n (written in place)."""
     Y = a_w.size
@@ -113,7 +113,7 @@ def _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v):  # pragma: no co
     return g_n, w_n, v_n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _coefficients(zone):  # pragma: no cover (compiled)
     """(k_A - k, c_A - c, R_h, lower, upper) of the zone's nodes on their branches."""
     (branch, u_m, R_m, fA, fB, fC, fD, c, c_S, u_el, ratio, kA, cA) = zone
@@ -122,14 +122,14 @@ def _coefficients(zone):  # pragma: no cover (compiled)
     return kA - k, dc, R_h, lower, upper
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _system_inverse(dk, dc, k0w, k0v):  # pragma: no cover (compiled)
     """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step."""
     system = np.eye(dk.size) - dk[:, None] * k0w - dc[:, None] * k0v
     return np.linalg.inv(system)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, inverse,
             changes):  # pragma: no cover (compiled)
     """Solve step n, whose end leaves its branch: switch as the law says, until settled.
@@ -178,7 +178,7 @@ def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, inverse,
     return count, g_n, w_n, v_n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_w, tail_v,
            k0w, k0v, zone, inverse, changes):  # pragma: no cover (compiled)
     """Solve the steps n..last of the block that starts at n0; stop after an event.
@@ -225,7 +225,7 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
 
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
-                       numba.complex128[:, :], numba.int64[:]), cache=True)
+                       numba.complex128[:, :], numba.int64[:]), cache=True, nogil=True)
 def _respond(S, GT, ghat, cols):  # pragma: no cover (compiled)
     """S[k, i] += sum over j in cols of GT[k, j, i] ghat[k, j]: the hats' response at Y."""
     for k in range(S.shape[0]):
@@ -289,6 +289,7 @@ class Zone:
         self.states: list = []                     # (t, branch, u_m, R_m) after each event
         self.active = np.zeros(Y, dtype=bool)                  # g has been non-zero
         self.edge = (self.nodes < EDGE_NODES) | (self.nodes >= track.M - EDGE_NODES)
+        _blas()                     # its libraries found now, not in the first step
 
     def start(self, w0: np.ndarray, v0: np.ndarray) -> None:
         """Take the state at t = 0 (at Y) and its correction under the current branches."""

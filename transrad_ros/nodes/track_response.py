@@ -80,6 +80,7 @@ SLICE = 0.02
 POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
                   'offsets': [0, 4, 8, 16], 'itemsize': 24})
 _WARN_PERIOD = 1.0  # [s] throttle of each warning and error (rclpy's throttle_duration_sec)
+SWITCH_INTERVAL = 2e-4  # [s] between GIL hand-overs of the threads (Python: 5e-3; see main)
 
 
 def check_settings(settings):
@@ -441,7 +442,13 @@ def _spin(node, executor):
 
 
 def main(args=None):
-    """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters."""
+    """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters.
+
+    The executor and the solver's thread share the GIL: with Python's default switch
+    interval (5 ms) the executor waited that long for each odometry message while the
+    solver ran, and fell behind 1 kHz odometry; 0.2 ms keeps it up (measured below).
+    """
+    sys.setswitchinterval(SWITCH_INTERVAL)
     return run_node('track_response', TrackResponse, _spin, args)
 
 
