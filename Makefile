@@ -20,7 +20,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/run.py
 
 convergence: $(STAMP)
-	$(VENV)/bin/python benchmarks/convergence.py
+	$(VENV)/bin/python benchmarks/convergence.py --case fig8 --case zeta0.2 --case supercritical
 
 clean:
 	rm -rf out build install log

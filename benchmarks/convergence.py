@@ -1,7 +1,8 @@
 """A_pl of the soft-to-stiff cases as dx, f_max and the step are refined.
 
-Run with ``make convergence`` (every case, both methods) or ``python
-benchmarks/convergence.py [--case CASE ...] [--method METHOD ...] [--fine]``. The cases
+Run with ``make convergence`` (every case and method) or ``python
+benchmarks/convergence.py [--case CASE ...] [--method METHOD ...] [--fine]``, METHOD one of
+superposition, sequential and newmark. The cases
 are config/soft_to_stiff.yaml as it is (``fig8``, the default), with ``foundation.zeta=0.2``
 (``zeta0.2``) and with ``load.speed=1.05`` (``supercritical``). Per case it prints Markdown
 tables: each method and load model over dx and f_max, A_pl extrapolated in dx where three
@@ -30,7 +31,7 @@ CASES = {'fig8': [], 'zeta0.2': ['foundation.zeta=0.2'], 'supercritical': ['load
 RUNS = [(0.1, 500.0), (0.1, 1000.0), (0.1, 2000.0), (0.1, 4000.0),
         (0.05, 1000.0), (0.05, 2000.0), (0.05, 4000.0)]
 FINE = [(0.025, 2000.0)]
-NEWMARK = [(dx, dt) for dx in (0.1, 0.05, 0.025) for dt in (1e-5, 5e-6)]
+NEWMARK = [(dx, dt) for dx in (0.1, 0.05, 0.025, 0.0125) for dt in (1e-5, 5e-6)]
 
 
 def yielded(x, w_pl):
@@ -107,17 +108,18 @@ def main():
     """Print the tables of every case asked for."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument('--case', choices=tuple(CASES), action='append')
-    ap.add_argument('--method', choices=('sequential', 'superposition'), action='append')
+    ap.add_argument('--method', choices=('superposition', 'sequential', 'newmark'),
+                    action='append')
     ap.add_argument('--fine', action='store_true', help='add dx 0.025 m (superposition)')
     args = ap.parse_args()
-    methods = args.method or ['superposition', 'sequential']
+    methods = args.method or ['superposition', 'sequential', 'newmark']
     for case in args.case or ['fig8']:
         print(f'\n### {case}: config/soft_to_stiff.yaml {" ".join(CASES[case])}\n')
         print('| method, load, dx [m], f_max [Hz] | A_pl [m^2] | events | yielded [m] '
               '| wall [s] |')
         print('| --- | ---: | ---: | --- | ---: |')
         results = {}
-        for method in methods:
+        for method in [m for m in methods if m != 'newmark']:
             runs = RUNS + (FINE if args.fine and method == 'superposition' else [])
             for load in ('impulse', 'hat', 'cubic'):
                 for dx, f_max in runs:
@@ -128,8 +130,9 @@ def main():
                     if area is not None:
                         results.setdefault(f'{method}, {load}, {f_max:g}', {})[dx] = area
         print_extrapolations(results)
-        finest = newmark_rows(case)
-        print_extrapolations({f'Newmark, dt {NEWMARK[-1][1]:g} s': finest})
+        if 'newmark' in methods:
+            finest = newmark_rows(case)
+            print_extrapolations({f'Newmark, dt {NEWMARK[-1][1]:g} s': finest})
         if case == 'fig8' and 'superposition' in methods:
             print('\n| superposition, hat load, dx 0.1 m, 2000 Hz: substeps | A_pl [m^2] '
                   '| events | yielded [m] | wall [s] |')
