@@ -19,6 +19,7 @@ adds 5-10 min per case.
 """
 import argparse
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -40,18 +41,28 @@ def yielded(x, w_pl):
     return f'{x.min():.2f}-{x.max():.2f}' if x.size else '-'
 
 
+def passage(sets):
+    """Run a passage with ``sets``: A_pl [m^2], the events and the yielded extent."""
+    sim = simulation(load_params(shipped_config('soft_to_stiff.yaml'), sets))
+    sim.run()
+    return np.trapezoid(sim.w_pl, sim.track.x), len(sim.events), yielded(sim.track.x, sim.w_pl)
+
+
 def row(label, sets):
-    """Run a passage with ``sets``, print its row and return A_pl [m^2] (None: refused)."""
+    """Print the row of a passage with ``sets`` and return A_pl [m^2] (None: refused).
+
+    Each passage runs in a process of its own, which returns its memory (about 10 GB at
+    dx 0.025 m) before the next one starts.
+    """
     t0 = time.perf_counter()
     try:
-        sim = simulation(load_params(shipped_config('soft_to_stiff.yaml'), sets))
+        with ProcessPoolExecutor(1) as pool:
+            area, events, extent = pool.submit(passage, sets).result()
     except ParameterError as error:
         print(f'| {label} | refused: {str(error)[:60]}... | | | |')
         return None
-    sim.run()
-    area = np.trapezoid(sim.w_pl, sim.track.x)
-    print(f'| {label} | {area:.5e} | {len(sim.events)} | {yielded(sim.track.x, sim.w_pl)} '
-          f'| {time.perf_counter() - t0:.1f} |', flush=True)
+    print(f'| {label} | {area:.5e} | {events} | {extent} | {time.perf_counter() - t0:.1f} |',
+          flush=True)
     return area
 
 
