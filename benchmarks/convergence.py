@@ -20,6 +20,7 @@ adds 5-10 min per case.
 import argparse
 import time
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 
@@ -52,7 +53,7 @@ def row(label, sets):
     """Print the row of a passage with ``sets`` and return A_pl [m^2] (None: refused).
 
     Each passage runs in a process of its own, which returns its memory (about 10 GB at
-    dx 0.025 m) before the next one starts.
+    dx 0.025 m) before the next one starts; one the system kills for memory is reported.
     """
     t0 = time.perf_counter()
     try:
@@ -60,6 +61,9 @@ def row(label, sets):
             area, events, extent = pool.submit(passage, sets).result()
     except ParameterError as error:
         print(f'| {label} | refused: {str(error)[:60]}... | | | |')
+        return None
+    except BrokenProcessPool:
+        print(f'| {label} | killed (out of memory) | | | |', flush=True)
         return None
     print(f'| {label} | {area:.5e} | {events} | {extent} | {time.perf_counter() - t0:.1f} |',
           flush=True)
