@@ -4,4 +4,4 @@ foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1, z
 transition: {p: 5.0, l_t: 0.1, x_tc: 10.0, direction: stiff_to_soft}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 domain: {L: 50.0, dx: 0.1}
-numerics: {f_max: 2000.0}   # A_pl within 0.5 % of dx 0.025 m here (README); 1000 Hz is not enough
+numerics: {f_max: 2000.0}   # for the sequential method; A_pl's error by case: docs/convergence.md
