@@ -4,7 +4,7 @@ foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1, z
 transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 domain: {L: 50.0, dx: 0.1}
-# A_pl by superposition with the impulses: 0.33 % from the converged value here, 0.08 % at
+# A_pl by superposition with the impulses: 0.36 % from the converged value here, 0.08 % at
 # load.speed 1.05; 3.5 % at foundation.zeta 0.2, which needs domain.dx 0.05 (0.49 %) or 0.025
 # (0.16 %); f_max 2000 Hz for the sequential method (docs/convergence.md)
 numerics: {f_max: 2000.0}
