@@ -20,7 +20,8 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/run.py
 
 convergence: $(STAMP)
-	$(VENV)/bin/python benchmarks/convergence.py --case fig8 --case zeta0.2 --case supercritical
+	$(VENV)/bin/python benchmarks/convergence.py --case fig8 --case zeta0.2 --case supercritical \
+		--method superposition --method newmark
 
 clean:
 	rm -rf out build install log

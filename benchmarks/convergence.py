@@ -1,21 +1,23 @@
 """A_pl of the soft-to-stiff cases as dx, f_max and the step are refined.
 
-Run with ``make convergence`` (every case and method) or ``python
+Run with ``make convergence`` (every case, by superposition and Newmark) or ``python
 benchmarks/convergence.py [--case CASE ...] [--method METHOD ...] [--fine]``, METHOD one of
-superposition, sequential and newmark. The cases
-are config/soft_to_stiff.yaml as it is (``fig8``, the default), with ``foundation.zeta=0.2``
+superposition, sequential and newmark (default: all three). The cases are
+config/soft_to_stiff.yaml as it is (``fig8``, the default), with ``foundation.zeta=0.2``
 (``zeta0.2``) and with ``load.speed=1.05`` (``supercritical``). Per case it prints Markdown
 tables: each method and load model over dx and f_max, A_pl extrapolated in dx where three
-grids at one f_max are monotone, the Newmark check (core/newmark.py, the load shared
-between two nodes as the hat load) at dx 0.1, 0.05 and 0.025 m and two steps, and for
-``fig8`` the superposition method's step h = dt / numerics.substeps. ``--fine`` adds the
-superposition method at dx 0.025 m (2000 Hz: about 10 GB and 1.5-3 min a run). Resolutions
-the track refuses (the stencil or the load's passing frequency, see core/track.py) are
-reported as such.
+halved grids at one f_max are monotone, the Newmark check (core/newmark.py, the load shared
+between two nodes as the hat load) at dx 0.1 to 0.0125 m and two steps, and for ``fig8``
+the superposition method's step h = dt / numerics.substeps. ``--fine`` adds the
+superposition method at dx 0.025 m and 2000 Hz (10-14 GB and 1.5-3 min a run; more than
+23 GB at 1.05 c_min). Resolutions the track refuses (the stencil or the load's passing
+frequency, see core/track.py) are reported as such, and passages killed for memory.
 
-Run time on a shared 2-core machine, per case, superposition / sequential / Newmark: fig8
-about 3 / 10 / 2 min, zeta0.2 3 / 6 / 2 min, supercritical 4 / 20 / 2 min; ``--fine``
-adds 5-10 min per case.
+Run time on a shared 2-core machine, per case: superposition about 5 min for fig8 and
+zeta0.2 and 17 min for supercritical (``--fine``: 5 more for zeta0.2); Newmark about 2 min;
+sequential about 10 min for fig8, 7 for zeta0.2 and over 30 for supercritical (not measured
+whole: 27 s at dx 0.1 m and 2000 Hz, minutes at dx 0.05 m). ``make convergence`` takes
+about 35 min.
 """
 import argparse
 import time
