@@ -131,12 +131,14 @@ def main():
     args = ap.parse_args()
     methods = args.method or ['superposition', 'sequential', 'newmark']
     for case in args.case or ['fig8']:
-        print(f'\n### {case}: config/soft_to_stiff.yaml {" ".join(CASES[case])}\n')
-        print('| method, load, dx [m], f_max [Hz] | A_pl [m^2] | events | yielded [m] '
-              '| wall [s] |')
-        print('| --- | ---: | ---: | --- | ---: |')
+        print(f'\n### {case}: config/soft_to_stiff.yaml {" ".join(CASES[case])}')
+        laplace = [m for m in methods if m != 'newmark']
+        if laplace:
+            print('\n| method, load, dx [m], f_max [Hz] | A_pl [m^2] | events | yielded [m] '
+                  '| wall [s] |')
+            print('| --- | ---: | ---: | --- | ---: |')
         results = {}
-        for method in [m for m in methods if m != 'newmark']:
+        for method in laplace:
             runs = RUNS + (FINE if args.fine and method == 'superposition' else [])
             for load in ('impulse', 'hat', 'cubic'):
                 for dx, f_max in runs:
