@@ -5,6 +5,6 @@ transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 domain: {L: 50.0, dx: 0.1}
 # A_pl by superposition with the impulses: 0.36 % from the converged value here, 0.08 % at
-# load.speed 1.05; 3.5 % at foundation.zeta 0.2, which needs domain.dx 0.05 (0.49 %) or 0.025
-# (0.16 %); f_max 2000 Hz for the sequential method (docs/convergence.md)
+# load.speed 1.05; 3.5 % at foundation.zeta 0.2. domain.dx 0.04 meets 0.5 % in all three
+# (docs/convergence.md); f_max 2000 Hz for the sequential method
 numerics: {f_max: 2000.0}

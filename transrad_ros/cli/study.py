@@ -5,7 +5,7 @@ cluster, or the scheduler given by --scheduler), caches every run under a hash o
 parameters and of the core's source (an interrupted sweep resumes), and writes
 ``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.1 m and f_max
 2000 Hz unless --set says otherwise: A_pl within 0.36 % of its converged value for Fig. 8
-and at 1.05 c_min, 3.5 % at zeta 0.20, which needs --set domain.dx=0.05 for 0.5 %
+and at 1.05 c_min, 3.5 % at zeta 0.20; --set domain.dx=0.04 meets 0.5 % in all three
 (docs/convergence.md); --axis replaces the values of one axis of the figure's grid.
 ``fig14`` writes the spectra of the radiated energy of the Fig. 8 case, one row per
 frequency. ``design`` answers: the shortest l_t whose |A_pl|
