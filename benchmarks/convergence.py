@@ -13,7 +13,7 @@ superposition method at dx 0.025 m and 2000 Hz (10-14 GB and 1.5-3 min a run; mo
 23 GB at 1.05 c_min). Resolutions the track refuses (the stencil or the load's passing
 frequency, see core/track.py) are reported as such, and passages killed for memory.
 
-Run time on a shared 2-core machine, per case: superposition about 5 min for fig8 and
+Run time on a shared 2-core machine, per case: superposition about 6 min for fig8 and
 zeta0.2 and 17 min for supercritical (``--fine``: 5 more for zeta0.2); Newmark about 2 min;
 sequential about 10 min for fig8, 7 for zeta0.2 and over 30 for supercritical (not measured
 whole: 27 s at dx 0.1 m and 2000 Hz, minutes at dx 0.05 m). ``make convergence`` takes
@@ -33,7 +33,7 @@ from transrad_ros.core.method import simulation
 
 CASES = {'fig8': [], 'zeta0.2': ['foundation.zeta=0.2'], 'supercritical': ['load.speed=1.05']}
 RUNS = [(0.1, 500.0), (0.1, 1000.0), (0.1, 2000.0), (0.1, 4000.0),
-        (0.05, 1000.0), (0.05, 2000.0), (0.05, 4000.0)]
+        (0.05, 1000.0), (0.05, 2000.0), (0.05, 4000.0), (0.04, 1000.0)]
 FINE = [(0.025, 2000.0)]
 NEWMARK = [(dx, dt) for dx in (0.1, 0.05, 0.025, 0.0125) for dt in (1e-5, 5e-6)]
 
@@ -89,10 +89,9 @@ def print_extrapolations(results):
     """Print the dx extrapolation of every sequence {label: {dx: A_pl}} on halved grids."""
     lines = []
     for label, by_dx in results.items():
-        grids = sorted(by_dx, reverse=True)
-        for i in range(len(grids) - 2):
-            dxs = grids[i:i + 3]
-            if not np.allclose([dxs[0] / dxs[1], dxs[1] / dxs[2]], 2.0):
+        for dx in sorted(by_dx, reverse=True):
+            dxs = [dx, dx / 2, dx / 4]
+            if not all(d in by_dx for d in dxs):
                 continue
             limit = extrapolated([by_dx[dx] for dx in dxs])
             text = ('not monotone' if limit is None
