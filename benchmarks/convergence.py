@@ -35,7 +35,7 @@ CASES = {'fig8': [], 'zeta0.2': ['foundation.zeta=0.2'], 'supercritical': ['load
 RUNS = [(0.1, 500.0), (0.1, 1000.0), (0.1, 2000.0), (0.1, 4000.0),
         (0.05, 1000.0), (0.05, 2000.0), (0.05, 4000.0), (0.04, 1000.0)]
 FINE = [(0.025, 2000.0)]
-NEWMARK = [(dx, dt) for dx in (0.1, 0.05, 0.025, 0.0125) for dt in (1e-5, 5e-6)]
+NEWMARK = [(dx, dt) for dx in (0.1, 0.05, 0.04, 0.025, 0.0125) for dt in (1e-5, 5e-6)]
 
 
 def yielded(x, w_pl):
