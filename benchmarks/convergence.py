@@ -14,10 +14,10 @@ superposition method at dx 0.025 m and 2000 Hz (10-14 GB and 1.5-3 min a run; mo
 frequency, see core/track.py) are reported as such, and passages killed for memory.
 
 Run time on a shared 2-core machine, per case: superposition about 6 min for fig8 and
-zeta0.2 and 17 min for supercritical (``--fine``: 5 more for zeta0.2); Newmark about 2 min;
+zeta0.2 and 20 min for supercritical (``--fine``: 5 more for zeta0.2); Newmark about 2 min;
 sequential about 10 min for fig8, 7 for zeta0.2 and over 30 for supercritical (not measured
 whole: 27 s at dx 0.1 m and 2000 Hz, minutes at dx 0.05 m). ``make convergence`` takes
-about 35 min.
+about 40 min.
 """
 import argparse
 import time
