@@ -67,7 +67,6 @@ def measure(time_scale: float, passages: int, train: str | None) -> list[dict]:
                 if status['passages_done'] + status['passages_failed'] > done:
                     done = status['passages_done'] + status['passages_failed']
                     reports.append(dict(status, max_lag_s=max(lags, default=0.0)))
-                    print(json.dumps(status), file=sys.stderr)
                     lags = []
     finally:
         simulator.wait(timeout=60)
@@ -88,14 +87,18 @@ def main():
     print(f'\ntrack node at time_scale {args.time_scale:g}'
           f'{", " + args.train if args.train else ""}:\n')
     print('| passage | real-time factor | capacity | max lag [s] | latency p95 / max [ms] '
-          '| frames published | frames skipped | events |')
-    print('| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+          '| frames published | frames skipped |')
+    print('| ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+
+    def number(x, scale=1.0, digits=2):
+        return '-' if x is None else f'{scale * x:.{digits}f}'
+
     for r in reports:
-        latency = r['latency_s'] or {'p95': float('nan'), 'max': float('nan')}
-        print(f"| {r['passages_done'] + r['passages_failed']} | {r['real_time_factor']:.2f} "
-              f"| {r['capacity']:.2f} | {r['max_lag_s']:.3f} "
-              f"| {1e3 * latency['p95']:.1f} / {1e3 * latency['max']:.1f} "
-              f"| {r['frames_published']} | {r['frames_skipped']} | - |", flush=True)
+        latency = r['latency_s'] or {'p95': None, 'max': None}
+        print(f"| {r['passages_done'] + r['passages_failed']} | {number(r['real_time_factor'])} "
+              f"| {number(r['capacity'])} | {r['max_lag_s']:.3f} "
+              f"| {number(latency['p95'], 1e3, 1)} / {number(latency['max'], 1e3, 1)} "
+              f"| {r['frames_published']} | {r['frames_skipped']} |", flush=True)
 
 
 if __name__ == '__main__':

@@ -3,8 +3,9 @@
 Run with ``make bench``. Real-time factor = simulated seconds per wall second. The first
 table puts the two methods (numerics.method) side by side on each case in one run; the
 second streams the superposition solver in 20 ms slices as the node does; the third times
-numba's compilation; the last tables time the sequential method on more cases and profile
-it by the parts of the cost model (docs: ../shared/notes/performance.md).
+numba's compilation; then the sequential method on more cases, profiled by the parts of the
+cost model (docs: ../shared/notes/performance.md); the four-axle car over several passages
+(benchmarks/trains.py); last the node fed in real time (benchmarks/node.py).
 """
 import cProfile
 import os
@@ -21,6 +22,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
 from transrad_ros.core.superposition import Superposition
 from transrad_ros.core.track import Track
+from node import main as node
 from trains import trains
 
 NONLINEAR = shipped_config('soft_to_stiff.yaml')
@@ -196,6 +198,7 @@ def main():
               flush=True)
     profile(CASES[-1][0], case_params(CASES[-1][1], True))
     trains()
+    node()
 
 
 def profile(name, params):
