@@ -20,7 +20,7 @@ import numpy as np
 from transrad_ros.config import shipped_config
 from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
-from transrad_ros.core.superposition import Superposition
+from transrad_ros.core.superposition import _ELASTIC, Superposition, green_of
 from transrad_ros.core.track import Track
 from node import main as node
 from trains import trains
@@ -87,8 +87,11 @@ def methods():
     """Both methods on each case, the superposition's set-up split per track and per speed.
 
     The run time ratio is the sequential method's run over the row's, in the same process.
+    The superposition's set-up per speed is the elastic run and the zone (the Green's
+    columns kept); the next passage's, at the same speed, finds everything ready.
     """
-    print('| case | method | set-up per track [s] | set-up per speed [s] | run [s] | events '
+    print('| case | method | set-up per track [s] | set-up per speed / next passage [s] '
+          '| run [s] | events '
           '| candidates | real-time factor (run) | A_pl [m^2] | run time ratio |')
     print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for name, sets in METHOD_CASES + [('Fig. 8, second passage', [])]:
@@ -114,12 +117,19 @@ def methods():
             per_speed, Y = setup, ''
             if method is Superposition:
                 Y = sim.zone.nodes.size
-                if not second:   # the Green's functions are cached now: per speed alone
+                if not second:   # the Green's columns are kept: per speed alone, then per
+                    green = green_of(track)                   # passage (all of it kept)
+                    _ELASTIC.pop(track, None)
+                    green._kept = (b'', {})
                     t0 = time.perf_counter()
                     Superposition(params, track=track)
                     per_speed = time.perf_counter() - t0
                     per_track += setup - per_speed
-            print(f'| {name} | {label} | {per_track:.2f} | {per_speed:.2f} | {run:.3f} '
+                    t0 = time.perf_counter()
+                    Superposition(params, track=track)
+                    per_speed = f'{per_speed:.2f} / {time.perf_counter() - t0:.3f}'
+            per_speed = per_speed if isinstance(per_speed, str) else f'{per_speed:.2f}'
+            print(f'| {name} | {label} | {per_track:.2f} | {per_speed} | {run:.3f} '
                   f'| {len(sim.events)} | {Y} | {sim.track.duration / run:.2f} '
                   f'| {area(sim):.4e} | {base / run:.1f} |', flush=True)
 

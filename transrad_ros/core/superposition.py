@@ -42,7 +42,7 @@ from .track import Track
 from .zone import ElasticPart, Zone, one_blas_thread
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
-REGROWTH = 4                # re-solves of a batch run with a grown Y, at most
+REGROWTH = 10               # re-solves of a batch run with a grown Y, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
@@ -303,7 +303,7 @@ class Superposition(FoundationView):
             if isinstance(frames, Frames):
                 break
             self.foundation = copy.deepcopy(self._initial)
-            self.zone = self._zone(self._candidates(extra=frames))
+            self.zone = self._zone(np.union1d(self._nodes, self._candidates(extra=frames)))
         else:
             raise ZoneExceeded('the candidate set kept growing: the foundation yields '
                                'beyond what the elastic run predicts')
