@@ -58,6 +58,22 @@ def wait_until(condition, timeout, what):
         time.sleep(0.02)
 
 
+def call_until_answered(call, timeout, what, retry=5.0):
+    """Return the done future of a service call, sent again every ``retry`` seconds.
+
+    A request sent just after wait_for_services can be lost while DDS still matches the
+    response's reader (once in a CI run: the describe call never answered in 30 s).
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        future = call()
+        try:
+            wait_until(future.done, min(retry, max(deadline - time.monotonic(), 0.0)), what)
+            return future
+        except AssertionError:
+            assert time.monotonic() < deadline, f'timed out after {timeout} s waiting for {what}'
+
+
 def params_file(path, track=None, train=None, case=CASE):
     """Write a ROS parameters file: the case for every node, then each node's settings."""
     import yaml
@@ -596,16 +612,16 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
     client = AsyncParameterClient(ros.node, 'track_response')
     assert client.wait_for_services(timeout_sec=30)
     names = [*PARAMETERS, *SETTINGS]
-    future = client.describe_parameters(names)
-    wait_until(future.done, 30, 'the descriptors')
+    future = call_until_answered(lambda: client.describe_parameters(names), 30,
+                                 'the descriptors')
     described = {d.name: d for d in future.result().descriptors}
     assert set(described) == set(names)
     assert all(d.read_only and d.description and d.additional_constraints
                for d in described.values())
     assert described['beam.EI'].description == 'bending stiffness of the rail [N m^2]'
     assert described['max_lag'].additional_constraints == 'finite, > 0'
-    future = client.set_parameters([Parameter('max_lag', value=2.0)])
-    wait_until(future.done, 30, 'the refusal')
+    future = call_until_answered(
+        lambda: client.set_parameters([Parameter('max_lag', value=2.0)]), 30, 'the refusal')
     assert not future.result().results[0].successful
     code, log = stop(node)
     assert code == 0, log
@@ -686,8 +702,8 @@ def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
     assert (case['train.axle_offsets'], case['train.axle_loads']) == ([0.0, 2.5], [8e4, 6e4])
     client = AsyncParameterClient(ros.node, 'track_response')
     assert client.wait_for_services(timeout_sec=30)
-    future = client.get_parameters(['train.axle_offsets'])
-    wait_until(future.done, 30, 'the parameter')
+    future = call_until_answered(lambda: client.get_parameters(['train.axle_offsets']), 30,
+                                 'the parameter')
     value = future.result().values[0]
     assert value.type == ParameterType.PARAMETER_DOUBLE_ARRAY
     assert list(value.double_array_value) == [0.0, 2.5]
