@@ -305,3 +305,23 @@ def test_a_zone_too_large_for_the_memory_is_refused(monkeypatch, coarse):
     monkeypatch.setattr('transrad_ros.core.superposition.MEMORY_SHARE', 1e-6)
     with pytest.raises(MemoryError, match=r'candidate set holds 42 nodes .* GB'):
         Superposition(sim.track.params, track=sim.track)
+
+
+def test_a_regrown_candidate_set_keeps_what_it_had(monkeypatch, coarse):
+    """Each regrowth adds to Y: what came near yielding once stays in, to the same answer.
+
+    With candidates that are only the latest nodes found near yielding (no margin, not the
+    first set), a Y rebuilt from those alone alternated between two sets until the batch
+    run gave up (the four-axle car's second passage); grown from the last one it converges.
+    With Y rebuilt from the latest nodes again the run raises ZoneExceeded (checked once).
+    """
+    sim, _ = coarse
+
+    def latest_only(self, extra=()):
+        return np.array([344, 345]) if len(extra) == 0 else np.asarray(extra)
+
+    monkeypatch.setattr(Superposition, '_candidates', latest_only)
+    grown = Superposition(sim.track.params, track=sim.track)
+    grown.run()
+    assert np.isin([344, 345], grown.zone.nodes).all()
+    assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
