@@ -444,9 +444,9 @@ def _spin(node, executor):
 def main(args=None):
     """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters.
 
-    The executor and the solver's thread share the GIL: with Python's default switch
-    interval (5 ms) the executor waited that long for each odometry message while the
-    solver ran, and fell behind 1 kHz odometry; 0.2 ms keeps it up (measured below).
+    The executor and the solver's thread share the GIL; a switch interval of 0.2 ms (Python's
+    default: 5 ms) bounds how long the executor waits for it while the solver runs. Measured
+    at time_scale 1.0 it did not change the node's real-time factor (README).
     """
     sys.setswitchinterval(SWITCH_INTERVAL)
     return run_node('track_response', TrackResponse, _spin, args)
