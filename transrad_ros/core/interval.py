@@ -46,11 +46,8 @@ class Interval:
         """(w, w_dot) at global times t (K,) -> two (K, M) arrays, or (K, m) at m ``nodes``."""
         tl = np.atleast_1d(np.asarray(t, dtype=float)) - self.T
         g = track.grid
-        Ia, Ib = g.correction(tl)
-        w0, v0, a0 = self.w0[nodes], self.v0[nodes], self.a0[nodes]
-        w = g.inverse_at(self.W[:, nodes], tl) + np.outer(Ia, w0) + np.outer(Ib, v0)
-        v = g.inverse_at(self.V[:, nodes], tl) + np.outer(Ia, v0) + np.outer(Ib, a0)
-        return self._initial(tl, w, v, nodes)
+        return self._complete(track, tl, g.inverse_at(self.W[:, nodes], tl),
+                              g.inverse_at(self.V[:, nodes], tl), nodes)
 
     def drop_samples(self) -> None:
         """Free the cached FFT samples (n_fft/2 x M x 2, 0.5 GB at dx 0.025 m, 8000 Hz)."""
@@ -80,19 +77,22 @@ class Interval:
                           g.inverse_uniform(self.V, delta, length))
                 self._fft = cached
             i = k0 - cached[0]
-            return self._complete(track, k0, cached[1][i:i + count], cached[2][i:i + count])
-        delta = k0 * g.dt - self.T
-        return self._complete(track, k0, g.inverse_uniform(self.W, delta, count),
-                              g.inverse_uniform(self.V, delta, count))
+            w_band, v_band = cached[1][i:i + count], cached[2][i:i + count]
+        else:
+            delta = k0 * g.dt - self.T
+            w_band = g.inverse_uniform(self.W, delta, count)
+            v_band = g.inverse_uniform(self.V, delta, count)
+        tl = k0 * g.dt - self.T + g.dt * np.arange(count)
+        return self._complete(track, tl, w_band, v_band)
 
-    def _complete(self, track: Track, k0: int, w_band: np.ndarray, v_band: np.ndarray):
-        """Add the correction beyond omega_max and the initial state to band samples from k0."""
-        g = track.grid
-        tl = k0 * g.dt - self.T + g.dt * np.arange(w_band.shape[0])
-        Ia, Ib = g.correction(tl)
-        w = w_band + np.outer(Ia, self.w0) + np.outer(Ib, self.v0)
-        v = v_band + np.outer(Ia, self.v0) + np.outer(Ib, self.a0)
-        return self._initial(tl, w, v)
+    def _complete(self, track: Track, tl: np.ndarray, w_band: np.ndarray, v_band: np.ndarray,
+                  nodes=slice(None)):
+        """Add the correction beyond omega_max and the initial state to band samples at tl."""
+        Ia, Ib = track.grid.correction(tl)
+        w0, v0, a0 = self.w0[nodes], self.v0[nodes], self.a0[nodes]
+        w = w_band + np.outer(Ia, w0) + np.outer(Ib, v0)
+        v = v_band + np.outer(Ia, v0) + np.outer(Ib, a0)
+        return self._initial(tl, w, v, nodes)
 
 
 def add_moving_load(F: np.ndarray, track: Track, x_load: float, v: float) -> None:
