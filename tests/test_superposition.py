@@ -67,6 +67,35 @@ def test_hermite_peak_finds_the_maximum_of_a_cubic():
     assert abs(got[0] - u(t_peak)) < 1e-13
 
 
+@pytest.mark.parametrize('norm', [0.006, 1.5])
+def test_a_step_system_is_solved_on_its_support(norm):
+    """g = diag(dk) (a_w + K_0 g) + diag(dc) (a_v + K_0' g) + R_h, zero off the support.
+
+    At the node's step the coupling's norm is about 0.006 and the fixed point converges to
+    round-off (2e-16 here); at 1.5 it diverges, and the direct solve takes over (without
+    it: residual 9 after its 40 iterations).
+    """
+    rng = np.random.default_rng(3)
+    Y = 12
+    dk, dc, R_h = np.zeros(Y), np.zeros(Y), np.zeros(Y)
+    dk[[2, 3, 7]] = [-1.0, -2.0, 0.5]
+    dc[[3, 9]] = [0.3, -0.2]
+    R_h[[5, 7]] = [0.1, -0.4]                       # node 5: on branch A, a residual force
+    k0w, k0v = rng.standard_normal((Y, Y)), rng.standard_normal((Y, Y))     # [j, i]
+    support, coupling = zone._system(dk, dc, R_h, k0w, k0v)
+    scale = norm / np.linalg.norm(coupling, 2)
+    k0w, k0v = k0w * scale, k0v * scale
+    support, coupling = zone._system(dk, dc, R_h, k0w, k0v)
+    assert list(support) == [2, 3, 5, 7, 9]
+    a_w, a_v = rng.standard_normal(Y), rng.standard_normal(Y)
+    g, w, v = zone._solve(support, coupling, dk, dc, R_h, a_w, a_v, np.empty(Y), np.empty(Y),
+                          k0w, k0v)
+    assert np.all(g[np.setdiff1d(np.arange(Y), support)] == 0.0)
+    np.testing.assert_allclose(w, a_w + k0w.T @ g, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(v, a_v + k0v.T @ g, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(g, dk * w + dc * v + R_h, rtol=0, atol=1e-15)
+
+
 @pytest.mark.slow
 def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
     """Branch A halved on 8 nodes: a linear track that both methods solve exactly.

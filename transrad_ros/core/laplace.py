@@ -53,11 +53,11 @@ class FrequencyGrid:
         G[0] *= 2.0
         # along the contiguous axis: twice as fast as along axis 0 for (n, M) spectra
         G = np.moveaxis(G, 0, -1).copy()
-        out = np.moveaxis(np.fft.irfft(G, n=self.n_fft)[..., :count], -1, 0)
-        out = out * (0.5 * self.n_fft)
+        out = np.fft.irfft(G, n=self.n_fft)[..., :count]
         t = delta + self.dt * np.arange(count)
-        return out * (self.domega / np.pi
-                      * np.exp(self.sigma * t)).reshape((count,) + shape[1:])
+        out *= 0.5 * self.n_fft * self.domega / np.pi * np.exp(self.sigma * t)
+        # time-major and contiguous: strided samples made every later use 5-10 times slower
+        return np.ascontiguousarray(np.moveaxis(out, -1, 0))
 
     def inverse_at(self, F: np.ndarray, t: np.ndarray, rate: bool = False):
         """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...).

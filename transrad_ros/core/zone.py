@@ -22,7 +22,7 @@ The history splits at the start of the current block of B steps: the hats before
 through their Laplace transforms (the far part, one spectral sum per block, the same
 band-limited inverse as the weights, so the split is exact), the block's own through the
 weights (the near part, fewer than B lags). The steps on fixed branches run compiled
-(:func:`_steps`); a step whose end leaves its branch returns to numpy and the law.
+(:func:`_steps`), a step whose end leaves its branch settles in :func:`_settle`.
 """
 from __future__ import annotations
 
@@ -42,6 +42,7 @@ from .track import Track
 
 BLOCK = 128                 # steps per block of the far history
 ITERATIONS = 8              # solves of a step while its branches settle, at most
+FIXED_POINT = 40            # iterations of a step's system before it is solved directly
 TOLERANCE = 1e-12           # on a settled peak's R_h, relative to k_A u_el
 
 
@@ -89,27 +90,45 @@ class ElasticPart:
     a0: np.ndarray
 
 
-_F1, _F2, _F3 = numba.float64[:], numba.float64[:, :], numba.float64[:, :, :]
-_SOLVED = numba.types.UniTuple(_F1, 3)
+@numba.njit(cache=True, nogil=True)
+def _solve(support, coupling, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w,
+           k0v):  # pragma: no cover (compiled)
+    """g_n of the step's system; w_n, v_n = a + K_0 g_n (written in place).
 
-
-@numba.njit(_SOLVED(_F2, _F1, _F1, _F1, _F1, _F1, _F1, _F1, _F2, _F2), cache=True, nogil=True)
-def _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v):  # pragma: no cover
-    """g_n = inverse (dk a_w + dc a_v + R_h); w_n, v_n = a + K_0 g_n (written in place)."""
-    Y = a_w.size
-    rhs = dk * a_w + dc * a_v + R_h
-    g_n = np.empty(Y)
-    for i in range(Y):
-        acc = 0.0
-        for j in range(Y):
-            acc += inverse[i, j] * rhs[j]
-        g_n[i] = acc
-    for i in range(Y):
-        acc_w, acc_v = a_w[i], a_v[i]
-        for j in range(Y):
-            acc_w += k0w[i, j] * g_n[j]
-            acc_v += k0v[i, j] * g_n[j]
-        w_n[i], v_n[i] = acc_w, acc_v
+    g is non-zero only on the support S (the nodes off branch A or with a residual force),
+    where g_S = b + C g_S with b = (dk a_w + dc a_v + R_h)_S and C = ``coupling``
+    (:func:`_system`). As C is small (its norm 0.006 at one step per sample of
+    config/track_response.yaml), the fixed point is iterated to round-off; where it does
+    not contract fast enough, (I - C) g_S = b is solved directly. ``k0*[j]`` is column j of
+    the lag-0 weights.
+    """
+    r = support.size
+    b = np.empty(r)
+    for a in range(r):
+        j = support[a]
+        b[a] = dk[j] * a_w[j] + dc[j] * a_v[j] + R_h[j]
+    g_s = b.copy()
+    size = 0.0
+    for a in range(r):
+        size = max(size, abs(b[a]))
+    for _ in range(FIXED_POINT if r else 0):
+        new = b + np.dot(coupling, g_s)
+        change = np.max(np.abs(new - g_s))
+        g_s = new
+        if change <= 1e-15 * size:
+            break
+    else:
+        if r:
+            g_s = np.linalg.solve(np.eye(r) - coupling, b)
+    g_n = np.zeros(a_w.size)
+    w_n[:] = a_w
+    v_n[:] = a_v
+    for a in range(r):
+        j = support[a]
+        g_n[j] = g_s[a]
+        for i in range(w_n.size):
+            w_n[i] += k0w[j, i] * g_s[a]
+            v_n[i] += k0v[j, i] * g_s[a]
     return g_n, w_n, v_n
 
 
@@ -123,22 +142,33 @@ def _coefficients(zone):  # pragma: no cover (compiled)
 
 
 @numba.njit(cache=True, nogil=True)
-def _system_inverse(dk, dc, k0w, k0v):  # pragma: no cover (compiled)
-    """(I - diag(k_A - k) K_0 - diag(c_A - c) K_0')^-1 of a step."""
-    system = np.eye(dk.size) - dk[:, None] * k0w - dc[:, None] * k0v
-    return np.linalg.inv(system)
+def _system(dk, dc, R_h, k0w, k0v):  # pragma: no cover (compiled)
+    """(support S, coupling C) of a step's system g = diag(dk) w + diag(dc) w_dot + R_h.
+
+    With w = a + K_0 g and g = 0 off S: g_S = b + C g_S, C = (diag(dk) K_0 + diag(dc)
+    K_0')[S, S] (``k0*[j, i]`` = K_0[i, j]).
+    """
+    support = np.flatnonzero((dk != 0.0) | (dc != 0.0) | (R_h != 0.0))
+    r = support.size
+    coupling = np.empty((r, r))
+    for a in range(r):
+        i = support[a]
+        for b in range(r):
+            j = support[b]
+            coupling[a, b] = dk[i] * k0w[j, i] + dc[i] * k0v[j, i]
+    return support, coupling
 
 
 @numba.njit(cache=True, nogil=True)
-def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, inverse,
+def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling,
             changes):  # pragma: no cover (compiled)
     """Solve step n, whose end leaves its branch: switch as the law says, until settled.
 
     Each try solves the step on the branches the last one led to and switches from the
     step's starting state (law._switch) wherever the result crosses the starting bounds
     or passes a peak on B (located on the Hermite cubic); the step ends on the branches
-    that reproduce themselves. Updates the zone's foundation state and ``inverse`` and
-    returns the number of changes in ``changes`` with (g_n, w_n, v_n).
+    that reproduce themselves. Updates the zone's foundation state and returns the number
+    of changes in ``changes`` with (g_n, w_n, v_n) and the step's (support, coupling).
     """
     branch, u_m, R_m, fA, fB, fC, fD = zone[:7]
     u_el, ratio = zone[9], zone[10]
@@ -149,7 +179,7 @@ def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, inverse,
     w_n, v_n = np.empty(Y), np.empty(Y)
     count = 0
     for _ in range(ITERATIONS):
-        g_n, w_n, v_n = _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
+        g_n, w_n, v_n = _solve(support, coupling, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
         peaking = on_b & (v[n - 1] <= 0.0) & (v_n > 0.0)
         if peaking.any() or np.any(-w_n > upper) or np.any(-w_n < lower):
             branch[:] = saved_branch
@@ -168,26 +198,27 @@ def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, inverse,
         dk_new, dc_new, R_new, _, _ = _coefficients(zone)
         same = np.all(dk_new == dk) and np.all(dc_new == dc)
         settled = same and np.max(np.abs(R_new - R_h)) <= scale
-        if not same:
-            inverse[:] = _system_inverse(dk_new, dc_new, k0w, k0v)
+        if not same or np.any((R_new != 0.0) != (R_h != 0.0)):
+            support, coupling = _system(dk_new, dc_new, R_new, k0w, k0v)
         dk, dc, R_h = dk_new, dc_new, R_new
         if settled:
             break
     # the step's g belongs to the branches it ends on
-    g_n, w_n, v_n = _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
-    return count, g_n, w_n, v_n
+    g_n, w_n, v_n = _solve(support, coupling, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
+    return count, g_n, w_n, v_n, support, coupling
 
 
 @numba.njit(cache=True, nogil=True)
 def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_w, tail_v,
-           k0w, k0v, zone, inverse, changes):  # pragma: no cover (compiled)
+           k0w, k0v, zone, support, coupling, changes):  # pragma: no cover (compiled)
     """Solve the steps n..last of the block that starts at n0; stop after an event.
 
-    Step n's state is base + sum over the block's earlier steps m of the weights of lag
-    n - m (``kern_*[l, j, i]``: column j's weight in row i; ``tail_*[l]`` on the diagonal)
-    times g_m, plus the lag-0 weights times g_n = inverse (dk w + dc w_dot + R_h). A step
-    whose end leaves its branch is settled by :func:`_settle`. Returns the last step solved
-    and the number of branch changes in it (``changes``), 0 when it reached ``last``.
+    Step n's state is base (w_A and the far part) plus the sum over the block's earlier
+    steps m of the weights of lag n - m (``kern_*[l, j, i]``: column j's weight in row i;
+    ``tail_*[l]`` on the diagonal) times g_m, plus the lag-0 weights times g_n
+    (:func:`_solve`). A step whose end leaves its branch is settled by :func:`_settle`.
+    Returns the last step solved, the number of branch changes in it (``changes``; 0 when
+    it reached ``last``) and the (support, coupling) the steps end with.
     """
     Y = g.shape[1]
     dk, dc, R_h, lower, upper = _coefficients(zone)
@@ -208,20 +239,20 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
                     for i in range(Y):
                         a_w[i] += kern_w[lag, j, i] * gm
                         a_v[i] += kern_v[lag, j, i] * gm
-        g_n, w_n, v_n = _solve(inverse, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
+        g_n, w_n, v_n = _solve(support, coupling, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
         count = 0
         leaves = np.any(-w_n > upper) or np.any(-w_n < lower) or np.any(
             on_b & (v[n - 1] <= 0.0) & (v_n > 0.0))
         if leaves:
-            count, g_n, w_n, v_n = _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone,
-                                           inverse, changes)
+            count, g_n, w_n, v_n, support, coupling = _settle(
+                n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling, changes)
         w[n], v[n], g[n] = w_n, v_n, g_n
         if count:
-            return n, count
+            return n, count, support, coupling
         if leaves:                           # settled back on its branches: same bounds
             dk, dc, R_h, lower, upper = _coefficients(zone)
         n += 1
-    return last, 0
+    return last, 0, support, coupling
 
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
@@ -255,8 +286,9 @@ class Zone:
         self._kern_w = np.ascontiguousarray(kern.w.transpose(0, 2, 1))
         self._kern_v = np.ascontiguousarray(kern.v.transpose(0, 2, 1))
         eye = np.eye(Y)
-        self._k0w = np.ascontiguousarray(kern.w[0] + kern.tail_w[0] * eye)
-        self._k0v = np.ascontiguousarray(kern.v[0] + kern.tail_v[0] * eye)
+        # by column: _k0w[j, i] = K_0[i, j]
+        self._k0w = np.ascontiguousarray((kern.w[0] + kern.tail_w[0] * eye).T)
+        self._k0v = np.ascontiguousarray((kern.v[0] + kern.tail_v[0] * eye).T)
         self._tails = (kern.tail_w, kern.tail_v)
         # the first step's hat is its right half: its weights less the whole hat's
         self._first = (kern.w_first - kern.w, kern.v_first - kern.v)
@@ -299,7 +331,7 @@ class Zone:
         self._state = (sub.branch, sub.u_m, sub.R_m, *(sub.k[b] for b in 'ABCD'), sub.c,
                        float(sub.c_S), float(sub.u_el), float(sub.switch_ratio), self.kA,
                        self.cA)
-        self._inverse = _system_inverse(self.kA - k, self.cA - c, self._k0w, self._k0v)
+        self._system = _system(self.kA - k, self.cA - c, R_h, self._k0w, self._k0v)
         self._changes = np.zeros((4 * self.nodes.size, 3), dtype=np.int64)
         self.w[0], self.v[0] = w0, v0
         self.base_w, self.base_v = self.w[:1], self.v[:1]
@@ -408,10 +440,11 @@ class Zone:
                 self._record(done, self._changes[:count])
 
     def _steps(self, n: int, last: int) -> tuple[int, int]:
-        return _steps(n, last, self.n0, self.h, self.scale, self.g, self.w,
-                      self.v, self.base_w, self.base_v, self._kern_w, self._kern_v,
-                      *self._tails, self._k0w, self._k0v, self._state, self._inverse,
-                      self._changes)
+        done, count, *self._system = _steps(
+            n, last, self.n0, self.h, self.scale, self.g, self.w, self.v, self.base_w,
+            self.base_v, self._kern_w, self._kern_v, *self._tails, self._k0w, self._k0v,
+            self._state, *self._system, self._changes)
+        return done, count
 
     def _record(self, n: int, changes: np.ndarray) -> None:
         """Keep step n's branch changes (zone index, from, to) as an event."""
