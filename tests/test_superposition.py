@@ -72,7 +72,7 @@ def test_a_step_system_is_solved_on_its_support(norm):
     """g = diag(dk) (a_w + K_0 g) + diag(dc) (a_v + K_0' g) + R_h, zero off the support.
 
     At the node's step the coupling's norm is about 0.006 and the fixed point converges to
-    round-off (2e-16 here); at 1.5 it diverges, and the direct solve takes over (without
+    round-off (1.7e-16 of the largest value here); at 1.5 it diverges, and the direct solve takes over (without
     it: residual 9 after its 40 iterations).
     """
     rng = np.random.default_rng(3)
@@ -91,9 +91,8 @@ def test_a_step_system_is_solved_on_its_support(norm):
     g, w, v = zone._solve(support, coupling, dk, dc, R_h, a_w, a_v, np.empty(Y), np.empty(Y),
                           k0w, k0v)
     assert np.all(g[np.setdiff1d(np.arange(Y), support)] == 0.0)
-    np.testing.assert_allclose(w, a_w + k0w.T @ g, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(v, a_v + k0v.T @ g, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(g, dk * w + dc * v + R_h, rtol=0, atol=1e-15)
+    for got, expect in ((w, a_w + k0w.T @ g), (v, a_v + k0v.T @ g), (g, dk * w + dc * v + R_h)):
+        assert np.abs(got - expect).max() <= 5e-16 * np.abs(expect).max()
 
 
 @pytest.mark.slow
