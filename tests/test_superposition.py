@@ -72,8 +72,8 @@ def test_a_step_system_is_solved_on_its_support(norm):
     """g = diag(dk) (a_w + K_0 g) + diag(dc) (a_v + K_0' g) + R_h, zero off the support.
 
     At the node's step the coupling's norm is about 0.006 and the fixed point converges to
-    round-off (1.7e-16 of the largest value here); at 1.5 it diverges, and the direct solve takes over (without
-    it: residual 9 after its 40 iterations).
+    round-off (1.7e-16 of the largest value here); at 1.5 it diverges, and the direct solve
+    takes over (without it: residual 9 after its 40 iterations).
     """
     rng = np.random.default_rng(3)
     Y = 12
