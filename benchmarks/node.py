@@ -2,7 +2,8 @@
 
 Run with ``make bench`` (its last table) or on its own::
 
-    python benchmarks/node.py [--time-scale 1.0] [--passages 2] [--train config/train_car.yaml]
+    python benchmarks/node.py [--time-scale 1.0] [--passages 2] [--rate HZ] \
+        [--train config/train_car.yaml]
 
 It starts ``track_response`` and ``train_simulator`` as two processes over DDS on the
 shipped config (config/track_response.yaml, as scripts/demo.sh does), listens to
@@ -30,8 +31,12 @@ ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
 
-def measure(time_scale: float, passages: int, train: str | None) -> list[dict]:
-    """Run both nodes until the track node has finished every passage; its last statuses."""
+def measure(time_scale: float, passages: int, train: str | None,
+            rate: float | None = None) -> list[dict]:
+    """Run both nodes until the track node has finished every passage; its last statuses.
+
+    ``rate`` [Hz] replaces the simulator's odometry rate (config/train_simulator.yaml).
+    """
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randrange(100, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                ROS_LOG_DIR=os.environ.get('ROS_LOG_DIR', tempfile.mkdtemp()))
@@ -53,7 +58,8 @@ def measure(time_scale: float, passages: int, train: str | None) -> list[dict]:
     simulator = subprocess.Popen(
         [BIN / 'train_simulator', '--ros-args', *case,
          '--params-file', str(ROOT / 'config' / 'train_simulator.yaml'),
-         '-p', f'time_scale:={time_scale}', '-p', f'passages:={passages}'],
+         '-p', f'time_scale:={time_scale}', '-p', f'passages:={passages}',
+         *(['-p', f'rate:={rate}'] if rate else [])],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     done, reports = 0, []
     deadline = time.monotonic() + 600
@@ -82,10 +88,12 @@ def main():
     ap.add_argument('--time-scale', type=float, default=1.0)
     ap.add_argument('--passages', type=int, default=2)
     ap.add_argument('--train', help='a train preset to add, e.g. config/train_car.yaml')
+    ap.add_argument('--rate', type=float, help='odometry rate [Hz] (default: the simulator\'s)')
     args = ap.parse_args()
-    reports = measure(args.time_scale, args.passages, args.train)
+    reports = measure(args.time_scale, args.passages, args.train, args.rate)
     print(f'\ntrack node at time_scale {args.time_scale:g}'
-          f'{", " + args.train if args.train else ""}:\n')
+          f'{", " + args.train if args.train else ""}'
+          f'{f", odometry at {args.rate:g} Hz" if args.rate else ""}:\n')
     print('| passage | real-time factor | capacity | max lag [s] | latency p95 / max [ms] '
           '| frames published | frames skipped |')
     print('| ---: | ---: | ---: | ---: | ---: | ---: | ---: |')

@@ -28,5 +28,5 @@
     max_speed: 1000.0                 # [m/s] faster odometry is refused
     max_lag: 0.1                      # [s] behind the stamps: publish only the newest frames
     decimation: 7                     # publish every n-th solver frame (dt 0.148 ms here)
-    rerun_decimation: 10              # log every n-th published frame to Rerun (~3 ms)
+    rerun_decimation: 33              # to Rerun every 33rd frame: 30 a simulated second, 2 ms each
     status_period: 0.5                # [s] between track/status messages
