@@ -135,29 +135,33 @@ def methods():
 
 
 def streaming():
-    """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz.
+    """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz or more.
 
-    At the node's resolution (config/track_response.yaml: dx 0.1 m, 1000 Hz, one step per
-    sample), the track's and the speed's set-up not timed.
+    At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz, one step per
+    sample) and at dx 0.1 m, the track's and the speed's set-up not timed.
     """
-    print('\n| case (node resolution) | slices | frames | whole passage real-time factor '
-          '| worst slice real-time factor | events | A_pl [m^2] |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: |')
-    for name, sets in METHOD_CASES:
-        params = load_params(shipped_config('track_response.yaml'), sets)
-        track = Track(params)
-        sim = Superposition(params, track=track)
-        walls, frames, t = [], 0, 0.0
-        stride = max(1, int(round(1.0 / (FRAME_RATE * track.grid.dt))))
-        while not sim.done:
-            t += SLICE
-            t0 = time.perf_counter()
-            frames += sim.advance(t, stride).t.size
-            walls.append(time.perf_counter() - t0)
-        simulated = min(t, track.duration)
-        print(f'| {name} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
-              f'| {SLICE / max(walls):.2f} | {len(sim.events)} | {area(sim):.4e} |',
-              flush=True)
+    print('\n| case | dx [m] | slices | frames | whole passage real-time factor '
+          '| worst slice real-time factor | events | Y | A_pl [m^2] |')
+    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    for dx in (0.04, 0.1):
+        for name, sets in METHOD_CASES:
+            params = load_params(shipped_config('track_response.yaml'),
+                                 [f'domain.dx={dx}', *sets])
+            track = Track(params)
+            sim = Superposition(params, track=track)
+            walls, frames, t = [], 0, 0.0
+            stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
+            while not sim.done:
+                t += SLICE
+                t0 = time.perf_counter()
+                frames += sim.advance(t, stride).t.size
+                walls.append(time.perf_counter() - t0)
+            simulated = min(t, track.duration)
+            print(f'| {name} | {dx:g} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
+                  f'| {SLICE / max(walls):.2f} | {len(sim.events)} | {sim.zone_nodes.size} '
+                  f'| {area(sim):.4e} |', flush=True)
+            del sim, track
+            _ELASTIC.clear()
 
 
 COMPILE = """

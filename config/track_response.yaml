@@ -1,7 +1,10 @@
-# The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml) at dx 0.1 m and 1000 Hz,
+# The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml) at dx 0.04 m and 1000 Hz,
 # solved by superposition (the default numerics.method) with one step per output sample
-# (h = dt = 0.148 ms): A_pl within 0.005 % of its 2000 Hz value (1.4e-4 from substeps 2) and
-# 0.15 % of dx 0.05 m (docs/superposition.md). Frames every 7th solver sample: 1 kHz.
+# (h = dt = 0.177 ms): the resolution at which A_pl is within 0.5 % of the converged value in
+# Fig. 8 (-0.09 %), at zeta 0.20 (-0.28 %) and at 1.05 c_min (+0.04 %) (docs/convergence.md).
+# It streams at about a third of real time on 2 cores (README); for a live run at time_scale
+# 1.0 on such a machine, -p domain.dx:=0.1 streams faster than real time, with A_pl -0.36 %
+# off in Fig. 8 but -3.5 % at zeta 0.20. Frames every 5th solver sample: 1.13 kHz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
 # domain and the speed from it); the /**/track_response section holds the node's own
 # settings, in any namespace. A -p name:=value on the command line wins over both.
@@ -16,7 +19,7 @@
                  zeta: 0.05, plastic: true}
     transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
     load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
-    domain: {L: 50.0, dx: 0.1}
+    domain: {L: 50.0, dx: 0.04}
     numerics: {f_max: 1000.0, tail: 10.0, method: superposition, substeps: 1}
 /**/track_response:
   ros__parameters:
@@ -27,6 +30,6 @@
     position_tolerance: 0.5           # [m] position jump that refuses a message
     max_speed: 1000.0                 # [m/s] faster odometry is refused
     max_lag: 0.1                      # [s] behind the stamps: publish only the newest frames
-    decimation: 7                     # publish every n-th solver frame (dt 0.148 ms here)
+    decimation: 5                     # publish every n-th solver frame (dt 0.177 ms here)
     rerun_decimation: 33              # to Rerun every 33rd frame: 30 a simulated second, 2 ms each
     status_period: 0.5                # [s] between track/status messages

@@ -146,7 +146,7 @@ class Ros:
         """Wait until the probe is matched with the track node and has its first status."""
         wait_until(lambda: all(self.subscriptions[t].get_publisher_count() > 0
                                for t in ('track/displacement', 'track/status')),
-                   30, 'the track node')
+                   120, 'the track node')
         wait_until(lambda: self.status(), 30, 'the track node spinning')
 
     def close(self):
@@ -590,7 +590,7 @@ def test_shipped_config_in_a_namespace_and_p_overrides_win(ros, tmp_path):
     node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
                      str(REPO / 'config' / 'track_response.yaml'), '-p', f'mcap_path:={mcap}',
                      '-p', 'max_lag:=1', '-r', '__ns:=/line1')
-    wait_until(lambda: received, 60, 'the parameters of /line1/track_response')
+    wait_until(lambda: received, 120, 'the parameters of /line1/track_response')
     settings = json.loads(received[0].data)['settings']
     assert settings['mcap_path'] == str(mcap) and settings['max_lag'] == 1.0    # -p won
     assert settings['rrd_path'] == 'out/run/run.rrd'        # the section matched

@@ -42,6 +42,7 @@ from std_srvs.srv import Trigger
 from transrad_ros.core.energy import under_load
 from transrad_ros.core.describe import Setting
 from transrad_ros.core.params import ParameterError, to_flat
+from transrad_ros.core.zone import one_blas_thread
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
     command_line_parameters, LATCHED_QOS, odometry_qos, read_parameters, run_node,
@@ -113,6 +114,10 @@ class TrackResponse(Node):
         self.params, self.settings = read_parameters(self, SETTINGS)
         check_settings(self.settings)
         s = self.settings
+        # BLAS on one thread for the node's life: its threads spin for cores the solver,
+        # the executor and the recorder need (the shipped config's set-up: 82 s with two
+        # threads against 29 s with one, beside another busy process on 2 cores)
+        self._blas = one_blas_thread()
         self.grid_x = np.arange(self.params.nodes()) * self.params.domain.dx
         self._follower = Follower(self.params, s['velocity_tolerance'], s['decimation'])
         self._gate = Gate(self.params.domain.L, s['position_tolerance'], s['max_speed'],
