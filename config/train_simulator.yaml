@@ -11,4 +11,4 @@
     pause: 0.1                # [s] of simulated time between passages
     acceleration: 0.0         # [m/s^2]; the track node keeps the entry velocity
     time_scale: 0.02          # simulated s per wall s; the elasto-plastic node: 0.035-0.05
-    wait_for_subscriber: 30.0  # [s] of wall time to wait for the track node
+    wait_for_subscriber: 120.0  # [s] of wall time to wait for the track node (its set-up: 15-30 s)
