@@ -58,9 +58,11 @@ PARTS = [
 
 
 def case_params(sets, nonlinear):
+    """The sequential method's cases at dx 0.1 m and 2000 Hz unless ``sets`` say otherwise."""
     if not isinstance(sets, list):
-        return load_params(sets, [])
-    return load_params(NONLINEAR if nonlinear else shipped_config('fig7.yaml'), sets)
+        return load_params(sets, COARSE)
+    return load_params(NONLINEAR if nonlinear else shipped_config('fig7.yaml'),
+                       (COARSE if nonlinear else []) + sets)
 
 
 METHOD_CASES = [
@@ -69,11 +71,12 @@ METHOD_CASES = [
     ('Fig. 8, zeta 0.20', ['foundation.zeta=0.2']),
     ('supercritical, 1.05 c_min', ['load.speed=1.05']),
 ]
-# the resolutions: the sequential method's converged one (soft_to_stiff.yaml: 2000 Hz), the
-# superposition's at the same, and the node's (track_response.yaml: 1000 Hz, h = dt)
-NODE = ['numerics.f_max=1000.0', 'numerics.substeps=1']
-RESOLUTIONS = [('sequential, 2000 Hz', Simulation, []),
-               ('superposition, 2000 Hz, h = dt/2', Superposition, []),
+# the resolutions, at dx 0.1 m: the sequential method's converged one in f_max (2000 Hz), the
+# superposition's at the same, and at 1000 Hz, h = dt (the node's, track_response.yaml)
+COARSE = ['domain.dx=0.1', 'numerics.f_max=2000.0']
+NODE = ['domain.dx=0.1', 'numerics.f_max=1000.0', 'numerics.substeps=1']
+RESOLUTIONS = [('sequential, 2000 Hz', Simulation, COARSE),
+               ('superposition, 2000 Hz, h = dt/2', Superposition, COARSE),
                ('superposition, 1000 Hz, h = dt', Superposition, NODE)]
 SLICE = 0.02                # [s] of simulated time per call while streaming
 FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
