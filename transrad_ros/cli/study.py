@@ -3,10 +3,10 @@
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
 parameters and of the core's source (an interrupted sweep resumes), and writes
-``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.1 m and f_max
-2000 Hz unless --set says otherwise: A_pl within 0.36 % of its converged value for Fig. 8
-and at 1.05 c_min, 3.5 % at zeta 0.20; --set domain.dx=0.04 meets 0.5 % in all three
-(docs/convergence.md); --axis replaces the values of one axis of the figure's grid (or of
+``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.04 m and f_max
+1000 Hz unless --set says otherwise: A_pl within 0.5 % of its converged value for Fig. 8,
+zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; dx 0.1 m: 3.5 % off at zeta 0.20; dx 0.05 m:
+1.5 % at 1.05 c_min; docs/convergence.md); --axis replaces the values of one axis of the figure's grid (or of
 settlement's). ``fig14`` writes the spectra of the radiated energy of the Fig. 8 case, one
 row per frequency. ``design`` answers: the shortest l_t whose |A_pl| stays within --bound,
 for the p, speed and damping given by --set. ``settlement`` runs --passages trains (100)
@@ -132,7 +132,9 @@ def parse(argv=None):
                          '--axis transition.l_t=0.1,0.5,1.0')
     ap.add_argument('--scheduler', metavar='ADDRESS',
                     help='existing Dask scheduler (default: a local cluster)')
-    ap.add_argument('--workers', type=int, default=2, help='local cluster workers (processes)')
+    ap.add_argument('--workers', type=int, default=2,
+                    help='local cluster workers (processes; a 1.05 c_min run at dx 0.04 m '
+                         'takes about 8 GB)')
     ap.add_argument('--cache', default='out/study/cache', help='folder of cached runs')
     ap.add_argument('-o', '--output', default='out/study', help='results go to OUTPUT/NAME/')
     ap.add_argument('--bound', type=float, help='design: largest acceptable |A_pl| [m^2]')

@@ -167,10 +167,16 @@ class Train:
 
 @dataclass(frozen=True)
 class Domain:
-    """Computational domain [0, L] with node spacing dx [m]."""
+    """Computational domain [0, L] with node spacing dx [m].
+
+    dx 0.04 m (with numerics.f_max 1000 Hz) puts A_pl by superposition with the impulses
+    within 0.5 % of its converged value at Fig. 8, zeta 0.20 and 1.05 c_min (-0.09, -0.28,
+    +0.04 %; docs/convergence.md); dx 0.05 m is 1.5 % off at 1.05 c_min, dx 0.1 m 3.5 % at
+    zeta 0.20.
+    """
 
     L: float = 50.0
-    dx: float = 0.05
+    dx: float = 0.04
 
     def validate(self) -> None:
         _positive('domain.L', self.L)

@@ -32,11 +32,11 @@ from .method import NumericalInstability, PlasticAtBoundary, simulation
 from .solver import Simulation
 from .track import check_resolution
 
-# A_pl is within 0.5 % of dx 0.025 m at this resolution (README); 1000 Hz is not enough. dx 0.2 m
-# would be 2.5 times faster but puts v/dx near f_max (Track.check_speed): P_max 7 % high,
-# Delta E^in of the wrong sign. Speeds below 0.81 c_min need a finer dx at 2000 Hz, or the
-# hat load (numerics.load), whose spectrum vanishes at v/dx: down to 0.24 c_min.
-STUDY_DEFAULTS = {'domain.dx': 0.1, 'numerics.f_max': 2000.0}
+# A_pl by superposition with the impulses within 0.5 % of its converged value at Fig. 8,
+# zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; docs/convergence.md): dx 0.1 m is 3.5 % off
+# at zeta 0.20, dx 0.05 m 1.5 % at 1.05 c_min; f_max moves A_pl by 0.07 % at most from 1000 to
+# 4000 Hz. The passing check (Track.check_speed) then admits speeds down to about 0.16 c_min.
+STUDY_DEFAULTS = {'domain.dx': 0.04, 'numerics.f_max': 1000.0}
 SCHEMA = 5          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
