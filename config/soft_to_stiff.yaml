@@ -3,8 +3,9 @@ beam: {EI: 6.42e6, rho: 268.33}
 foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1, zeta: 0.05}
 transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
-domain: {L: 50.0, dx: 0.1}
-# A_pl by superposition with the impulses: 0.36 % from the converged value here, 0.08 % at
-# load.speed 1.05; 3.5 % at foundation.zeta 0.2. domain.dx 0.04 meets 0.5 % in all three
-# (docs/convergence.md); f_max 2000 Hz for the sequential method
-numerics: {f_max: 2000.0}
+domain: {L: 50.0, dx: 0.04}
+# A_pl by superposition with the impulses, against its converged value (docs/convergence.md):
+# -0.09 % here, -0.28 % at foundation.zeta 0.2, +0.04 % at load.speed 1.05 (8 GB, 1 min);
+# at dx 0.1 m -0.36, -3.5, -0.08 %, at dx 0.05 m 1.5 % off at 1.05. The sequential method
+# needs f_max 2000 Hz or more (not converged in f_max: docs/convergence.md)
+numerics: {f_max: 1000.0}

@@ -3,5 +3,7 @@ beam: {EI: 6.42e6, rho: 268.33}
 foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1, zeta: 0.05}
 transition: {p: 5.0, l_t: 0.1, x_tc: 10.0, direction: stiff_to_soft}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
-domain: {L: 50.0, dx: 0.1}
-numerics: {f_max: 2000.0}   # for the sequential method; A_pl's error by case: docs/convergence.md
+domain: {L: 50.0, dx: 0.04}
+# the resolution of config/soft_to_stiff.yaml (A_pl within 0.5 % in the cases of
+# docs/convergence.md); the sequential method needs f_max 2000 Hz or more
+numerics: {f_max: 1000.0}

@@ -5,5 +5,6 @@ foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1, z
 transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 train: {axle_offsets: [0.0]}
-domain: {L: 50.0, dx: 0.1}
-numerics: {f_max: 2000.0}
+# config/soft_to_stiff.yaml's resolution: A_pl within 0.5 % (docs/convergence.md)
+domain: {L: 50.0, dx: 0.04}
+numerics: {f_max: 1000.0}

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tools import CONFIG
+from tools import CONFIG, MEASURED
 from transrad_ros.cli.study import RADIATION
 from transrad_ros.config import load_params
 from transrad_ros.core import newmark
@@ -22,7 +22,7 @@ ABRUPT = {**RADIATION, 'transition.l_t': 0.0, 'foundation.plastic': False}
 
 
 def flux(sets, x_c, side):
-    params = load_params(CONFIG / 'soft_to_stiff.yaml', sets)
+    params = load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + sets)
     sim = Simulation(params)
     res = sim.run()
     eigen = Simulation(homogeneous(params, side, sim.track.grid)).run()

@@ -7,7 +7,7 @@ is measured by benchmarks/convergence.py (`make convergence`) and reported in th
 import numpy as np
 import pytest
 
-from tools import CONFIG
+from tools import CONFIG, MEASURED
 from transrad_ros.config import load_params
 from transrad_ros.core import law
 from transrad_ros.core.solver import NumericalInstability, PlasticAtBoundary, Simulation
@@ -43,7 +43,7 @@ class Recording(Simulation):
 
 @pytest.fixture(scope='module')
 def soft_to_stiff():
-    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', COARSE))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + COARSE))
     return sim, sim.run()
 
 
@@ -68,21 +68,21 @@ def test_w_is_continuous_at_every_event(soft_to_stiff):
 @pytest.fixture(scope='module')
 def converged():
     """The resolution at which A_pl converges (dx 0.1 m, 2000 Hz: config/soft_to_stiff.yaml)."""
-    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', []))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED))
     return sim, sim.run()
 
 
 @pytest.fixture(scope='module')
 def converged_hat():
     """The same case with the load shared linearly between nodes (numerics.load = hat)."""
-    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.load=hat']))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + ['numerics.load=hat']))
     return sim, sim.run()
 
 
 @pytest.fixture(scope='module')
 def converged_cubic():
     """The same case with Keys' cubic kernel over four nodes (numerics.load = cubic)."""
-    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.load=cubic']))
+    sim = Recording(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + ['numerics.load=cubic']))
     return sim, sim.run()
 
 
@@ -156,7 +156,7 @@ def test_every_sample_before_a_restart_comes_from_the_interval_before_it():
     to 1.3e-4 s where the samples past the scanned chunk came from the next interval, before its
     start (at 4000 Hz, dx 0.1 m that made the ends' free field grow until the foundation
     "yielded" at x = 0.9 m)."""
-    sim = Gaps(load_params(CONFIG / 'soft_to_stiff.yaml', SUPERCRITICAL + [
+    sim = Gaps(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + SUPERCRITICAL + [
         'domain.dx=0.2', 'numerics.f_max=2000', 'numerics.t_end=0.08']))
     sim.run()
     assert len(sim.events) > 10
@@ -168,7 +168,7 @@ def test_supercritical_cubic_run_at_4000_hz_yields_only_at_the_transition():
     """The case of issue 13: measured 242 events, yield over 30.5-35.1 m, A_pl -3.158e-4 m^2
     (-2.930e-4 at 2000 Hz, -3.063e-4 at 3000 Hz); before the samples past the scanned chunk
     came from the interval they belong to, the run was refused for yielding at x = 0.9 m."""
-    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', SUPERCRITICAL + [
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + SUPERCRITICAL + [
         'numerics.f_max=4000']))
     sim.run()
     yielded = sim.track.x[sim.w_pl < 0]
@@ -192,7 +192,7 @@ def test_a_boundary_forcing_that_breaks_continuity_is_refused_as_unstable():
 
 
 def test_stiff_to_soft_does_not_deform():
-    sim = Simulation(load_params(CONFIG / 'stiff_to_soft.yaml', COARSE))
+    sim = Simulation(load_params(CONFIG / 'stiff_to_soft.yaml', MEASURED + COARSE))
     res = sim.run()
     assert not sim.events and np.all(sim.w_pl == 0.0)                 # Fig. 9
     assert np.abs(res.w).max() < sim.track.u_el
@@ -251,8 +251,9 @@ def newmark():
     """A_pl of an independent integrator of the same beam and law (core/newmark.py: no
     frequency band, no restarts, the load shared linearly between nodes) at dx 0.1, 0.05 m."""
     from transrad_ros.core.newmark import plastic_area
-    return [plastic_area(load_params(CONFIG / 'soft_to_stiff.yaml', [f'domain.dx={dx}']),
-                         dt=1e-5) for dx in (0.1, 0.05)]
+    return [plastic_area(load_params(CONFIG / 'soft_to_stiff.yaml',
+                                     MEASURED + [f'domain.dx={dx}']), dt=1e-5)
+            for dx in (0.1, 0.05)]
 
 
 @pytest.mark.slow

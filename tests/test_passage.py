@@ -1,7 +1,7 @@
 """The passage state machine without ROS: odometry checks, time jumps and resets."""
 import numpy as np
 import pytest
-from tools import CONFIG
+from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
 from transrad_ros.core.method import simulation
@@ -86,7 +86,7 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|).
     """
     case = load_params(CONFIG / 'soft_to_stiff.yaml',
-                       ['numerics.f_max=500.0', 'numerics.method=superposition'])
+                       MEASURED + ['numerics.f_max=500.0', 'numerics.method=superposition'])
     v, stride = case.velocity(), 3
     follower = Follower(case, 0.02, stride)
     batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))

@@ -9,7 +9,7 @@ resolved; the sequential method needs 2000 Hz at dx 0.1 m for that (at 1000 Hz i
 import numpy as np
 import pytest
 from scipy.integrate import quad
-from tools import CONFIG
+from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
 from transrad_ros.core import law, newmark, zone
@@ -18,7 +18,7 @@ from transrad_ros.core.solver import Simulation
 from transrad_ros.core.superposition import WINDOW, Superposition, ZoneExceeded
 from transrad_ros.core.track import Track
 
-CASE = CONFIG / 'soft_to_stiff.yaml'            # Fig. 8 at dx 0.1 m, 2000 Hz
+CASE = CONFIG / 'soft_to_stiff.yaml'            # Fig. 8 (at MEASURED: dx 0.1 m, 2000 Hz)
 COARSE = ['numerics.f_max=500.0']
 
 
@@ -28,12 +28,12 @@ def plastic_area(sim):
 
 @pytest.fixture(scope='module')
 def converged_track():
-    return Track(load_params(CASE, ['numerics.load=hat']))
+    return Track(load_params(CASE, MEASURED + ['numerics.load=hat']))
 
 
 @pytest.fixture(scope='module')
 def coarse():
-    params = load_params(CASE, COARSE + ['numerics.load=hat'])
+    params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat'])
     track = Track(params)
     sim = Superposition(params, track=track)
     return sim, sim.run()
@@ -115,7 +115,7 @@ def test_a_pl_converges_as_the_step_falls(converged_track):
     """
     values = []
     for r in (1, 2, 4, 8):
-        params = load_params(CASE, ['numerics.load=hat', f'numerics.substeps={r}'])
+        params = load_params(CASE, MEASURED + ['numerics.load=hat', f'numerics.substeps={r}'])
         sim = Superposition(params, track=converged_track)
         sim.run()
         values.append(plastic_area(sim))
@@ -185,7 +185,7 @@ def test_far_history_equals_the_near_sum(monkeypatch):
     Blocks of 8 and of 64 steps put the split at different lags; measured: A_pl equal to
     1e-12 relative, w to 1e-10 of max|w|.
     """
-    params = load_params(CASE, COARSE + ['numerics.load=hat'])
+    params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat'])
     track = Track(params)
     runs = []
     for block in (8, 64):
@@ -266,7 +266,7 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
 
 def test_stiff_to_soft_does_not_deform_and_needs_no_zone():
     """Fig. 9: no node comes near u_el, Y is empty and the run is the elastic one."""
-    params = load_params(CONFIG / 'stiff_to_soft.yaml', COARSE)
+    params = load_params(CONFIG / 'stiff_to_soft.yaml', MEASURED + COARSE)
     sim = Superposition(params)
     res = sim.run()
     assert sim.zone.nodes.size == 0 and not sim.events

@@ -8,6 +8,7 @@ import array
 
 import numpy as np
 import pytest
+from tools import MEASURED
 
 from transrad_ros.config import load_params, shipped_config
 from transrad_ros.core.energy import train_power
@@ -15,7 +16,7 @@ from transrad_ros.core.params import (ParameterError, Params, from_flat, to_flat
                                       with_overrides)
 from transrad_ros.core.solver import Simulation
 
-CASE = 'config/soft_to_stiff.yaml'              # Fig. 8 at dx 0.1 m, 2000 Hz
+CASE = 'config/soft_to_stiff.yaml'              # Fig. 8 (at MEASURED: dx 0.1 m, 2000 Hz)
 # one frequency grid and end time for every run compared (the duration grows with a train)
 LINEAR = ['foundation.plastic=false', 'numerics.load=hat', 'numerics.f_max=1000.0',
           'numerics.t_end=0.16', 'numerics.df=1.5', 'numerics.sigma=15.0']
@@ -46,7 +47,7 @@ def test_bad_trains_are_refused_naming_the_parameter(flat, match):
 def test_lists_come_as_yaml_lists_overrides_and_ros_arrays():
     """A ROS DOUBLE_ARRAY arrives as array.array('d'); every form gives the same tuples."""
     from_yaml = load_params(shipped_config('train_bogie.yaml'))
-    from_set = load_params(CASE, ['train.axle_offsets=[0, 2.5]'])
+    from_set = load_params(CASE, MEASURED + ['train.axle_offsets=[0, 2.5]'])
     from_ros = from_flat({**to_flat(from_set), 'train.axle_offsets': array.array('d', [0, 2.5])})
     assert from_yaml.train == from_set.train == from_ros.train
     assert from_set.train.axle_offsets == (0.0, 2.5) and from_set.axle_loads() == (8e4, 8e4)
@@ -72,14 +73,14 @@ def test_the_elastic_limit_is_a_single_axle_of_f0():
     """u_el is the foundation's (Sect. 3): the same for a heavier, longer train."""
     from transrad_ros.core.track import Track
 
-    single = Track(load_params(CASE))
-    train = Track(load_params(CASE, ['train.axle_offsets=[0.0, 2.5]',
-                                     'train.axle_loads=[1.2e5, 1.2e5]']))
+    single = Track(load_params(CASE, MEASURED))
+    train = Track(load_params(CASE, MEASURED + ['train.axle_offsets=[0.0, 2.5]',
+                                                'train.axle_loads=[1.2e5, 1.2e5]']))
     assert train.u_el == single.u_el
 
 
 def _run(overrides):
-    sim = Simulation(load_params(CASE, LINEAR + overrides))
+    sim = Simulation(load_params(CASE, MEASURED + LINEAR + overrides))
     return sim, sim.run()
 
 
@@ -148,7 +149,7 @@ def test_a_bogie_on_fig8_matches_newmark():
     from transrad_ros.core import newmark
     from transrad_ros.core.superposition import Superposition
 
-    params = load_params(shipped_config('train_bogie.yaml'), ['numerics.load=hat'])
+    params = load_params(shipped_config('train_bogie.yaml'), MEASURED + ['numerics.load=hat'])
     dt = 1e-5
     sim = Superposition(params)
     sim.run()

@@ -16,3 +16,9 @@ def cli(name):
     if found is None:
         pytest.skip(f'{name} is not installed')
     return found
+
+
+#: The resolution the shipped cases (config/soft_to_stiff.yaml, stiff_to_soft.yaml, the train
+#: presets) had until issue 13 moved them to dx 0.04 m, 1000 Hz: the values the tests assert
+#: of these cases were measured here. Put first in a list of --set values: later ones win.
+MEASURED = ['domain.dx=0.1', 'numerics.f_max=2000.0']

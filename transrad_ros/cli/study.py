@@ -6,14 +6,14 @@ parameters and of the core's source (an interrupted sweep resumes), and writes
 ``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.04 m and f_max
 1000 Hz unless --set says otherwise: A_pl within 0.5 % of its converged value for Fig. 8,
 zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; dx 0.1 m: 3.5 % off at zeta 0.20; dx 0.05 m:
-1.5 % at 1.05 c_min; docs/convergence.md); --axis replaces the values of one axis of the figure's grid (or of
-settlement's). ``fig14`` writes the spectra of the radiated energy of the Fig. 8 case, one
-row per frequency. ``design`` answers: the shortest l_t whose |A_pl| stays within --bound,
-for the p, speed and damping given by --set. ``settlement`` runs --passages trains (100)
-one after another over each case of the paper's (l_t 0.1 and 2 m, zeta 0.05 and 0.20,
-0.95 c_min) under a single axle and a four-axle car, each meeting the foundation the last
-one left: a row per passage in results.csv, |A_pl| against the passage in
-settlement.png/.svg, and whether it shakes down (the last passage adding less than 1 %).
+1.5 % at 1.05 c_min; docs/convergence.md); --axis replaces the values of one axis of the
+figure's grid (or of settlement's). ``fig14`` writes the spectra of the radiated energy of
+the Fig. 8 case, one row per frequency. ``design`` answers: the shortest l_t whose |A_pl|
+stays within --bound, for the p, speed and damping given by --set. ``settlement`` runs
+--passages trains (100) one after another over each case of the paper's (l_t 0.1 and 2 m,
+zeta 0.05 and 0.20, 0.95 c_min) under a single axle and a four-axle car, each meeting the
+foundation the last one left: a row per passage in results.csv, |A_pl| against the passage
+in settlement.png/.svg, and whether it shakes down (the last passage adding less than 1 %).
 """
 from __future__ import annotations
 
