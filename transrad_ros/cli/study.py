@@ -40,8 +40,11 @@ LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'
 # Sect. 4.4: damping constant along the track; the flux's stencils need dx <= 0.1 m (at
 # 0.2 m it is off by 40 %); the run lasts until the load is 40 m past x = L, by when the free
 # field has passed both sections (Eq. 77 is over all time): ending 10 m past L, as the other
-# studies do, leaves out 0.37 % of E^f_left and 2.8 % of E^f_right (docs/studies.md)
-RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1, 'numerics.tail': 40.0}
+# studies do, leaves out 0.37 % of E^f_left and 2.8 % of E^f_right (docs/studies.md). dx 0.1 m
+# and 2000 Hz, not STUDY_DEFAULTS: E^f was checked at this resolution (against the exact
+# value and Newmark); A_pl here is 0.36 % from converged at Fig. 8's case, 3.5 % at zeta 0.20
+RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1, 'numerics.f_max': 2000.0,
+             'numerics.tail': 40.0}
 FIG14 = {LT: 0.1, V: 0.95, ZETA: 0.05, **RADIATION}          # the case of Fig. 8
 
 
