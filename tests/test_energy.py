@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from tools import CONFIG, MEASURED
-from transrad_ros.cli.study import RADIATION
+from transrad_ros.cli.study import RADIATION, RADIATION_DEFAULTS
 from transrad_ros.config import load_params
 from transrad_ros.core import newmark
 from transrad_ros.core.benchmark import free_field_energy_for
@@ -18,7 +18,7 @@ from transrad_ros.core.track import Track
 SETS = ['domain.dx=0.1', 'numerics.f_max=500.0', 'foundation.damping=constant',
         'foundation.plastic=false']
 # the linear abrupt limit of Fig. 13's case at the study's resolution and window
-ABRUPT = {**RADIATION, 'transition.l_t': 0.0, 'foundation.plastic': False}
+ABRUPT = {**RADIATION_DEFAULTS, **RADIATION, 'transition.l_t': 0.0, 'foundation.plastic': False}
 
 
 def flux(sets, x_c, side):
@@ -114,7 +114,8 @@ def test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid():
     -7.875e-5 m^2); 0.57 and 0.87 % at l_t 1 and 2 m. Knocked out (tests/knockouts.py):
     against the analytic eigenfield, the study's value is 0.47830 J, 1.5 % high: fails.
     """
-    params = case({**RADIATION, 'transition.l_t': 0.1, 'numerics.load': 'hat'})
+    params = case({**RADIATION_DEFAULTS, **RADIATION, 'transition.l_t': 0.1,
+                   'numerics.load': 'hat'})
     sim = simulation(params)
     radiated = _radiated(params, sim, sim.run(), False)
     assert radiated['E_right'] == pytest.approx(newmark_radiated_right(params, 1e-5), rel=7e-3)

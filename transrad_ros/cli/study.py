@@ -40,11 +40,12 @@ LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'
 # Sect. 4.4: damping constant along the track; the flux's stencils need dx <= 0.1 m (at
 # 0.2 m it is off by 40 %); the run lasts until the load is 40 m past x = L, by when the free
 # field has passed both sections (Eq. 77 is over all time): ending 10 m past L, as the other
-# studies do, leaves out 0.37 % of E^f_left and 2.8 % of E^f_right (docs/studies.md). dx 0.1 m
-# and 2000 Hz, not STUDY_DEFAULTS: E^f was checked at this resolution (against the exact
-# value and Newmark); A_pl here is 0.36 % from converged at Fig. 8's case, 3.5 % at zeta 0.20
-RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1, 'numerics.f_max': 2000.0,
-             'numerics.tail': 40.0}
+# studies do, leaves out 0.37 % of E^f_left and 2.8 % of E^f_right (docs/studies.md)
+RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1, 'numerics.tail': 40.0}
+# Figs. 13 and 14 at 2000 Hz unless --set says otherwise, not STUDY_DEFAULTS' 1000 Hz: E^f was
+# checked at dx 0.1 m, 2000 Hz (the exact value, Newmark); A_pl there is 0.36 % from its
+# converged value at Fig. 8's case, 3.5 % at zeta 0.20 (docs/convergence.md)
+RADIATION_DEFAULTS = {'numerics.f_max': 2000.0}
 FIG14 = {LT: 0.1, V: 0.95, ZETA: 0.05, **RADIATION}          # the case of Fig. 8
 
 
@@ -402,7 +403,8 @@ def main(argv=None) -> int:
 
 def run(args) -> int:
     """Run the study of parsed arguments and write its summary."""
-    defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
+    radiation = RADIATION_DEFAULTS if args.name in ('fig13', 'fig14') else {}
+    defaults = [f'{k}={v}' for k, v in {**STUDY_DEFAULTS, **radiation}.items()]
     base = to_flat(load_params(args.case, defaults + args.set))
     if args.name in STUDIES:
         axes = sweep_axes(getattr(STUDIES[args.name], args.grid), args.axis, base)
