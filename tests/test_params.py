@@ -87,3 +87,23 @@ def test_the_readme_parameter_table_is_generated_from_the_metadata():
 
     readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text()
     assert parameter_table() in readme
+
+
+def test_the_default_resolution_is_the_one_for_half_a_percent():
+    """dx 0.04 m, 1000 Hz: A_pl within 0.5 % at Fig. 8, zeta 0.20, 1.05 c_min (issue 13).
+
+    The code's defaults, the studies' and the shipped single-axle cases share it; the
+    impulses' passing check then admits speeds down to 1000 Hz * 0.04 m / 0.6 = 0.16 c_min.
+    """
+    from transrad_ros.config import load_params, shipped_config
+    from transrad_ros.core.study import STUDY_DEFAULTS, case
+    from transrad_ros.core.track import check_resolution
+    p = Params()
+    assert (p.domain.dx, p.numerics.f_max) == (0.04, 1000.0)
+    assert STUDY_DEFAULTS == {'domain.dx': 0.04, 'numerics.f_max': 1000.0}
+    for name in ('soft_to_stiff', 'stiff_to_soft', 'train_single_axle', 'train_bogie'):
+        shipped = load_params(shipped_config(f'{name}.yaml'))
+        assert (shipped.domain.dx, shipped.numerics.f_max) == (0.04, 1000.0), name
+    check_resolution(case({'load.speed': 0.17}))
+    with pytest.raises(ParameterError, match='load.speed'):
+        check_resolution(case({'load.speed': 0.15}))
