@@ -3,17 +3,17 @@
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
 cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
 parameters and of the core's source (an interrupted sweep resumes), and writes
-``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.1 m and f_max
-2000 Hz unless --set says otherwise: A_pl within 0.36 % of its converged value for Fig. 8
-and at 1.05 c_min, 3.5 % at zeta 0.20; --set domain.dx=0.04 meets 0.5 % in all three
-(docs/convergence.md); --axis replaces the values of one axis of the figure's grid (or of
-settlement's). ``fig14`` writes the spectra of the radiated energy of the Fig. 8 case, one
-row per frequency. ``design`` answers: the shortest l_t whose |A_pl| stays within --bound,
-for the p, speed and damping given by --set. ``settlement`` runs --passages trains (100)
-one after another over each case of the paper's (l_t 0.1 and 2 m, zeta 0.05 and 0.20,
-0.95 c_min) under a single axle and a four-axle car, each meeting the foundation the last
-one left: a row per passage in results.csv, |A_pl| against the passage in
-settlement.png/.svg, and whether it shakes down (the last passage adding less than 1 %).
+``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.04 m and f_max
+1000 Hz unless --set says otherwise: A_pl within 0.5 % of its converged value for Fig. 8,
+zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; dx 0.1 m: 3.5 % off at zeta 0.20; dx 0.05 m:
+1.5 % at 1.05 c_min; docs/convergence.md); --axis replaces the values of one axis of the
+figure's grid (or of settlement's). ``fig14`` writes the spectra of the radiated energy of
+the Fig. 8 case, one row per frequency. ``design`` answers: the shortest l_t whose |A_pl|
+stays within --bound, for the p, speed and damping given by --set. ``settlement`` runs
+--passages trains (100) one after another over each case of the paper's (l_t 0.1 and 2 m,
+zeta 0.05 and 0.20, 0.95 c_min) under a single axle and a four-axle car, each meeting the
+foundation the last one left: a row per passage in results.csv, |A_pl| against the passage
+in settlement.png/.svg, and whether it shakes down (the last passage adding less than 1 %).
 """
 from __future__ import annotations
 
@@ -42,6 +42,10 @@ LABELS = {LT: r'$l_t$ [m]', V: r'$v / c_{1,ph,min}$', ZETA: r'$\zeta$', P: '$p$'
 # field has passed both sections (Eq. 77 is over all time): ending 10 m past L, as the other
 # studies do, leaves out 0.37 % of E^f_left and 2.8 % of E^f_right (docs/studies.md)
 RADIATION = {'foundation.damping': 'constant', 'domain.dx': 0.1, 'numerics.tail': 40.0}
+# Figs. 13 and 14 at 2000 Hz unless --set says otherwise, not STUDY_DEFAULTS' 1000 Hz: E^f was
+# checked at dx 0.1 m, 2000 Hz (the exact value, Newmark); A_pl there is 0.36 % from its
+# converged value at Fig. 8's case, 3.5 % at zeta 0.20 (docs/convergence.md)
+RADIATION_DEFAULTS = {'numerics.f_max': 2000.0}
 FIG14 = {LT: 0.1, V: 0.95, ZETA: 0.05, **RADIATION}          # the case of Fig. 8
 
 
@@ -132,7 +136,9 @@ def parse(argv=None):
                          '--axis transition.l_t=0.1,0.5,1.0')
     ap.add_argument('--scheduler', metavar='ADDRESS',
                     help='existing Dask scheduler (default: a local cluster)')
-    ap.add_argument('--workers', type=int, default=2, help='local cluster workers (processes)')
+    ap.add_argument('--workers', type=int, default=2,
+                    help='local cluster workers (processes; a 1.05 c_min run at dx 0.04 m '
+                         'takes about 8 GB)')
     ap.add_argument('--cache', default='out/study/cache', help='folder of cached runs')
     ap.add_argument('-o', '--output', default='out/study', help='results go to OUTPUT/NAME/')
     ap.add_argument('--bound', type=float, help='design: largest acceptable |A_pl| [m^2]')
@@ -397,7 +403,8 @@ def main(argv=None) -> int:
 
 def run(args) -> int:
     """Run the study of parsed arguments and write its summary."""
-    defaults = [f'{k}={v}' for k, v in STUDY_DEFAULTS.items()]
+    radiation = RADIATION_DEFAULTS if args.name in ('fig13', 'fig14') else {}
+    defaults = [f'{k}={v}' for k, v in {**STUDY_DEFAULTS, **radiation}.items()]
     base = to_flat(load_params(args.case, defaults + args.set))
     if args.name in STUDIES:
         axes = sweep_axes(getattr(STUDIES[args.name], args.grid), args.axis, base)
