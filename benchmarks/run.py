@@ -20,7 +20,7 @@ import numpy as np
 from transrad_ros.config import shipped_config
 from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
-from transrad_ros.core.superposition import _ELASTIC, Superposition, green_of
+from transrad_ros.core.superposition import kept, Superposition, green_of
 from transrad_ros.core.track import Track
 from node import main as node
 from trains import trains
@@ -122,7 +122,7 @@ def methods():
                 Y = sim.zone.nodes.size
                 if not second:   # the Green's columns are kept: per speed alone, then per
                     green = green_of(track)                   # passage (all of it kept)
-                    _ELASTIC.pop(track, None)
+                    kept(track)['elastic'].clear()
                     green._kept = (b'', {})
                     t0 = time.perf_counter()
                     Superposition(params, track=track)
@@ -163,8 +163,7 @@ def streaming():
             print(f'| {name} | {dx:g} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
                   f'| {SLICE / max(walls):.2f} | {len(sim.events)} | {sim.zone_nodes.size} '
                   f'| {area(sim):.4e} |', flush=True)
-            del sim, track
-            _ELASTIC.clear()
+            del sim, track                # and what the method kept for it
 
 
 COMPILE = """

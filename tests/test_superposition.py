@@ -6,6 +6,9 @@ corrections on the elastic track's Green's functions), so they must agree where 
 resolved; the sequential method needs 2000 Hz at dx 0.1 m for that (at 1000 Hz its A_pl is
 7 % short, the superposition's within 0.02 % of its 2000 Hz value).
 """
+import gc
+import weakref
+
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -353,3 +356,18 @@ def test_a_regrown_candidate_set_keeps_what_it_had(monkeypatch, coarse):
     grown.run()
     assert np.isin([344, 345], grown.zone.nodes).all()
     assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
+
+
+def test_a_track_and_what_the_method_kept_for_it_are_released(coarse):
+    """Nothing outlives the track: its Green's functions and elastic runs go with it.
+
+    Kept in tables weakly keyed by the track, whose values referred back to it, they never
+    went (a study's worker grew to 19 GB).
+    """
+    params = coarse[0].params
+    track = Track(params)
+    Superposition(params, track=track).run()
+    gone = weakref.ref(track)
+    del track
+    gc.collect()
+    assert gone() is None

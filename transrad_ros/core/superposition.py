@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import copy
 import os
-import weakref
 
 import numpy as np
 
@@ -46,8 +45,6 @@ REGROWTH = 10               # re-solves of a batch run with a grown Y, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
-_GREEN: 'weakref.WeakKeyDictionary[Track, Green]' = weakref.WeakKeyDictionary()
-_ELASTIC: 'weakref.WeakKeyDictionary[Track, dict]' = weakref.WeakKeyDictionary()
 
 
 class ZoneExceeded(RuntimeError):
@@ -58,11 +55,21 @@ class ZoneTooLarge(MemoryError):
     """The candidate set's Green's functions would not fit in this machine's memory."""
 
 
+def kept(track: Track) -> dict:
+    """What the method keeps for a track: its Green's functions and its elastic runs.
+
+    The track holds them itself, so that they go with it: they refer back to it, and a
+    table weakly keyed by the track never released one (19 GB in a study's worker).
+    """
+    return vars(track).setdefault('_superposition', {'green': None, 'elastic': {}})
+
+
 def green_of(track: Track) -> Green:
     """Return the track's Green's functions, shared by every passage and speed on it."""
-    if track not in _GREEN:
-        _GREEN[track] = Green(track)
-    return _GREEN[track]
+    store = kept(track)
+    if store['green'] is None:
+        store['green'] = Green(track)
+    return store['green']
 
 
 def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray]:
@@ -74,7 +81,7 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray]:
     Each call returns its own copy of the run (the track shared).
     """
     elastic = with_overrides(params, foundation={'plastic': False})
-    runs = _ELASTIC.setdefault(track, {})
+    runs = kept(track)['elastic']
     key = repr(elastic)
     if key not in runs:
         sim = Simulation(elastic, track=track)
