@@ -58,7 +58,7 @@ PARTS = [
 
 
 def case_params(sets, nonlinear):
-    """The sequential method's cases at dx 0.1 m and 2000 Hz unless ``sets`` say otherwise."""
+    """Return a case at dx 0.1 m and 2000 Hz (for the sequential method) unless ``sets`` say."""
     if not isinstance(sets, list):
         return load_params(sets, COARSE)
     return load_params(NONLINEAR if nonlinear else shipped_config('fig7.yaml'),

@@ -56,7 +56,7 @@ class ZoneTooLarge(MemoryError):
 
 
 def kept(track: Track) -> dict:
-    """What the method keeps for a track: its Green's functions and its elastic runs.
+    """Return what the method keeps for a track: its Green's functions and elastic runs.
 
     The track holds them itself, so that they go with it: they refer back to it, and a
     table weakly keyed by the track never released one (19 GB in a study's worker).
