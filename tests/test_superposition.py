@@ -371,3 +371,19 @@ def test_a_track_and_what_the_method_kept_for_it_are_released(coarse):
     del track
     gc.collect()
     assert gone() is None
+
+
+def test_the_green_columns_go_once_the_zone_is_made(monkeypatch, coarse):
+    """Past ``COLUMNS_KEPT`` the columns are dropped after set-up, to the same answer.
+
+    A zone needs G among Y and the exterior factors only; the columns (n x M per node, 5 GB
+    at Y 360, 2000 Hz) held beside them ended the four-axle car's third passage at 24 GB.
+    Below the bound the 42 columns stay.
+    """
+    params = coarse[0].track.params
+    kept = Superposition(params, track=Track(params))
+    monkeypatch.setattr('transrad_ros.core.green.COLUMNS_KEPT', 0)
+    lean = Superposition(params, track=Track(params))
+    assert len(kept.green._columns) == kept.zone.nodes.size == 42
+    assert lean.green._columns == {}
+    assert np.array_equal(lean.run().w, kept.run().w)

@@ -24,6 +24,7 @@ from .track import Track
 SERIES_BELOW = 0.5          # |s h| below which the half hats' transforms use their series
 RANK_BELOW = 1e-12          # singular values dropped from an exterior block, relative
 BATCH = 16                  # columns at a time while factoring an exterior block
+COLUMNS_KEPT = 2e9          # [bytes] of Green's columns kept beyond a candidate set's set-up
 QUADRATURE = np.polynomial.legendre.leggauss(8)
 
 
@@ -56,13 +57,14 @@ def hat_transforms(s: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.
 
 @dataclass
 class Kernels:
-    """Weights of g_m in w and w_dot at step n, by lag l = n - m (rows i, columns j).
+    """Weights of g_m in w and w_dot at step n, by lag l = n - m (sources j, receivers i).
 
-    ``w[l, i, j]``, ``v[l, i, j]`` for l = 0..L: the band-limited inverse of G_ij times the
-    hat's transform; lag 0 is the left half hat (the step's own force), lags >= 1 the whole
-    hat; ``w_first``, ``v_first`` the right half hat of m = 0. ``tail_w``, ``tail_v`` (by lag
-    up to the run's last step) and ``tail_w_first``, ``tail_v_first`` are the same for the
-    asymptote's part beyond omega_max, I_b / rho and I_a / rho, on the diagonal only.
+    ``w[l, j, i]``, ``v[l, j, i]`` for l = 0..L (each source's weights contiguous): the
+    band-limited inverse of G_ij times the hat's transform; lag 0 is the left half hat (the
+    step's own force), lags >= 1 the whole hat; ``w_first``, ``v_first`` the right half hat
+    of m = 0. ``tail_w``, ``tail_v`` (by lag up to the run's last step) and
+    ``tail_w_first``, ``tail_v_first`` are the same for the asymptote's part beyond
+    omega_max, I_b / rho and I_a / rho, on the diagonal only.
     """
 
     w: np.ndarray
@@ -143,19 +145,20 @@ class Green:
                 self._columns[j] = np.ascontiguousarray(X[:, q])
         return [self._columns[int(j)] for j in nodes]
 
-    def among(self, nodes: np.ndarray, by_column: bool = False) -> np.ndarray:
-        """G_ij(s) among the given nodes: (n, len(nodes), len(nodes)), rows i, columns j.
+    def among(self, nodes: np.ndarray) -> np.ndarray:
+        """G_ij(s) among the given nodes, indexed [k, j, i]: (n, len(nodes), len(nodes)).
 
-        ``by_column``: indexed [k, j, i] instead, each column contiguous. Cached with
-        ``nodes`` (:meth:`_of`): the arrays are shared, not to be written to.
+        Each source's column (j) is contiguous in the receivers (i). Cached with ``nodes``
+        (:meth:`_of`): the array is shared, not to be written to.
         """
         cache = self._of(nodes)
         if 'among' not in cache:
-            G = np.zeros((self.track.grid.n, len(nodes), len(nodes)), dtype=complex)
+            G = np.empty((self.track.grid.n, len(nodes), len(nodes)), dtype=complex)
             for j, col in enumerate(self.columns(nodes)):
                 G[:, j] = col[nodes].T
-            cache['among'] = (np.ascontiguousarray(G.transpose(0, 2, 1)), G)
-        return cache['among'][by_column]
+            cache['among'] = G
+            self._release(cache)
+        return cache['among']
 
     def exterior(self, nodes: np.ndarray) -> list['Exterior']:
         """Low-rank factors of the columns of ``nodes`` at every other node, by segment.
@@ -172,7 +175,19 @@ class Green:
         cache = self._of(nodes)
         if 'exterior' not in cache:
             cache['exterior'] = self._factor_exterior(nodes)
+            self._release(cache)
         return cache['exterior']
+
+    def _release(self, cache: dict) -> None:
+        """Drop the columns over ``COLUMNS_KEPT`` bytes once the set's arrays are made.
+
+        The set's Green's functions among it and its exterior factors are all that a zone
+        needs; a new set makes its columns again (40 ms each at 2000 Hz).
+        """
+        if 'among' in cache and 'exterior' in cache and self._columns:
+            col = next(iter(self._columns.values()))
+            if col.nbytes * len(self._columns) > COLUMNS_KEPT:
+                self._columns = {}
 
     def _factor_exterior(self, nodes: np.ndarray) -> list['Exterior']:
         tr, cols = self.track, self.columns(nodes)
@@ -217,7 +232,7 @@ class Green:
 
     def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,
                 steps: int) -> Kernels:
-        """Step-grid weights among ``nodes`` from their ``spectra`` (n, Y, Y).
+        """Step-grid weights among ``nodes`` from their ``spectra`` (:meth:`among`).
 
         The band part up to ``lags``, the tails up to ``steps``; cached by the arguments
         other than ``spectra`` (which ``nodes`` determine: :meth:`among`), with ``nodes``.
@@ -233,19 +248,22 @@ class Green:
         t = h * np.arange(lags + 1)
         E = np.exp(np.outer(t, g.s)) * (g.weights * g.domega / np.pi)     # (L + 1, n)
         Y = len(nodes)
-        flat = spectra.reshape(g.n, Y * Y)
-
-        def invert(factor, times=slice(None)):
-            F = flat * factor[:, None]
-            Et = E[times]
-            return (Et.real @ F.real - Et.imag @ F.imag).reshape(Et.shape[0], Y, Y)
-
-        w = invert(whole)
-        v = invert(whole * g.s)
-        w[0] = invert(left, slice(0, 1))[0]
-        v[0] = invert(left * g.s, slice(0, 1))[0]
+        factors = {'w': whole, 'v': whole * g.s, 'w0': left, 'v0': left * g.s,
+                   'w_first': right, 'v_first': right * g.s}
+        out = {key: np.empty((1 if key in ('w0', 'v0') else lags + 1, Y, Y))
+               for key in factors}
+        E_parts = np.concatenate([E.real, -E.imag], axis=1)    # Re(E F) = [Re E, -Im E] [F]
+        for a in range(0, Y, BATCH):          # by sources: no (n, Y, Y) temporary
+            b = min(Y, a + BATCH)
+            block = spectra[:, a:b].reshape(g.n, (b - a) * Y)
+            for key, factor in factors.items():
+                F = block * factor[:, None]
+                rows = E_parts[:out[key].shape[0]]
+                out[key][:, a:b] = (rows @ np.concatenate([F.real, F.imag])).reshape(
+                    rows.shape[0], b - a, Y)
+        out['w'][0], out['v'][0] = out.pop('w0')[0], out.pop('v0')[0]
         tails = [a / self.track.rho for a in self._tails(h, steps)]
-        return Kernels(w, v, invert(right), invert(right * g.s), *tails)
+        return Kernels(out['w'], out['v'], out['w_first'], out['v_first'], *tails)
 
     def _tails(self, h: float, lags: int):
         """Hat-weighted integrals of I_b (displacement) and I_a (velocity) by lag."""

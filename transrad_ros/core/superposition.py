@@ -156,8 +156,8 @@ class Superposition(FoundationView):
 
     def _zone(self, nodes: np.ndarray) -> Zone:
         tr = self.track
-        # G among Y, a product of it while the weights are made, the columns
-        need = 16.0 * tr.grid.n * len(nodes) * (2 * len(nodes) + tr.M)
+        # G among Y and, while it and the exterior factors are made, the columns
+        need = 16.0 * tr.grid.n * len(nodes) * (len(nodes) + tr.M)
         have = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
         if need > MEMORY_SHARE * have:
             x = tr.x[nodes]

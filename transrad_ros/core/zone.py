@@ -279,16 +279,13 @@ class Zone:
         self.nodes = np.asarray(nodes)
         Y = self.nodes.size
         self.exterior = green.exterior(self.nodes)
-        GY = green.among(self.nodes)                                  # (n, Y, Y), shared
-        self._GT = green.among(self.nodes, by_column=True)            # [k, j, i]
-        kern = green.kernels(self.nodes, GY, h, BLOCK - 1, steps + BLOCK)
-        # kern_*[l, j, i] = K[l, i, j]: a column's weights contiguous in the rows
-        self._kern_w = np.ascontiguousarray(kern.w.transpose(0, 2, 1))
-        self._kern_v = np.ascontiguousarray(kern.v.transpose(0, 2, 1))
+        self._GT = green.among(self.nodes)                            # [k, j, i], shared
+        kern = green.kernels(self.nodes, self._GT, h, BLOCK - 1, steps + BLOCK)
+        # by column, as the kernels: _kern_w[l, j, i] = K_l[i, j]
+        self._kern_w, self._kern_v = kern.w, kern.v
         eye = np.eye(Y)
-        # by column: _k0w[j, i] = K_0[i, j]
-        self._k0w = np.ascontiguousarray((kern.w[0] + kern.tail_w[0] * eye).T)
-        self._k0v = np.ascontiguousarray((kern.v[0] + kern.tail_v[0] * eye).T)
+        self._k0w = kern.w[0] + kern.tail_w[0] * eye
+        self._k0v = kern.v[0] + kern.tail_v[0] * eye
         self._tails = (kern.tail_w, kern.tail_v)
         # the first step's hat is its right half: its weights less the whole hat's
         self._first = (kern.w_first - kern.w, kern.v_first - kern.v)
@@ -403,7 +400,7 @@ class Zone:
                 out += tail[n, None] * g0
             if self.n0 == 0:                     # the near sums take m = 0 whole
                 for out, first in zip((w, v), self._first):
-                    out[n > 0] += first[n[n > 0]] @ g0
+                    out[n > 0] += g0 @ first[n[n > 0]]
         return np.ascontiguousarray(w), np.ascontiguousarray(v)
 
     def _start_block(self, b: int) -> None:
