@@ -17,7 +17,8 @@ from tools import CONFIG, MEASURED
 from transrad_ros.config import load_params
 from transrad_ros.core import law, newmark, zone
 from transrad_ros.core.green import hat_transforms
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.energy import train_power
+from transrad_ros.core.solver import Frames, Simulation
 from transrad_ros.core.superposition import WINDOW, Superposition, ZoneExceeded
 from transrad_ros.core.track import Track
 
@@ -318,10 +319,11 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     columns = sim.green.columns(nodes)
     forces = np.random.default_rng(1).standard_normal((track.grid.n, nodes.size, 2)) @ [1, 1j]
     direct = sum(col.T * forces[:, j, None] for j, col in enumerate(columns))
-    field = np.zeros((track.grid.n, track.M), dtype=complex)
+    stacked = np.zeros((2 * track.grid.n, track.M))
     parts = sim.green.exterior(nodes)
     for part in parts:
-        part.add_field(field, forces)
+        part.add_field(stacked, forces)
+    field = stacked[:track.grid.n] + 1j * stacked[track.grid.n:]
     others = np.setdiff1d(np.arange(track.M), nodes)
     assert [p.U.shape[1] for p in parts] == [4, 4]
     assert np.array_equal(np.concatenate([p.rows for p in parts]), others)
@@ -387,3 +389,39 @@ def test_the_green_columns_go_once_the_zone_is_made(monkeypatch, coarse):
     assert len(kept.green._columns) == kept.zone.nodes.size == 42
     assert lean.green._columns == {}
     assert np.array_equal(lean.run().w, kept.run().w)
+
+
+def test_the_axles_rates_give_the_power_of_the_whole_field():
+    """``rates='axles'`` (the node's) gives w_dot where the axles' power reads it, exactly.
+
+    Streamed at the node's decimation (every 5th sample: the direct inverse), the bogie's
+    frames with w_dot at every node and at the axles only: w equal, w_dot equal at the
+    nodes kept (5e-18 of max|w_dot|: the products' shapes differ) and NaN at the others
+    outside Y, the power of both axles equal to 1.9e-18 of its largest value.
+    """
+    params = load_params(CONFIG / 'train_bogie.yaml', MEASURED + COARSE)
+    track = Track(params)
+
+    def stream(rates):
+        solver = Superposition(params, track=track)
+        parts, t = [], 0.0
+        while not solver.done:
+            t += 0.02
+            parts.append(solver.advance(t, 5, rates))
+        return solver, Frames(*(np.concatenate([getattr(p, f) for p in parts])
+                                for f in ('t', 'w', 'w_dot', 'x_load')))
+
+    solver, every = stream('all')
+    _, axles = stream('axles')
+    assert np.array_equal(axles.w, every.w)
+    kept = np.isfinite(axles.w_dot)
+    scale = np.abs(every.w_dot).max()
+    assert np.abs(axles.w_dot[kept] - every.w_dot[kept]).max() <= 1e-15 * scale
+    outside = np.setdiff1d(np.arange(track.M), solver.zone.nodes)
+    assert (~kept[:, outside]).mean() > 0.8           # 87 % at 500 Hz, dx 0.1 m
+    P_every, P_axles = (train_power(params, track.x, f.w_dot, f.x_load)[1] for f in (every, axles))
+    inside = np.isfinite(P_every)
+    assert inside[:, 1].sum() > 60                   # the trailing axle: 69 of 87 frames
+    assert np.array_equal(np.isfinite(P_axles), inside)
+    scale = np.abs(P_every[inside]).max()
+    assert np.abs(P_axles[inside] - P_every[inside]).max() <= 1e-15 * scale

@@ -147,8 +147,10 @@ class TrainRefused(ParameterError):
 class Batch:
     """Frames to publish: stamp times t [s] (K,), w and w_dot (K, M), load positions (K,).
 
-    ``index`` is the solver's sample index of each frame; None for the steady state before
-    the load's entry. ``power`` [W] is the load's power input (NaN outside the domain).
+    w_dot is what the power needs (the solver's ``rates='axles'``): by superposition it is
+    NaN away from the axles and the candidate nodes. ``index`` is the solver's sample index
+    of each frame; None for the steady state before the load's entry. ``power`` [W] is the
+    load's power input (NaN outside the domain).
     """
 
     t: np.ndarray
@@ -364,7 +366,7 @@ class Follower:
         sim = self.sim
         while self.reached < t_stamp and self.state == 'in_domain':
             target = min(t_stamp, self.reached + slice_s)
-            frames = sim.advance(target - self.t_entry, self.stride)
+            frames = sim.advance(target - self.t_entry, self.stride, rates='axles')
             self.reached = target
             self.w_pl, self.branch = sim.w_pl, sim.branch
             for event in sim.events[self._seen:]:

@@ -77,13 +77,13 @@ class Kernels:
     tail_v_first: np.ndarray
 
 
-@numba.njit(numba.void(numba.complex128[:, :], numba.int64, numba.complex128[:, :, :],
+@numba.njit(numba.void(numba.float64[:, :], numba.int64, numba.complex128[:, :, :],
                        numba.complex128[:, :, :], numba.complex128[:, :]), cache=True, nogil=True)
 def _add_field(W, first, U, V, forces):  # pragma: no cover (compiled)
-    """W[k, first + x] += (U[k].T @ (V[k] @ forces[k]))[x] at every frequency k."""
-    rank, sources = V.shape[1], V.shape[2]
+    """W[k (n + k), first + x] += Re (Im) (U[k].T @ (V[k] @ forces[k]))[x] at each k < n."""
+    n, rank, sources = V.shape[0], V.shape[1], V.shape[2]
     c = np.empty(rank, dtype=np.complex128)
-    for k in range(W.shape[0]):
+    for k in range(n):
         for q in range(rank):
             acc = 0j
             for j in range(sources):
@@ -92,7 +92,9 @@ def _add_field(W, first, U, V, forces):  # pragma: no cover (compiled)
         for q in range(rank):
             cq = c[q]
             for x in range(U.shape[2]):
-                W[k, first + x] += U[k, q, x] * cq
+                z = U[k, q, x] * cq
+                W[k, first + x] += z.real
+                W[n + k, first + x] += z.imag
 
 
 @dataclass
@@ -107,7 +109,11 @@ class Exterior:
     V: np.ndarray           # (n, rank, sources)
 
     def add_field(self, W: np.ndarray, forces: np.ndarray) -> None:
-        """Add the response at ``rows`` to forces (n, sources) at the sources to W (n, M)."""
+        """Add the response at ``rows`` to forces (n, sources) at the sources to W.
+
+        W (2n, M) holds the spectra's real parts over their imaginary parts, the form that
+        :meth:`~.laplace.FrequencyGrid.inverse_at` takes without a copy.
+        """
         _add_field(W, int(self.rows[0]), self.U, self.V, forces)
 
 

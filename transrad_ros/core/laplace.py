@@ -59,20 +59,28 @@ class FrequencyGrid:
         # time-major and contiguous: strided samples made every later use 5-10 times slower
         return np.ascontiguousarray(np.moveaxis(out, -1, 0))
 
-    def inverse_at(self, F: np.ndarray, t: np.ndarray, rate: bool = False):
+    def inverse_at(self, F: np.ndarray, t: np.ndarray, rate=False):
         """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...).
 
-        With ``rate`` also s F, the time derivative: returns the pair, from one product.
+        F is complex, or its real and imaginary parts stacked along the first axis ((2n,
+        ...) real, as :meth:`~.green.Exterior.add_field` makes them: no copy). With ``rate``
+        also s F, the time derivative, from the same spectra: returns the pair; ``rate`` an
+        index of F's last axis gives the derivative there only, (len(t), len(rate)).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         kern = np.exp(np.outer(t, self.s)) * self.weights * (self.domega / np.pi)
-        if rate:
-            kern = np.concatenate([kern, kern * self.s])
-        # Re(K F) as one real product: [Re K, -Im K] [Re F; Im F]
         F = np.asarray(F)
-        stacked = np.concatenate([F.real, F.imag]).reshape(2 * self.n, -1)
-        out = (np.hstack([kern.real, -kern.imag]) @ stacked).reshape((-1,) + F.shape[1:])
-        return (out[:t.size], out[t.size:]) if rate else out
+        shape = (t.size,) + F.shape[1:]
+        stacked = (F if np.isrealobj(F) else np.concatenate([F.real, F.imag])).reshape(
+            2 * self.n, -1)
+        # Re(K F) as one real product: [Re K, -Im K] [Re F; Im F]
+        w = (np.hstack([kern.real, -kern.imag]) @ stacked).reshape(shape)
+        if rate is False:
+            return w
+        kern = kern * self.s
+        if rate is True:
+            return w, (np.hstack([kern.real, -kern.imag]) @ stacked).reshape(shape)
+        return w, np.hstack([kern.real, -kern.imag]) @ stacked[:, rate]
 
     def correction(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(I_a, I_b)(t): exact inverses of 1/s and 1/s^2 beyond omega_max (Eqs. 32, 33)."""

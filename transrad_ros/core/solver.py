@@ -420,10 +420,11 @@ class Simulation(FoundationView):
         """The passage is over: the load is numerics.tail metres past x = L."""
         return self.k_next * self.track.grid.dt > self.track.duration
 
-    def advance(self, t: float, stride: int = 1) -> Frames:
+    def advance(self, t: float, stride: int = 1, rates: str = 'all') -> Frames:
         """Solve up to time t (capped at the passage's end) and return the new samples.
 
-        With ``stride``, only the samples of global grid index k with k % stride == 0. The
+        With ``stride``, only the samples of global grid index k with k % stride == 0.
+        ``rates`` is :meth:`.Superposition.advance`'s; w_dot here is everywhere anyway. The
         cap is the end :meth:`run` reaches, half a step past the duration: the two gave
         different frame counts whenever the duration fell in a step's first half.
         """

@@ -33,6 +33,7 @@ import os
 import numpy as np
 
 from . import law
+from .energy import under_load_nodes
 from .green import Green
 from .interval import Coefficients
 from .params import Params, with_overrides
@@ -221,38 +222,51 @@ class Superposition(FoundationView):
             self.zone.refresh_elastic(self.elastic.T)
         return followed
 
-    def _corrected(self, frames: Frames, window: int) -> Frames | np.ndarray:
+    def _corrected(self, frames: Frames, window: int, rates: str = 'all') -> Frames | np.ndarray:
         """Add the corrections' field to elastic frames; at Y take the zone's own values.
 
         Frames are assembled by windows of ``window`` samples on the global grid, each with
         the hats up to its own end (the field at nodes outside Y sees the next hats of its
-        window through the band limit's precursor only). Returns the nodes outside Y that
-        came near yielding instead, if any.
+        window through the band limit's precursor only). ``rates`` as :meth:`advance`.
+        Returns the nodes outside Y that came near yielding instead, if any.
         """
         if frames.t.size == 0:
             return frames
         with one_blas_thread():
-            return self._assemble(frames, window)
+            return self._assemble(frames, window, rates)
 
-    def _assemble(self, frames: Frames, window: int) -> Frames | np.ndarray:
+    def _assemble(self, frames: Frames, window: int, rates: str) -> Frames | np.ndarray:
         zone, tr, g = self.zone, self.track, self.track.grid
         k = np.rint(frames.t / g.dt).astype(int)
         for j in np.unique(k // window):
             rows = np.flatnonzero(k // window == j)
             zone.advance((j + 1) * window * self.substeps)
-            if zone.active.any():
-                ghat = zone.hats()
-                Wc = np.zeros((g.n, tr.M), dtype=complex)      # zero at Y: the zone's own
-                for part in zone.exterior:
-                    part.add_field(Wc, ghat)
-                if np.all(np.diff(k[rows]) == 1):
-                    t0 = k[rows[0]] * g.dt
-                    frames.w[rows] += g.inverse_uniform(Wc, t0, rows.size)
-                    frames.w_dot[rows] += g.inverse_uniform(Wc * g.s[:, None], t0, rows.size)
-                else:                                   # every stride-th sample only
-                    w, w_dot = g.inverse_at(Wc, k[rows] * g.dt, rate=True)
-                    frames.w[rows] += w
-                    frames.w_dot[rows] += w_dot
+            keep = None                                 # w_dot at every node
+            if rates == 'axles':
+                keep = under_load_nodes(tr.x, frames.x_load[rows, None] - tr.offsets)
+                at = np.ix_(rows, keep)
+                elastic = frames.w_dot[at]
+                frames.w_dot[rows] = np.nan
+                frames.w_dot[at] = elastic
+            if not zone.active.any():
+                continue
+            ghat = zone.hats()
+            S = np.zeros((2 * g.n, tr.M))        # Re over Im; zero at Y: the zone's own
+            for part in zone.exterior:
+                part.add_field(S, ghat)
+            if np.all(np.diff(k[rows]) == 1):
+                t0 = k[rows[0]] * g.dt
+                Wc = S[:g.n] + 1j * S[g.n:]
+                frames.w[rows] += g.inverse_uniform(Wc, t0, rows.size)
+                rate = g.inverse_uniform((Wc if keep is None else Wc[:, keep]) * g.s[:, None],
+                                         t0, rows.size)
+            else:                                   # every stride-th sample only
+                w, rate = g.inverse_at(S, k[rows] * g.dt, rate=True if keep is None else keep)
+                frames.w[rows] += w
+            if keep is None:
+                frames.w_dot[rows] += rate
+            else:
+                frames.w_dot[at] += rate
         zone.write_back(self.foundation)
         nodes = zone.nodes
         steps = k * self.substeps
@@ -266,12 +280,14 @@ class Superposition(FoundationView):
                 return np.flatnonzero(near)
         return frames
 
-    def advance(self, t: float, stride: int = 1) -> Frames:
+    def advance(self, t: float, stride: int = 1, rates: str = 'all') -> Frames:
         """Solve up to time t and return the new samples, by whole windows (``WINDOW``).
 
         Samples come out once their window is complete (at most ``WINDOW`` late), all of
         them once t reaches the passage's end; with ``stride`` only those of the global
-        grid index k with k % stride == 0, the others are not assembled.
+        grid index k with k % stride == 0, the others are not assembled. ``rates``
+        ``'axles'``: w_dot only at the nodes that give the axles' power
+        (:func:`~.energy.under_load_nodes`) and at Y, NaN elsewhere; ``'all'``: everywhere.
         """
         g = self.track.grid
         if t < self.track.duration:
@@ -283,7 +299,7 @@ class Superposition(FoundationView):
             keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
             frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
                             frames.x_load[keep])
-        frames = self._corrected(frames, self._window)
+        frames = self._corrected(frames, self._window, rates)
         if not isinstance(frames, Frames):
             x = self.track.x[frames]
             raise ZoneExceeded(
