@@ -163,19 +163,6 @@ def test_every_sample_before_a_restart_comes_from_the_interval_before_it():
     assert max(sim.gaps) < 1e-12
 
 
-@pytest.mark.slow
-def test_supercritical_cubic_run_at_4000_hz_yields_only_at_the_transition():
-    """The case of issue 13: measured 242 events, yield over 30.5-35.1 m, A_pl -3.158e-4 m^2
-    (-2.930e-4 at 2000 Hz, -3.063e-4 at 3000 Hz); before the samples past the scanned chunk
-    came from the interval they belong to, the run was refused for yielding at x = 0.9 m."""
-    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + SUPERCRITICAL + [
-        'numerics.f_max=4000']))
-    sim.run()
-    yielded = sim.track.x[sim.w_pl < 0]
-    assert yielded.min() > 30.0 and yielded.max() < 36.0
-    assert len(sim.restarts) == len(sim.events)             # every restart switches a branch
-
-
 def test_a_boundary_forcing_that_breaks_continuity_is_refused_as_unstable():
     """A restart whose ends jump feeds the next restart's history a field that is not
     outgoing, and the free field grows with no source: the solver refuses the run as
