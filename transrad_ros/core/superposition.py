@@ -326,7 +326,9 @@ class Superposition(FoundationView):
             if isinstance(frames, Frames):
                 break
             self.foundation = copy.deepcopy(self._initial)
-            self.zone = self._zone(np.union1d(self._nodes, self._candidates(extra=frames)))
+            grown = np.union1d(self._nodes, self._candidates(extra=frames))
+            self.zone = None        # its Green's functions go before the grown set's come
+            self.zone = self._zone(grown)
         else:
             raise ZoneExceeded('the candidate set kept growing: the foundation yields '
                                'beyond what the elastic run predicts')
