@@ -277,9 +277,12 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
     """A candidate set that misses yielding nodes is grown, never silently kept.
 
     Started from 2 of the 8 nodes that yield, the batch run adds the others and solves again,
-    to the same answer; streaming refuses instead.
+    to the same answer; so does streaming, which solves the zone again up to the frames it
+    was making (the frames given out before equal the batch run's where Y was: measured
+    0). After a change of speed streaming refuses instead. Without the regrowth (Y kept at
+    its 2 nodes) the streamed A_pl is 37 % of the batch run's (checked once).
     """
-    sim, _ = coarse
+    sim, res = coarse
     chosen = Superposition._candidates
 
     def narrow(self, extra=()):
@@ -291,9 +294,20 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
     assert grown.zone.nodes.size > 2
     assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
     streaming = Superposition(sim.track.params, track=sim.track)
-    with pytest.raises(ZoneExceeded, match='outside the candidate nodes'):
-        while not streaming.done:
-            streaming.advance(streaming.track.duration)
+    parts, t = [], 0.0
+    while not streaming.done:
+        t += 0.02
+        parts.append(streaming.advance(t))
+    assert streaming.zone.nodes.size > 2
+    assert plastic_area(streaming) == pytest.approx(plastic_area(sim), rel=1e-9)
+    w = np.concatenate([p.w for p in parts])
+    assert np.abs(w[:, [344, 345]] - res.w[:, [344, 345]]).max() < 1e-11 * np.abs(res.w).max()
+    changed = Superposition(sim.track.params, track=sim.track)
+    changed.advance(0.02)
+    assert changed.set_velocity(0.02, changed.v)
+    with pytest.raises(ZoneExceeded, match='after a change of speed'):
+        while not changed.done:
+            changed.advance(changed.track.duration)
 
 
 def test_stiff_to_soft_does_not_deform_and_needs_no_zone():

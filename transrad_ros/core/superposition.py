@@ -120,7 +120,7 @@ class Superposition(FoundationView):
         self.green = green_of(tr)
         self._elastic_cache = None
         self.zone = self._zone(self._candidates())
-        self._frames: list[Frames] = []
+        self._speed_changed = False
 
     # -- set-up -----------------------------------------------------------------------------
     @property
@@ -218,6 +218,7 @@ class Superposition(FoundationView):
         self.zone.advance(int(np.floor(t_r / self.h + 1e-9)))
         followed = self.elastic.set_velocity(t, v)
         if followed:
+            self._speed_changed = True
             self._elastic_cache = None
             self.zone.refresh_elastic(self.elastic.T)
         return followed
@@ -299,14 +300,32 @@ class Superposition(FoundationView):
             keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
             frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
                             frames.x_load[keep])
-        frames = self._corrected(frames, self._window, rates)
-        if not isinstance(frames, Frames):
-            x = self.track.x[frames]
-            raise ZoneExceeded(
-                f'the settlement at x = {x.min():.2f}..{x.max():.2f} m came within '
-                f'{(1 - self.level / self.track.u_el) * 100:.0f} % of u_el outside the '
-                'candidate nodes the elastic run selected')
-        return frames
+        return self._solved(frames, self._window, rates)
+
+    def _solved(self, elastic: Frames, window: int, rates: str = 'all') -> Frames:
+        """Return the elastic frames corrected (:meth:`_corrected`), growing Y as needed.
+
+        A node outside Y that came near yielding joins Y, and the zone is solved again from
+        t = 0 up to these frames: the frames given out before stand, as that node's
+        correction was zero until then. After a change of speed the past cannot be solved
+        again (the zone's w_A was the old speed's): the passage is refused instead.
+        """
+        for _ in range(REGROWTH + 1):
+            frames = self._corrected(copy.deepcopy(elastic), window, rates)
+            if isinstance(frames, Frames):
+                return frames
+            if self._speed_changed:
+                x = self.track.x[frames]
+                raise ZoneExceeded(
+                    f'the settlement at x = {x.min():.2f}..{x.max():.2f} m came within '
+                    f'{(1 - self.level / self.track.u_el) * 100:.0f} % of u_el outside the '
+                    'candidate nodes the elastic run selected, after a change of speed')
+            self.foundation = copy.deepcopy(self._initial)
+            grown = np.union1d(self._nodes, self._candidates(extra=frames))
+            self.zone = None        # its Green's functions go before the grown set's come
+            self.zone = self._zone(grown)
+        raise ZoneExceeded('the candidate set kept growing: the foundation yields '
+                           'beyond what the elastic run predicts')
 
     def run(self, t_end: float | None = None, restarts=()) -> Result:
         """Advance to t_end (default: the case's duration); ``restarts`` are meaningless here.
@@ -320,17 +339,7 @@ class Superposition(FoundationView):
         # the samples of Simulation.run (t < t_end + dt/2): advance() stops at the duration,
         # one sample short where duration / dt is over half-way to the next step (the car's)
         whole = self.elastic.run(t_end)
-        elastic = Frames(whole.t, whole.w, whole.w_dot, whole.x_load)
-        for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic), elastic.t.size + 1)
-            if isinstance(frames, Frames):
-                break
-            self.foundation = copy.deepcopy(self._initial)
-            grown = np.union1d(self._nodes, self._candidates(extra=frames))
-            self.zone = None        # its Green's functions go before the grown set's come
-            self.zone = self._zone(grown)
-        else:
-            raise ZoneExceeded('the candidate set kept growing: the foundation yields '
-                               'beyond what the elastic run predicts')
+        frames = self._solved(Frames(whole.t, whole.w, whole.w_dot, whole.x_load),
+                              whole.t.size + 1)
         return Result(x=self.track.x, t=frames.t, w=frames.w, w_dot=frames.w_dot,
                       x_load=frames.x_load, restarts=list(self.elastic.restarts))
