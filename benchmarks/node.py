@@ -27,6 +27,9 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
+from transrad_ros.config import load_params, load_tree
+from transrad_ros.core.params import to_flat
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
@@ -43,8 +46,10 @@ def measure(time_scale: float, passages: int, train: str | None,
     os.environ.update(env)
     out = Path(tempfile.mkdtemp())
     case = ['--params-file', str(ROOT / 'config' / 'track_response.yaml')]
-    if train:
-        case += ['--params-file', str(ROOT / train)]
+    if train:           # a batch preset (no ros__parameters): its names as -p overrides
+        named = {f'{g}.{n}' for g, values in load_tree(ROOT / train).items() for n in values}
+        case += [arg for name, value in to_flat(load_params(ROOT / train)).items()
+                 if name in named for arg in ('-p', f'{name}:={json.dumps(value)}')]
     node = subprocess.Popen([BIN / 'track_response', '--ros-args', *case,
                              '-p', f'mcap_path:={out}/run.mcap', '-p', f'rrd_path:={out}/run.rrd'],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -5,7 +5,7 @@
 /**/train_simulator:
   ros__parameters:
     start_position: -10.0     # [m], before the domain
-    end_position: 0.0         # [m]; 0: domain.L + numerics.tail + 1 m, where the passage ends
+    end_position: 0.0         # [m]; 0: domain.L + train length + numerics.tail + 1 m
     rate: 1000.0              # [Hz] of simulated time
     passages: 2
     pause: 0.1                # [s] of simulated time between passages

@@ -29,13 +29,15 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from test_io_mcap import doctor  # noqa: E402
 from test_io_rerun import verify  # noqa: E402
+from tools import CONFIG  # noqa: E402
 from transrad_ros.cli import replay  # noqa: E402
+from transrad_ros.config import load_params  # noqa: E402
 from transrad_ros.core.energy import power_input, under_load  # noqa: E402
 from transrad_ros.core.params import from_flat, with_overrides  # noqa: E402
 from transrad_ros.core.solver import Simulation  # noqa: E402
 from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
 from transrad_ros.passage import Follower, Sample  # noqa: E402
-from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
+from transrad_ros.nodes.train_simulator import passage_end, trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow     # processes over DDS: make test runs them, -m 'not slow' not
@@ -226,7 +228,7 @@ def deflection_w(msg):
 def sent_odometry():
     """The samples the simulator publishes for TRAIN on CASE, in order."""
     case = from_flat({f'{g}.{k}': v for g, sub in CASE.items() for k, v in sub.items()})
-    end = case.domain.L + case.numerics.tail + 1.0
+    end = passage_end(case) + 1.0
     return case, list(trajectory(case.velocity(), TRAIN['start_position'], end, TRAIN['rate'],
                                  TRAIN['passages'], TRAIN['pause'], 0.0))
 
@@ -709,3 +711,15 @@ def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
     assert list(value.double_array_value) == [0.0, 2.5]
     code, log = stop(node)
     assert code == 0, log
+
+
+def test_the_simulated_train_runs_until_its_last_axle_has_left():
+    """The simulator's passage lasts as long as the node's: the car's last axle is 20 m back.
+
+    It stopped at domain.L + numerics.tail, where the car's node passage was 20 m short of
+    its end, and the node waited for odometry that never came.
+    """
+    car = load_params(CONFIG / 'train_car.yaml')
+    assert passage_end(car) == pytest.approx(car.velocity() * car.duration())
+    assert passage_end(car) - passage_end(with_overrides(car, train={'axle_offsets': [0.0]})) \
+        == pytest.approx(20.0)

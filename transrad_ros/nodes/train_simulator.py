@@ -24,8 +24,8 @@ from transrad_ros.nodes import (
 SETTINGS = {
     'start_position': Setting('m', 'where each passage starts, before the domain', '< 0',
                               -10.0),
-    'end_position': Setting('m', 'where each passage ends; 0: domain.L + numerics.tail + 1 m',
-                            '> 0, or 0', 0.0),
+    'end_position': Setting('m', 'where each passage ends (the leading axle); 0: domain.L + '
+                            'the train\'s length + numerics.tail + 1 m', '> 0, or 0', 0.0),
     'rate': Setting('Hz', 'odometry messages per simulated second', 'finite, > 0', 1000.0),
     'passages': Setting('', 'number of passages', '>= 1', 1),
     'pause': Setting('s', 'simulated time between two passages', '>= 0', 0.1),
@@ -35,7 +35,7 @@ SETTINGS = {
     'wait_for_subscriber': Setting('s', 'wall time to wait for the track node; 0: no wait',
                                    '>= 0', 30.0),
 }
-_END_MARGIN = 1.0  # [m] past domain.L + numerics.tail, where the track node ends a passage
+_END_MARGIN = 1.0  # [m] past where the track node ends a passage (the last axle tail m past L)
 
 
 def trajectory(v0, start, end, rate, passages, pause, acceleration):
@@ -83,6 +83,14 @@ def stop_position(v0, start, acceleration):
     return start + v0 ** 2 / (-2.0 * acceleration) if acceleration < 0 else math.inf
 
 
+def passage_end(params) -> float:
+    """Return where the leading axle is [m] when the track node ends a passage.
+
+    The last axle is then numerics.tail metres past domain.L (:meth:`Params.duration`).
+    """
+    return params.domain.L + params.train.length() + params.numerics.tail
+
+
 class TrainSimulator(Node):
     """Publishes ``train/odometry`` for the configured passages."""
 
@@ -91,8 +99,8 @@ class TrainSimulator(Node):
                          parameter_overrides=command_line_parameters(args, 'train_simulator'))
         self.params, s = read_parameters(self, SETTINGS)
         self.v0 = self.params.velocity()
-        length = self.params.domain.L
-        self.end = s['end_position'] or length + self.params.numerics.tail + _END_MARGIN
+        finish = passage_end(self.params)
+        self.end = s['end_position'] or finish + _END_MARGIN
         for name in ('rate', 'time_scale'):
             if not (math.isfinite(s[name]) and s[name] > 0):
                 raise ParameterError(f'{name} must be a finite number > 0, got {s[name]!r}')
@@ -109,10 +117,10 @@ class TrainSimulator(Node):
             raise ParameterError(
                 f'acceleration: the train stops at x = {stop:.2f} m, before end_position '
                 f'{self.end:.2f} m, and the next train would jump back; use passages: 1')
-        if self.end < length + self.params.numerics.tail:
+        if self.end < finish:
             self.get_logger().warning(
-                f'end_position {self.end:g} m is short of domain.L + numerics.tail: the track '
-                'node will not finish the passage')
+                f'end_position {self.end:g} m is short of domain.L + the train\'s length + '
+                'numerics.tail: the track node will not finish the passage')
         self.settings = s
         self.published = 0
         self.finished = False
