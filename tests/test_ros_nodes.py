@@ -274,9 +274,13 @@ def test_displacement_equals_the_batch_solver(passages):
     assert steady > 0, 'no steady state before entry'
     power = power_input(case.load.F0, under_load(batch.x, batch.w_dot, batch.x_load))
     ok = np.isfinite(power)
-    energy = [s['passage']['energy_input_J'] for s in passages['ros'].statuses()
-              if s['passage'] and s['passage']['t_end'] is not None]
+    ended = [s for s in passages['ros'].statuses()
+             if s['passage'] and s['passage']['t_end'] is not None]
+    energy = [s['passage']['energy_input_J'] for s in ended]
     assert energy[-1] == pytest.approx(np.trapezoid(power[ok], batch.t[ok]), rel=5e-3)
+    # every passage is clocked: track/status's real-time factor and capacity
+    speeds = {s['passages_done']: (s['real_time_factor'], s['capacity']) for s in ended}
+    assert len(speeds) == TRAIN['passages'] and all(r > 0 and c > 0 for r, c in speeds.values())
 
 
 def test_mcap_accounts_for_every_message(passages):

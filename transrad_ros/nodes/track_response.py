@@ -135,6 +135,7 @@ class TrackResponse(Node):
         self._timeline = []                  # events not yet in a status message
         self._latency = deque(maxlen=1000)
         self._passage_clock = None           # [wall at entry, busy seconds] of the passage
+        self._clocked = 0                    # passages whose clock was started
         self._mark = None                    # when the worker's time was last booked
         self._rates = (None, None)
         self._published_pl = None
@@ -288,14 +289,10 @@ class TrackResponse(Node):
 
     def _follow(self, sample, received):
         follower = self._follower
-        entered = follower.passages
         self._mark = time.monotonic()
         published = None    # when the last frame for this sample went out
         try:
             for batch in follower.follow(sample, SLICE):
-                if follower.passages != entered:
-                    entered = follower.passages
-                    self._passage_clock = [self._mark, 0.0]
                 if self._publish_batch(batch):
                     published = time.monotonic()
                 self._report()
@@ -320,6 +317,9 @@ class TrackResponse(Node):
         now = time.monotonic()
         events = follower.drain_events()
         with self._lock:
+            if follower.passages != self._clocked:     # entered since the last report
+                self._clocked = follower.passages
+                self._passage_clock = [self._mark, 0.0]
             if self._passage_clock is not None and follower.t_entry is not None:
                 self._passage_clock[1] += now - self._mark
                 wall0, busy = self._passage_clock
