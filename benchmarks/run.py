@@ -141,7 +141,8 @@ def streaming():
     """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz or more.
 
     At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz, one step per
-    sample) and at dx 0.1 m, the track's and the speed's set-up not timed.
+    sample) and at dx 0.1 m, the track's and the speed's set-up not timed; w in full, w_dot
+    where the power needs it (``rates='axles'``), as the node asks.
     """
     print('\n| case | dx [m] | slices | frames | whole passage real-time factor '
           '| worst slice real-time factor | events | Y | A_pl [m^2] |')
@@ -157,7 +158,7 @@ def streaming():
             while not sim.done:
                 t += SLICE
                 t0 = time.perf_counter()
-                frames += sim.advance(t, stride).t.size
+                frames += sim.advance(t, stride, rates='axles').t.size
                 walls.append(time.perf_counter() - t0)
             simulated = min(t, track.duration)
             print(f'| {name} | {dx:g} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '

@@ -8,11 +8,10 @@ transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 train: {axle_offsets: [0.0, 2.5, 17.5, 20.0]}
 # dx 0.1 m, not config/soft_to_stiff.yaml's 0.04 m (memory): the car's yielded zone spreads
-# back along the soft side and the superposition method's candidate set Y with it (148, 237
-# nodes in its first two passages at dx 0.1 m, the whole soft side at zeta 0.20), and at
-# dx 0.1 m, 2000 Hz its (n_f, Y, Y) arrays already exhaust 23 GB in the third passage
-# (docs/trains.md); dx 0.04 m, 1000 Hz makes them about 3 times larger (Y x 2.5, n_f / 2;
-# an estimate, not run). A_pl at dx 0.1 m for a single axle: -0.36 % from the converged
-# value at Fig. 8's case, -3.5 % at zeta 0.20 (docs/convergence.md)
+# back along the soft side and the superposition method's candidate set Y with it (148, 235,
+# 362 nodes in its first three passages at dx 0.1 m, 2000 Hz: 14 GB; the fourth yields at
+# x = 0, docs/trains.md); dx 0.04 m makes Y 2.5 times larger (an estimate, not run). A_pl
+# at dx 0.1 m for a single axle: -0.36 % from the converged value at Fig. 8's case, -3.5 %
+# at zeta 0.20 (docs/convergence.md)
 domain: {L: 50.0, dx: 0.1}
 numerics: {f_max: 2000.0}
