@@ -18,9 +18,10 @@ track's branch A (a foundation passed in). The next passage over a zone that yie
 Y so has the same Y, and finds its factors and weights ready (green.py). (A bogie's steady
 state is 1.06 u_el / q at 0.95 c_min: the single axle's level put all 362 nodes of the soft
 side in Y, 20 times slower.)
-A node outside Y whose settlement reaches that level in the frames is added and the
-passage solved again (:meth:`Superposition.run`); while
-streaming (:meth:`Superposition.advance`) it is refused, as the past cannot be re-solved.
+A node outside Y whose settlement reaches that level in the frames is added and the zone
+solved again from t = 0: the whole passage (:meth:`Superposition.run`), or while streaming
+(:meth:`Superposition.advance`) up to the frames being made; after a change of speed a
+streamed passage is refused instead (:meth:`Superposition._solved`).
 
 It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
 ``set_velocity``, ``done``, ``foundation``, ``events``, ``coefficient_log``.
@@ -49,7 +50,10 @@ SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in th
 
 
 class ZoneExceeded(RuntimeError):
-    """A node outside the candidate set came close to yielding while streaming."""
+    """A node outside the candidate set came close to yielding where Y cannot grow.
+
+    While streaming after a change of speed, or when Y kept growing (``REGROWTH``).
+    """
 
 
 class ZoneTooLarge(MemoryError):
