@@ -40,7 +40,7 @@ from .interval import Coefficients
 from .params import Params, with_overrides
 from .solver import FoundationView, Frames, Result, Simulation
 from .track import Track
-from .zone import ElasticPart, Zone, one_blas_thread
+from .zone import BLOCK, ElasticPart, Zone, one_blas_thread
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 10               # re-solves of a batch run with a grown Y, at most
@@ -161,8 +161,9 @@ class Superposition(FoundationView):
 
     def _zone(self, nodes: np.ndarray) -> Zone:
         tr = self.track
-        # G among Y and, while it and the exterior factors are made, the columns
-        need = 16.0 * tr.grid.n * len(nodes) * (len(nodes) + tr.M)
+        # G among Y, the columns while it and the exterior factors are made, the weights
+        # (6 arrays of BLOCK lags): 11.6 GB for the car's Y 399 at 2000 Hz, 11.3 measured
+        need = 16.0 * tr.grid.n * len(nodes) * (len(nodes) + tr.M) + 48.0 * BLOCK * len(nodes) ** 2
         have = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
         if need > MEMORY_SHARE * have:
             x = tr.x[nodes]
