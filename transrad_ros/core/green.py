@@ -252,21 +252,16 @@ class Green:
         g = self.track.grid
         whole, left, right = hat_transforms(g.s, h)
         t = h * np.arange(lags + 1)
-        E = np.exp(np.outer(t, g.s)) * (g.weights * g.domega / np.pi)     # (L + 1, n)
         Y = len(nodes)
         factors = {'w': whole, 'v': whole * g.s, 'w0': left, 'v0': left * g.s,
                    'w_first': right, 'v_first': right * g.s}
-        out = {key: np.empty((1 if key in ('w0', 'v0') else lags + 1, Y, Y))
-               for key in factors}
-        E_parts = np.concatenate([E.real, -E.imag], axis=1)    # Re(E F) = [Re E, -Im E] [F]
+        times = {key: t[:1] if key in ('w0', 'v0') else t for key in factors}
+        out = {key: np.empty((times[key].size, Y, Y)) for key in factors}
         for a in range(0, Y, BATCH):          # by sources: no (n, Y, Y) temporary
             b = min(Y, a + BATCH)
-            block = spectra[:, a:b].reshape(g.n, (b - a) * Y)
+            block = spectra[:, a:b]
             for key, factor in factors.items():
-                F = block * factor[:, None]
-                rows = E_parts[:out[key].shape[0]]
-                out[key][:, a:b] = (rows @ np.concatenate([F.real, F.imag])).reshape(
-                    rows.shape[0], b - a, Y)
+                out[key][:, a:b] = g.inverse_at(block * factor[:, None, None], times[key])
         out['w'][0], out['v'][0] = out.pop('w0')[0], out.pop('v0')[0]
         tails = [a / self.track.rho for a in self._tails(h, steps)]
         return Kernels(out['w'], out['v'], out['w_first'], out['v_first'], *tails)
