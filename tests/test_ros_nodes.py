@@ -37,7 +37,7 @@ from transrad_ros.core.params import from_flat, with_overrides  # noqa: E402
 from transrad_ros.core.solver import Simulation  # noqa: E402
 from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
 from transrad_ros.passage import Follower, Sample  # noqa: E402
-from transrad_ros.nodes.train_simulator import passage_end, trajectory  # noqa: E402
+from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow     # processes over DDS: make test runs them, -m 'not slow' not
@@ -228,7 +228,7 @@ def deflection_w(msg):
 def sent_odometry():
     """The samples the simulator publishes for TRAIN on CASE, in order."""
     case = from_flat({f'{g}.{k}': v for g, sub in CASE.items() for k, v in sub.items()})
-    end = passage_end(case) + 1.0
+    end = case.exit_position() + 1.0
     return case, list(trajectory(case.velocity(), TRAIN['start_position'], end, TRAIN['rate'],
                                  TRAIN['passages'], TRAIN['pause'], 0.0))
 
@@ -724,6 +724,7 @@ def test_the_simulated_train_runs_until_its_last_axle_has_left():
     its end, and the node waited for odometry that never came.
     """
     car = load_params(CONFIG / 'train_car.yaml')
-    assert passage_end(car) == pytest.approx(car.velocity() * car.duration())
-    assert passage_end(car) - passage_end(with_overrides(car, train={'axle_offsets': [0.0]})) \
-        == pytest.approx(20.0)
+    single = with_overrides(car, train={'axle_offsets': [0.0]})
+    assert car.exit_position() == pytest.approx(car.velocity() * car.duration())
+    assert car.exit_position() - single.exit_position() == pytest.approx(20.0)
+    assert single.exit_position() == car.domain.L + car.numerics.tail

@@ -276,7 +276,11 @@ class Params:
         """Return the simulated time [s]: t_end, or until the last axle is ``tail`` m past L."""
         if self.numerics.t_end > 0:
             return self.numerics.t_end
-        return (self.domain.L + self.numerics.tail + self.train.length()) / self.velocity()
+        return self.exit_position() / self.velocity()
+
+    def exit_position(self) -> float:
+        """Return where the leading axle is [m] when the last one is ``tail`` m past L."""
+        return self.domain.L + self.train.length() + self.numerics.tail
 
     def axle_loads(self) -> tuple[float, ...]:
         """Each axle's load [N]: ``train.axle_loads``, or ``load.F0`` for every axle."""

@@ -83,14 +83,6 @@ def stop_position(v0, start, acceleration):
     return start + v0 ** 2 / (-2.0 * acceleration) if acceleration < 0 else math.inf
 
 
-def passage_end(params) -> float:
-    """Return where the leading axle is [m] when the track node ends a passage.
-
-    The last axle is then numerics.tail metres past domain.L (:meth:`Params.duration`).
-    """
-    return params.domain.L + params.train.length() + params.numerics.tail
-
-
 class TrainSimulator(Node):
     """Publishes ``train/odometry`` for the configured passages."""
 
@@ -99,7 +91,7 @@ class TrainSimulator(Node):
                          parameter_overrides=command_line_parameters(args, 'train_simulator'))
         self.params, s = read_parameters(self, SETTINGS)
         self.v0 = self.params.velocity()
-        finish = passage_end(self.params)
+        finish = self.params.exit_position()   # where the track node ends a passage
         self.end = s['end_position'] or finish + _END_MARGIN
         for name in ('rate', 'time_scale'):
             if not (math.isfinite(s[name]) and s[name] > 0):
