@@ -332,7 +332,7 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     track, nodes = sim.track, sim.zone.nodes
     columns = sim.green.columns(nodes)
     forces = np.random.default_rng(1).standard_normal((track.grid.n, nodes.size, 2)) @ [1, 1j]
-    direct = sum(col.T * forces[:, j, None] for j, col in enumerate(columns))
+    direct = sum(col * forces[:, j, None] for j, col in enumerate(columns))
     stacked = np.zeros((2 * track.grid.n, track.M))
     parts = sim.green.exterior(nodes)
     for part in parts:

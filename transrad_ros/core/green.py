@@ -139,7 +139,10 @@ class Green:
         return self._kept[1]
 
     def columns(self, nodes: np.ndarray) -> list[np.ndarray]:
-        """G_j(s) at every node for each source node j: (M, n) complex arrays, cached."""
+        """G_j(s) at every node for each source node j: (n, M) complex arrays, cached.
+
+        Frequency-major, so that a run of receivers is a contiguous row at each frequency.
+        """
         tr = self.track
         new = [int(j) for j in nodes if int(j) not in self._columns]
         for start in range(0, len(new), 8):
@@ -148,7 +151,7 @@ class Green:
             F[batch, np.arange(len(batch))] = 1.0
             X = tr.factors.solve(F, tr.c, tr.k['A'])
             for q, j in enumerate(batch):
-                self._columns[j] = np.ascontiguousarray(X[:, q])
+                self._columns[j] = np.ascontiguousarray(X[:, q].T)
         return [self._columns[int(j)] for j in nodes]
 
     def among(self, nodes: np.ndarray) -> np.ndarray:
@@ -161,7 +164,7 @@ class Green:
         if 'among' not in cache:
             G = np.empty((self.track.grid.n, len(nodes), len(nodes)), dtype=complex)
             for j, col in enumerate(self.columns(nodes)):
-                G[:, j] = col[nodes].T
+                G[:, j] = col[:, nodes]
             cache['among'] = G
             self._release(cache)
         return cache['among']
@@ -204,19 +207,20 @@ class Green:
         rng = np.random.default_rng(0)
         out = []
         for rows in (r for r in runs if r.size and len(cols)):
+            run = slice(int(rows[0]), int(rows[-1]) + 1)
+
+            def batches():                  # the columns at rows: (n, sources, rows) blocks
+                for a in range(0, len(cols), BATCH):
+                    yield a, np.stack([col[:, run] for col in cols[a:a + BATCH]], axis=1)
 
             def times(X):                   # the columns at rows times X (sources, q)
-                out = 0.0
-                for a in range(0, len(cols), BATCH):
-                    part = np.stack([col[rows].T for col in cols[a:a + BATCH]], axis=-1)
-                    out = out + part @ X[a:a + BATCH]
-                return out
+                out = sum(X[a:a + part.shape[1]].T @ part for a, part in batches())
+                return out.transpose(0, 2, 1)                               # (n, rows, q)
 
             def project(Q):                 # Q^H times the columns at rows: (n, q, sources)
-                return np.concatenate([
-                    Q.conj().transpose(0, 2, 1)
-                    @ np.stack([col[rows].T for col in cols[a:a + BATCH]], axis=-1)
-                    for a in range(0, len(cols), BATCH)], axis=-1)
+                conj = Q.conj()
+                return np.concatenate([part @ conj for _, part in batches()],
+                                      axis=1).transpose(0, 2, 1)
 
             width = min(len(cols), 8)
             while True:
