@@ -15,7 +15,7 @@ from scipy.integrate import quad
 from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
-from transrad_ros.core import law, newmark, zone
+from transrad_ros.core import law, newmark, superposition, zone
 from transrad_ros.core.green import hat_transforms
 from transrad_ros.core.energy import train_power
 from transrad_ros.core.solver import Frames, Simulation
@@ -241,7 +241,7 @@ def test_soft_to_stiff_yields_just_left_of_the_transition(coarse):
     assert len(sim.coefficient_log) == len(sim.events) + 1
 
 
-def test_streaming_does_not_depend_on_the_slices(coarse):
+def test_streaming_does_not_depend_on_the_slices(monkeypatch, coarse):
     """advance() in 20 ms or 7 ms slices gives the same frames; the batch run nearly so.
 
     Streamed frames are assembled by fixed 20 ms windows, the batch run's as one: at the
@@ -249,8 +249,10 @@ def test_streaming_does_not_depend_on_the_slices(coarse):
     band limit's precursor of the window's later hats, largest at the window's end next to
     Y. Measured at 500 Hz: 0 between slicings; batch against streamed 0 at Y and 8.4e-5 of
     max|w| elsewhere (6.2e-4 with 10 ms windows). Solving past the window (the zone advanced
-    to the passage's end) fails the check that each call stops at its window.
+    to the passage's end) fails the check that each call stops at its window, made without
+    the lookahead (which steps one window further on purpose: the next test).
     """
+    monkeypatch.setattr(superposition, 'LOOK_AHEAD', False)
     sim, res = coarse
 
     def stream(slice_s):
@@ -271,6 +273,44 @@ def test_streaming_does_not_depend_on_the_slices(coarse):
     assert np.abs(wa[:, Y] - res.w[:, Y]).max() < 1e-11 * scale
     assert np.abs(wa - res.w).max() < 2.5e-4 * scale
     assert plastic_area(a) == pytest.approx(plastic_area(sim), rel=1e-12)
+
+
+@pytest.mark.parametrize('at', [0.05, 0.07])
+def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
+    """Stepping the zone's next window on a second thread gives the very same passage.
+
+    Streamed in 20 ms slices with a 0.3 % speed change after the call at 0.06 s: at 0.05 s,
+    inside the window that the lookahead has stepped at the old speed (it goes back to the
+    end of the frames given out and steps again), or at 0.07 s, where the restart gives out
+    part of a later window (no lookahead after it). The frames, and the events and plastic
+    deformation seen after each call (the lookahead joined first, so that it has stepped
+    its window), are those of the run without it. Measured: equal to 0. Computing a
+    window's hats after its lookahead, showing the lookahead's events, not going back at
+    the speed change (0.05 s), or a lookahead after a window given in part (0.07 s) each
+    fails it (checked once).
+    """
+    sim, _ = coarse
+
+    def stream(look):
+        monkeypatch.setattr(superposition, 'LOOK_AHEAD', look)
+        solver = Superposition(sim.track.params, track=sim.track)
+        parts, seen, t = [], [], 0.0
+        while not solver.done:
+            t += 0.02
+            parts.append(solver.advance(t).w)
+            solver._join()
+            seen.append((list(solver.events), solver.w_pl.copy()))
+            if abs(t - 0.06) < 1e-9:
+                assert solver.set_velocity(at, 1.003 * solver.v)
+        return np.concatenate(parts), seen
+
+    (w_on, seen_on), (w_off, seen_off) = stream(True), stream(False)
+    assert w_on.shape == w_off.shape
+    assert np.array_equal(w_on, w_off)
+    assert len(seen_on) == len(seen_off) and seen_on[-1][0]
+    for (events_on, pl_on), (events_off, pl_off) in zip(seen_on, seen_off):
+        assert events_on == events_off
+        assert np.array_equal(pl_on, pl_off)
 
 
 def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):

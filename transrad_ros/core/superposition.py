@@ -40,13 +40,14 @@ from .interval import Coefficients
 from .params import Params, with_overrides
 from .solver import FoundationView, Frames, Result, Simulation
 from .track import Track
-from .zone import BLOCK, ElasticPart, Zone, one_blas_thread
+from .zone import BLOCK, ElasticPart, Lookahead, Zone, one_blas_thread
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 10               # re-solves of a batch run with a grown Y, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
+LOOK_AHEAD = True           # while streaming, step the zone's next window on a second thread
 
 
 class ZoneExceeded(RuntimeError):
@@ -123,6 +124,8 @@ class Superposition(FoundationView):
         self.level = (tr.u_steady + tr.u_el) / 2.0
         self.green = green_of(tr)
         self._elastic_cache = None
+        self._ahead = None          # the zone's next window, being stepped (Lookahead)
+        self._given = None          # the zone's Checkpoint at the end of the frames given out
         self.zone = self._zone(self._candidates())
         self._speed_changed = False
 
@@ -186,7 +189,9 @@ class Superposition(FoundationView):
     # -- state --------------------------------------------------------------------------------
     @property
     def events(self):
-        return self.zone.events
+        """The events up to the frames given out (the zone may have stepped further)."""
+        given = self._given
+        return self.zone.events if given is None else self.zone.events[:given.events]
 
     @property
     def restarts(self) -> list[float]:
@@ -203,7 +208,7 @@ class Superposition(FoundationView):
         fnd = copy.deepcopy(self._initial)
         nodes = self.zone.nodes
         log = [(0.0, Coefficients(*fnd.coefficients()))]
-        for t, branch, u_m, R_m in self.zone.states:
+        for t, branch, u_m, R_m in self.zone.states[:len(self.events)]:
             fnd.branch[nodes], fnd.u_m[nodes], fnd.R_m[nodes] = branch, u_m, R_m
             log.append((t, Coefficients(*fnd.coefficients())))
         return log
@@ -220,7 +225,11 @@ class Superposition(FoundationView):
         """
         self.track.check_speed(v)
         t_r = self.elastic.restart_time(t)
-        self.zone.advance(int(np.floor(t_r / self.h + 1e-9)))
+        n_r = int(np.floor(t_r / self.h + 1e-9))
+        self._join(raise_error=False)       # stepped at the old speed: again up to t_r
+        if self.zone.n > n_r and self._given is not None:
+            self.zone.restore(self._given)
+        self.zone.advance(n_r)
         followed = self.elastic.set_velocity(t, v)
         if followed:
             self._speed_changed = True
@@ -228,25 +237,46 @@ class Superposition(FoundationView):
             self.zone.refresh_elastic(self.elastic.T)
         return followed
 
-    def _corrected(self, frames: Frames, window: int, rates: str = 'all') -> Frames | np.ndarray:
+    def _join(self, raise_error: bool = True) -> None:
+        """Wait for the zone's lookahead, if any (:class:`~.zone.Lookahead`)."""
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None:
+            ahead.join(raise_error)
+
+    def _corrected(self, frames: Frames, window: int, rates: str = 'all',
+                   ahead: int | None = None) -> Frames | np.ndarray:
         """Add the corrections' field to elastic frames; at Y take the zone's own values.
 
         Frames are assembled by windows of ``window`` samples on the global grid, each with
         the hats up to its own end (the field at nodes outside Y sees the next hats of its
-        window through the band limit's precursor only). ``rates`` as :meth:`advance`.
+        window through the band limit's precursor only). ``rates`` as :meth:`advance`. With
+        ``ahead`` (a sample count) the zone steps the next window on a second thread while
+        the frames of each window that ends by sample ``ahead`` are assembled, and after the
+        call returns (:class:`~.zone.Lookahead`); what it steps there is not seen (events,
+        foundation) until that window's frames are made. (A window that ends later, given
+        out in part after a speed change, is completed at the next call on the zone as it
+        was.)
         Returns the nodes outside Y that came near yielding instead, if any.
         """
         if frames.t.size == 0:
             return frames
         with one_blas_thread():
-            return self._assemble(frames, window, rates)
+            return self._assemble(frames, window, rates, ahead if LOOK_AHEAD else None)
 
-    def _assemble(self, frames: Frames, window: int, rates: str) -> Frames | np.ndarray:
+    def _assemble(self, frames: Frames, window: int, rates: str,
+                  ahead: int | None) -> Frames | np.ndarray:
         zone, tr, g = self.zone, self.track, self.track.grid
         k = np.rint(frames.t / g.dt).astype(int)
         for j in np.unique(k // window):
             rows = np.flatnonzero(k // window == j)
-            zone.advance((j + 1) * window * self.substeps)
+            self._join()
+            end = (j + 1) * window * self.substeps
+            zone.advance(end)
+            self._given = zone.checkpoint()
+            zone.write_back(self.foundation)
+            ghat = zone.hats() if self._given.active.any() else None
+            if ahead is not None and (j + 1) * window <= ahead and end < zone.w.shape[0] - 1:
+                self._ahead = Lookahead(zone, end + window * self.substeps)
             keep = None                                 # w_dot at every node
             if rates == 'axles':
                 keep = under_load_nodes(tr.x, frames.x_load[rows, None] - tr.offsets)
@@ -254,9 +284,8 @@ class Superposition(FoundationView):
                 elastic = frames.w_dot[at]
                 frames.w_dot[rows] = np.nan
                 frames.w_dot[at] = elastic
-            if not zone.active.any():
+            if ghat is None:
                 continue
-            ghat = zone.hats()
             S = np.zeros((2 * g.n, tr.M))        # Re over Im; zero at Y: the zone's own
             for part in zone.exterior:
                 part.add_field(S, ghat)
@@ -273,7 +302,6 @@ class Superposition(FoundationView):
                 frames.w_dot[rows] += rate
             else:
                 frames.w_dot[at] += rate
-        zone.write_back(self.foundation)
         nodes = zone.nodes
         steps = k * self.substeps
         frames.w[:, nodes] = zone.w[steps]
@@ -296,6 +324,7 @@ class Superposition(FoundationView):
         (:func:`~.energy.under_load_nodes`) and at Y, NaN elsewhere; ``'all'``: everywhere.
         """
         g = self.track.grid
+        complete = None                 # samples in the windows complete by t
         if t < self.track.duration:
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
@@ -305,9 +334,10 @@ class Superposition(FoundationView):
             keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
             frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
                             frames.x_load[keep])
-        return self._solved(frames, self._window, rates)
+        return self._solved(frames, self._window, rates, ahead=complete)
 
-    def _solved(self, elastic: Frames, window: int, rates: str = 'all') -> Frames:
+    def _solved(self, elastic: Frames, window: int, rates: str = 'all',
+                ahead: int | None = None) -> Frames:
         """Return the elastic frames corrected (:meth:`_corrected`), growing Y as needed.
 
         A node outside Y that came near yielding joins Y, and the zone is solved again from
@@ -316,9 +346,10 @@ class Superposition(FoundationView):
         again (the zone's w_A was the old speed's): the passage is refused instead.
         """
         for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic), window, rates)
+            frames = self._corrected(copy.deepcopy(elastic), window, rates, ahead)
             if isinstance(frames, Frames):
                 return frames
+            self._join(raise_error=False)           # what it stepped is solved again
             if self._speed_changed:
                 x = self.track.x[frames]
                 raise ZoneExceeded(
@@ -327,7 +358,7 @@ class Superposition(FoundationView):
                     'candidate nodes the elastic run selected, after a change of speed')
             self.foundation = copy.deepcopy(self._initial)
             grown = np.union1d(self._nodes, self._candidates(extra=frames))
-            self.zone = None        # its Green's functions go before the grown set's come
+            self.zone = self._given = None  # its Green's functions go before the grown set's
             self.zone = self._zone(grown)
         raise ZoneExceeded('the candidate set kept growing: the foundation yields '
                            'beyond what the elastic run predicts')

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+import threading
 
 import numba
 import numpy as np
@@ -51,13 +52,35 @@ def _blas() -> ThreadpoolController:
     return ThreadpoolController()
 
 
-def one_blas_thread():
-    """Limit BLAS to one thread within a ``with`` (its libraries found once, not per call).
+class one_blas_thread:  # noqa: N801 - used as a function: ``with one_blas_thread():``
+    """Limit BLAS to one thread within a ``with``, from any number of threads at once.
 
     The zone's and the frames' products are small: threads cost 10-75 times more on this
-    scale on a busy 2-core machine (measured).
+    scale on a busy 2-core machine (measured). The limit is the process's: it is set when
+    the first ``with`` is entered and lifted when the last one is left, whichever threads
+    enter them (the zone steps ahead on a thread of its own, :class:`Lookahead`). The
+    libraries are found once, not per call.
     """
-    return _blas().limit(limits=1, user_api='blas')
+
+    _lock = threading.Lock()
+    _held = 0
+    _limiter = None
+
+    def __enter__(self):
+        cls = type(self)
+        with cls._lock:
+            if cls._held == 0:
+                cls._limiter = _blas().limit(limits=1, user_api='blas')
+            cls._held += 1
+        return self
+
+    def __exit__(self, *exc):
+        cls = type(self)
+        with cls._lock:
+            cls._held -= 1
+            if cls._held == 0:
+                cls._limiter.restore_original_limits()
+                cls._limiter = None
 
 
 @numba.vectorize([numba.float64(*[numba.float64] * 5)], cache=True)
@@ -266,6 +289,54 @@ def _respond(S, GT, ghat, cols):  # pragma: no cover (compiled)
                 S[k, i] += GT[k, j, i] * x
 
 
+@dataclass
+class Checkpoint:
+    """What stepping changes in a zone, as it was after step ``n`` (:meth:`Zone.checkpoint`).
+
+    ``state`` is the zone's foundation state (branch, u_m, R_m); ``events`` the number of
+    events recorded until then.
+    """
+
+    n: int
+    block: int
+    n0: int
+    folded: int
+    base: tuple
+    ghat_far: np.ndarray
+    S: np.ndarray
+    active: np.ndarray
+    system: tuple
+    state: tuple
+    events: int
+
+
+class Lookahead:
+    """A zone advanced to step ``n_stop`` on a thread of its own while the caller goes on.
+
+    The steps run compiled without the GIL, so that on a second core they overlap the
+    frames' assembly and whatever the caller does between calls. Nothing else may read or
+    step the zone until :meth:`join` has returned.
+    """
+
+    def __init__(self, zone: 'Zone', n_stop: int):
+        self._error = None
+        self._thread = threading.Thread(target=self._run, args=(zone, n_stop), daemon=True,
+                                        name='transrad zone lookahead')
+        self._thread.start()
+
+    def _run(self, zone: 'Zone', n_stop: int) -> None:
+        try:
+            zone.advance(n_stop)
+        except Exception as error:  # noqa: B902 - raised again by join()
+            self._error = error
+
+    def join(self, raise_error: bool = True) -> None:
+        """Wait for the steps; raise the error they met, if any and ``raise_error``."""
+        self._thread.join()
+        if raise_error and self._error is not None:
+            raise self._error
+
+
 class Zone:
     """The candidate nodes Y, their foundation state and the history of their corrections.
 
@@ -457,6 +528,27 @@ class Zone:
                 f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
                 'where the non-reflective boundaries assume a linear foundation: '
                 'lengthen domain.L or move transition.x_tc')
+
+    def checkpoint(self) -> Checkpoint:
+        """Return the state that stepping on changes, to go back to with :meth:`restore`."""
+        sub = self.sub
+        return Checkpoint(self.n, self.block, self.n0, self.folded, (self.base_w, self.base_v),
+                          self.ghat_far.copy(), self.S.copy(), self.active.copy(),
+                          tuple(self._system), (sub.branch.copy(), sub.u_m.copy(),
+                                                sub.R_m.copy()), len(self.events))
+
+    def restore(self, checkpoint: Checkpoint) -> None:
+        """Go back to a checkpoint: the later steps are solved again when advanced to."""
+        cp = checkpoint
+        self.n, self.block, self.n0, self.folded = cp.n, cp.block, cp.n0, cp.folded
+        self.base_w, self.base_v = cp.base
+        self.ghat_far[...], self.S[...], self.active[...] = cp.ghat_far, cp.S, cp.active
+        self._system = list(cp.system)
+        sub = self.sub
+        for now, then in zip((sub.branch, sub.u_m, sub.R_m), cp.state):
+            now[...] = then                 # in place: the compiled steps hold these arrays
+        del self.events[cp.events:]
+        del self.states[cp.events:]
 
     def write_back(self, foundation: law.Foundation) -> None:
         """Copy the zone's foundation state into the track-wide one."""

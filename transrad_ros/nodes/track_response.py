@@ -117,7 +117,7 @@ class TrackResponse(Node):
         # BLAS on one thread for the node's life: its threads spin for cores the solver,
         # the executor and the recorder need (the shipped config's set-up: 82 s with two
         # threads against 29 s with one, beside another busy process on 2 cores)
-        self._blas = one_blas_thread()
+        self._blas = one_blas_thread().__enter__()
         self.grid_x = np.arange(self.params.nodes()) * self.params.domain.dx
         self._follower = Follower(self.params, s['velocity_tolerance'], s['decimation'])
         self._gate = Gate(self.params.domain.L, s['position_tolerance'], s['max_speed'],
