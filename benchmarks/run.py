@@ -20,6 +20,7 @@ import numpy as np
 from transrad_ros.config import shipped_config
 from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
+from transrad_ros.core import superposition
 from transrad_ros.core.superposition import kept, Superposition, green_of
 from transrad_ros.core.track import Track
 from node import main as node
@@ -142,28 +143,33 @@ def streaming():
 
     At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz, one step per
     sample) and at dx 0.1 m, the track's and the speed's set-up not timed; w in full, w_dot
-    where the power needs it (``rates='axles'``), as the node asks.
+    where the power needs it (``rates='axles'``), as the node asks; with the zone's next
+    window stepped on the second core (``superposition.LOOK_AHEAD``, the default) and without.
     """
-    print('\n| case | dx [m] | slices | frames | whole passage real-time factor '
+    print('\n| case | dx [m] | lookahead | slices | frames | whole passage real-time factor '
           '| worst slice real-time factor | events | Y | A_pl [m^2] |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    print('| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for dx in (0.04, 0.1):
         for name, sets in METHOD_CASES:
             params = load_params(shipped_config('track_response.yaml'),
                                  [f'domain.dx={dx}', *sets])
             track = Track(params)
-            sim = Superposition(params, track=track)
-            walls, frames, t = [], 0, 0.0
             stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
-            while not sim.done:
-                t += SLICE
-                t0 = time.perf_counter()
-                frames += sim.advance(t, stride, rates='axles').t.size
-                walls.append(time.perf_counter() - t0)
-            simulated = min(t, track.duration)
-            print(f'| {name} | {dx:g} | {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
-                  f'| {SLICE / max(walls):.2f} | {len(sim.events)} | {sim.zone_nodes.size} '
-                  f'| {area(sim):.4e} |', flush=True)
+            for look in (True, False):              # the zone's next window on a 2nd core
+                superposition.LOOK_AHEAD = look
+                sim = Superposition(params, track=track)
+                walls, frames, t = [], 0, 0.0
+                while not sim.done:
+                    t += SLICE
+                    t0 = time.perf_counter()
+                    frames += sim.advance(t, stride, rates='axles').t.size
+                    walls.append(time.perf_counter() - t0)
+                simulated = min(t, track.duration)
+                print(f'| {name} | {dx:g} | {"on" if look else "off"} | {len(walls)} | {frames} '
+                      f'| {simulated / sum(walls):.2f} | {SLICE / max(walls):.2f} '
+                      f'| {len(sim.events)} | {sim.zone_nodes.size} | {area(sim):.4e} |',
+                      flush=True)
+            superposition.LOOK_AHEAD = True
             del sim, track                # and what the method kept for it
 
 
