@@ -21,7 +21,8 @@ side in Y, 20 times slower.)
 A node outside Y whose settlement reaches that level in the frames is added and the zone
 solved again from t = 0: the whole passage (:meth:`Superposition.run`), or while streaming
 (:meth:`Superposition.advance`) up to the frames being made; after a change of speed a
-streamed passage is refused instead (:meth:`Superposition._solved`).
+streamed passage is refused instead (:meth:`Superposition._solved`). While streaming, the
+zone steps each next window on a second thread as the frames are made (zone.Lookahead).
 
 It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
 ``set_velocity``, ``done``, ``foundation``, ``events``, ``coefficient_log``.
@@ -322,6 +323,8 @@ class Superposition(FoundationView):
         grid index k with k % stride == 0, the others are not assembled. ``rates``
         ``'axles'``: w_dot only at the nodes that give the axles' power
         (:func:`~.energy.under_load_nodes`) and at Y, NaN elsewhere; ``'all'``: everywhere.
+        Meanwhile, and after it returns, the zone steps the next window on a second thread
+        (``LOOK_AHEAD``, :meth:`_corrected`), which changes nothing in what comes out.
         """
         g = self.track.grid
         complete = None                 # samples in the windows complete by t
