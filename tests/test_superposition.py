@@ -414,6 +414,29 @@ def test_a_regrown_candidate_set_keeps_what_it_had(monkeypatch, coarse):
     assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
 
 
+def test_a_later_passage_starts_from_the_set_the_last_one_grew_to(coarse):
+    """Over a deformed foundation Y holds the last passage's grown set; a first passage not.
+
+    At dx 0.04 m the node's third passage over Fig. 8 grows Y from 106 to 137 nodes
+    mid-passage (a 5 s stall), and every later one did again from 106; from the grown set
+    the fourth passage takes 0.44 s instead of 7.0 s, to the same A_pl (docs). Without
+    the set kept the later passage's Y misses the two nodes (checked once).
+    """
+    sim, _ = coarse
+    track = sim.track
+    store = superposition.kept(track)
+    grown = np.union1d(sim.zone.nodes, [300, 301])          # as if the passage had grown Y
+    before, store['nodes'] = store['nodes'], grown
+    try:
+        later = Superposition(track.params, track=track, foundation=sim.foundation)
+        store['nodes'] = grown
+        first = Superposition(track.params, track=track)
+    finally:
+        store['nodes'] = before
+    assert np.isin(grown, later.zone.nodes).all()
+    assert not np.isin([300, 301], first.zone.nodes).any()
+
+
 def test_a_track_and_what_the_method_kept_for_it_are_released(coarse):
     """Nothing outlives the track: its Green's functions and elastic runs go with it.
 

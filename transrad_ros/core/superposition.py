@@ -14,8 +14,11 @@ Y holds the nodes whose elastic settlement comes within half the gap between the
 state and u_el (settlement >= (u_steady + u_el) / 2, u_steady the train's peak steady-state
 settlement on the soft side: u_el / q for a single axle of F0) with ``MARGIN`` metres on
 either side, and the nodes that are already deformed or whose foundation differs from the
-track's branch A (a foundation passed in). The next passage over a zone that yielded within
-Y so has the same Y, and finds its factors and weights ready (green.py). (A bogie's steady
+track's branch A (a foundation passed in); over a deformed foundation (a later passage) also
+the set that the last passage on the track grew to (``kept(track)['nodes']``), as a node that
+came near yielding over that foundation will again. The next passage over a zone that
+yielded within Y so has the same Y, and finds its factors and weights ready (green.py), and
+grows it mid-passage at most once. (A bogie's steady
 state is 1.06 u_el / q at 0.95 c_min: the single axle's level put all 362 nodes of the soft
 side in Y, 20 times slower.)
 A node outside Y whose settlement reaches that level in the frames is added and the zone
@@ -63,12 +66,14 @@ class ZoneTooLarge(MemoryError):
 
 
 def kept(track: Track) -> dict:
-    """Return what the method keeps for a track: its Green's functions and elastic runs.
+    """Return what the method keeps for a track: its Green's functions, elastic runs, Y.
 
+    ``nodes`` is the candidate set of the last zone made on the track, grown ones included.
     The track holds them itself, so that they go with it: they refer back to it, and a
     table weakly keyed by the track never released one (19 GB in a study's worker).
     """
-    return vars(track).setdefault('_superposition', {'green': None, 'elastic': {}})
+    return vars(track).setdefault('_superposition', {'green': None, 'elastic': {},
+                                                     'nodes': np.zeros(0, dtype=int)})
 
 
 def green_of(track: Track) -> Green:
@@ -145,8 +150,11 @@ class Superposition(FoundationView):
         for j in np.flatnonzero(near):
             chosen[max(0, j - reach):j + reach + 1] = True
         fnd = self.foundation
-        chosen |= (fnd.branch != law.A) | (fnd.R_m > 0)
+        deformed = (fnd.branch != law.A) | (fnd.R_m > 0)
+        chosen |= deformed
         chosen |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)
+        if deformed.any():      # a later passage: Y as the last one on this track grew it
+            chosen[kept(tr)['nodes']] = True
         return np.flatnonzero(chosen) if self.plastic else np.zeros(0, dtype=int)
 
     def _elastic_part(self) -> ElasticPart:
@@ -177,6 +185,7 @@ class Superposition(FoundationView):
                 f'over {MEMORY_SHARE:.0%} of this machine\'s {have / 1e9:.0f} GB; use '
                 'numerics.method=sequential, or a lower numerics.f_max')
         self._nodes = np.asarray(nodes)
+        kept(tr)['nodes'] = self._nodes
         self._elastic_cache = None
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
                     self._elastic_part)
