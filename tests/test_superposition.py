@@ -297,14 +297,21 @@ def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
         parts, seen, t = [], [], 0.0
         while not solver.done:
             t += 0.02
-            parts.append(solver.advance(t).w)
+            frames = solver.advance(t)
+            times.append(frames.t)
+            parts.append(frames.w)
             solver._join()
             seen.append((list(solver.events), solver.w_pl.copy()))
             if abs(t - 0.06) < 1e-9:
                 assert solver.set_velocity(at, 1.003 * solver.v)
         return np.concatenate(parts), seen
 
+    times = []
     (w_on, seen_on), (w_off, seen_off) = stream(True), stream(False)
+    # every sample once, in order, across the restart (the elastic run caught up to the
+    # samples given out before it restarts)
+    k = np.rint(np.concatenate(times) / sim.track.grid.dt)
+    assert np.array_equal(k, np.tile(np.arange(w_on.shape[0]), 2))
     assert w_on.shape == w_off.shape
     assert np.array_equal(w_on, w_off)
     assert len(seen_on) == len(seen_off) and seen_on[-1][0]

@@ -84,13 +84,14 @@ def green_of(track: Track) -> Green:
     return store['green']
 
 
-def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray]:
-    """Return a fresh all-elastic run of the case and its settlement envelope from t = 0.
+def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, Frames]:
+    """Return a fresh all-elastic run of the case, its settlement envelope and samples.
 
-    The run's first interval is transformed (one FFT of the passage's samples) and the
-    envelope (each node's largest settlement) taken from it once per track and case, for
-    the last ``SPEEDS_KEPT`` cases: the next passage at the same speed finds them ready.
-    Each call returns its own copy of the run (the track shared).
+    The run's first interval is transformed (one FFT of the passage's samples) once per
+    track and case, for the last ``SPEEDS_KEPT`` cases: the next passage at the same speed
+    finds them ready. The envelope is each node's largest settlement from t = 0; the
+    samples are the run's own from t = 0 on (shared, not to be written to), which it gives
+    until a change of speed. Each call returns its own copy of the run (the track shared).
     """
     elastic = with_overrides(params, foundation={'plastic': False})
     runs = kept(track)['elastic']
@@ -99,12 +100,14 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray]:
         sim = Simulation(elastic, track=track)
         k0 = sim.k_start                    # the samples the run will take, t < 0 included
         count = int(np.ceil(track.duration / track.grid.dt)) + 1 - k0
-        w, _ = sim.interval.sample(track, k0, count)
-        runs[key] = (sim, -w[-k0:].min(axis=0))
+        w, v = sim.interval.sample(track, k0, count)
+        t = track.grid.dt * np.arange(count + k0)
+        samples = Frames(t, w[-k0:], v[-k0:], sim.load_position(t))
+        runs[key] = (sim, -samples.w.min(axis=0), samples)
         while len(runs) > SPEEDS_KEPT:
             runs.pop(next(iter(runs)))
-    sim, envelope = runs[key]
-    return copy.deepcopy(sim, {id(track): track}), envelope
+    sim, envelope, samples = runs[key]
+    return copy.deepcopy(sim, {id(track): track}), envelope, samples
 
 
 class Superposition(FoundationView):
@@ -116,7 +119,8 @@ class Superposition(FoundationView):
         self.track = track or Track(params)
         tr = self.track
         self.params = params
-        self.elastic, self._envelope = elastic_run(params, tr)
+        self.elastic, self._envelope, self._samples = elastic_run(params, tr)
+        self._next = 0              # the next sample advance() gives from self._samples
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
                            law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
@@ -210,7 +214,9 @@ class Superposition(FoundationView):
     @property
     def done(self) -> bool:
         """The passage is over: the load is numerics.tail metres past x = L."""
-        return self.elastic.done
+        if self._samples is None:
+            return self.elastic.done
+        return self._next * self.track.grid.dt > self.track.duration
 
     @property
     def coefficient_log(self) -> list[tuple[float, Coefficients]]:
@@ -234,6 +240,9 @@ class Superposition(FoundationView):
         False where the change is not followed (as :meth:`Simulation.set_velocity`).
         """
         self.track.check_speed(v)
+        if self._samples is not None:   # the run from its samples on: up to those given
+            self.elastic.advance((self._next - 1) * self.track.grid.dt)
+            self._samples = None
         t_r = self.elastic.restart_time(t)
         n_r = int(np.floor(t_r / self.h + 1e-9))
         self._join(raise_error=False)       # stepped at the old speed: again up to t_r
@@ -340,12 +349,16 @@ class Superposition(FoundationView):
         if t < self.track.duration:
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
-        with one_blas_thread():
-            frames = self.elastic.advance(t)
-        if stride > 1:
-            keep = np.rint(frames.t / g.dt).astype(int) % stride == 0
-            frames = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
-                            frames.x_load[keep])
+        if self._samples is None:
+            with one_blas_thread():
+                frames = self.elastic.advance(t, stride)
+        else:                           # Simulation.advance's samples, from the elastic run's
+            stop = min(t, self.track.duration + 0.5 * g.dt) + 1e-12
+            k = np.arange(self._next, max(self._next, int(np.ceil(stop / g.dt - 1e-9))))
+            self._next += k.size
+            k = k[k % stride == 0]
+            run = self._samples
+            frames = Frames(run.t[k], run.w[k], run.w_dot[k], run.x_load[k])
         return self._solved(frames, self._window, rates, ahead=complete)
 
     def _solved(self, elastic: Frames, window: int, rates: str = 'all',
