@@ -357,6 +357,30 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
             changed.advance(changed.track.duration)
 
 
+def test_w_a_at_y_from_the_samples_equals_its_spectral_sum():
+    """With one step per sample the zone takes w_A at Y from the elastic run's samples.
+
+    Against the far part's own spectral sum of the same interval (as with more steps per
+    sample): the zone's w and A_pl equal to round-off (measured: w 5.5e-15 of max|w|, A_pl
+    2.4e-15, 40 events at 500 Hz). The samples one step late fail it (checked once).
+    """
+    params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat',
+                                                    'numerics.substeps=1'])
+    track = Track(params)
+    runs = []
+    for from_samples in (True, False):
+        sup = Superposition(params, track=track)
+        if not from_samples:
+            sup._samples = sup._elastic_cache = None
+        sup.run()
+        runs.append(sup)
+    a, b = runs
+    assert a._elastic_part().steps is not None and b._elastic_part().steps is None
+    assert len(a.events) > 20
+    assert np.abs(a.zone.w - b.zone.w).max() < 1e-12 * np.abs(b.zone.w).max()
+    assert plastic_area(a) == pytest.approx(plastic_area(b), rel=1e-12)
+
+
 def test_stiff_to_soft_does_not_deform_and_needs_no_zone():
     """Fig. 9: no node comes near u_el, Y is empty and the run is the elastic one."""
     params = load_params(CONFIG / 'stiff_to_soft.yaml', MEASURED + COARSE)

@@ -99,7 +99,8 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, F
     if key not in runs:
         sim = Simulation(elastic, track=track)
         k0 = sim.k_start                    # the samples the run will take, t < 0 included
-        count = int(np.ceil(track.duration / track.grid.dt)) + 1 - k0
+        # the samples up to the duration, and the steps past it at one step per sample
+        count = int(np.ceil(track.duration / track.grid.dt)) + 3 - k0
         w, v = sim.interval.sample(track, k0, count)
         t = track.grid.dt * np.arange(count + k0)
         samples = Frames(t, w[-k0:], v[-k0:], sim.load_position(t))
@@ -162,11 +163,18 @@ class Superposition(FoundationView):
         return np.flatnonzero(chosen) if self.plastic else np.zeros(0, dtype=int)
 
     def _elastic_part(self) -> ElasticPart:
-        """Return the elastic interval that holds w_A now, at the zone's nodes."""
+        """Return the elastic interval that holds w_A now, at the zone's nodes.
+
+        With one step per sample and before a change of speed, with the run's own samples
+        there (:func:`elastic_run`).
+        """
         iv, nodes = self.elastic.interval, self._nodes
         if self._elastic_cache is None or self._elastic_cache[0] is not iv:
+            steps, run = None, self._samples
+            if run is not None and self.substeps == 1 and run.t.size > self.steps:
+                steps = (run.w[:, nodes], run.w_dot[:, nodes])
             part = ElasticPart(T=iv.T, W=iv.W[:, nodes], V=iv.V[:, nodes], w0=iv.w0[nodes],
-                               v0=iv.v0[nodes], a0=iv.a0[nodes])
+                               v0=iv.v0[nodes], a0=iv.a0[nodes], steps=steps)
             self._elastic_cache = (iv, part)
         return self._elastic_cache[1]
 

@@ -103,7 +103,11 @@ def hermite_peak(u0, u1, ud0, ud1, h):  # pragma: no cover (compiled)
 
 @dataclass
 class ElasticPart:
-    """An elastic interval (interval.Interval) at the zone's nodes: spectra (n, Y), state."""
+    """An elastic interval (interval.Interval) at the zone's nodes: spectra (n, Y), state.
+
+    ``steps``: (w, w_dot) of the interval at the zone's nodes on the step grid from t = 0,
+    (K, Y) each, where they are at hand (None: from the spectra).
+    """
 
     T: float
     W: np.ndarray
@@ -111,6 +115,7 @@ class ElasticPart:
     w0: np.ndarray
     v0: np.ndarray
     a0: np.ndarray
+    steps: tuple | None = None
 
 
 @numba.njit(cache=True, nogil=True)
@@ -448,18 +453,27 @@ class Zone:
         s = self.track.grid.s
         iv = self.elastic()
         t0 = n0 * self.h
-        lift = np.exp(s * (t0 - iv.T))[:, None]
-        F = self.S * np.exp(s * t0)[:, None]
-        Fw = F + iv.W * lift
-        Fv = F * s[:, None] + iv.V * lift
-        E = self._E[:count]
-        tl = t0 + self.h * np.arange(count) - iv.T
-        Ia, Ib = self.track.grid.correction(tl)
-        w = E @ np.concatenate([Fw.real, Fw.imag]) + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
-        v = E @ np.concatenate([Fv.real, Fv.imag]) + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
-        at0 = np.abs(tl) < 1e-12            # the transform gives the mean of the jump there
-        w[at0], v[at0] = iv.w0, iv.v0
         n = n0 + np.arange(count)
+        F = self.S * np.exp(s * t0)[:, None]
+        E = self._E[:count]
+        if iv.steps is not None:            # w_A from its samples; the band part of S alone
+            w, v = np.zeros((2, count, self.nodes.size))
+            inside = n < len(iv.steps[0])           # (the block past the last step)
+            w[inside], v[inside] = iv.steps[0][n[inside]], iv.steps[1][n[inside]]
+            if self.S.any():
+                Fv = F * s[:, None]
+                w += E @ np.concatenate([F.real, F.imag])
+                v += E @ np.concatenate([Fv.real, Fv.imag])
+        else:
+            lift = np.exp(s * (t0 - iv.T))[:, None]
+            Fw = F + iv.W * lift
+            Fv = F * s[:, None] + iv.V * lift
+            tl = t0 + self.h * np.arange(count) - iv.T
+            Ia, Ib = self.track.grid.correction(tl)
+            w = E @ np.concatenate([Fw.real, Fw.imag]) + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
+            v = E @ np.concatenate([Fv.real, Fv.imag]) + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
+            at0 = np.abs(tl) < 1e-12        # the transform gives the mean of the jump there
+            w[at0], v[at0] = iv.w0, iv.v0
         if self.folded and self.active.any():     # tail[n - m] g_m over the folded m
             for out, tail in zip((w, v), self._tails):
                 rows = sliding_window_view(tail[::-1], self.folded)
