@@ -170,6 +170,19 @@ def test_settlement_passage_two_is_fig17s_second_passage():
 
 
 @pytest.mark.slow
+def test_a_settlement_verdict_says_where_the_passages_stopped():
+    """A curve cut short by yielding at the domain's end says so, not "undecided (nan %)"."""
+    from transrad_ros.cli.study import verdict
+    rows = [{'A_pl': -1e-3}, {'A_pl': -3e-3}]
+    grown = {'rows': rows, **study.shakedown([r['A_pl'] for r in rows]), 'status': 'ok'}
+    assert verdict(grown) == 'still growing (last passage 66.67% of A_pl, -0.002 m^2)'
+    cut = {'rows': [], **study.shakedown([]), 'status': 'plastic_at_boundary'}
+    assert verdict(cut) == ("yielded at the domain's end in passage 1 (plastic_at_boundary); "
+                            'before it undecided')
+    assert verdict({**grown, 'status': 'plastic_at_boundary'}).startswith(
+        "yielded at the domain's end in passage 3 (plastic_at_boundary); before it still")
+
+
 def test_settlement_writes_a_row_per_passage_the_curves_and_the_verdicts(tmp_path,
                                                                          monkeypatch):
     """transrad-study settlement on two of its cases (the single axle and the car at l_t

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
 import sys
 import time
@@ -389,11 +390,21 @@ def settlement(axes: dict, passages: int, base: dict, cache: Cache, compute,
         verdicts.append({**{a: p[a] for a in axes}, 'status': c['status'],
                          'shakedown': c['shakedown'], 'growth_last': c['growth_last'],
                          'rate_last_m2': c['rate_last']})
-        print(f"{len(p[TRAIN])} axle(s), l_t {p[LT]:g} m, zeta {p[ZETA]:g}: "
-              + ('shaken down' if c['shakedown'] else 'still growing' if c['shakedown']
-                 is False else 'undecided')
-              + f" (last passage {c['growth_last']:.2%} of A_pl, {c['rate_last']:.3g} m^2)")
+        print(f"{len(p[TRAIN])} axle(s), l_t {p[LT]:g} m, zeta {p[ZETA]:g}: {verdict(c)}")
     return {'passages': passages, 'cases': verdicts}, computed
+
+
+def verdict(curve: dict) -> str:
+    """Say in words what a settlement curve (core.study.run_settlement's) shows."""
+    said = ('shaken down' if curve['shakedown'] else 'still growing'
+            if curve['shakedown'] is False else 'undecided')
+    if math.isfinite(curve['growth_last']):               # two passages or more
+        said += (f" (last passage {curve['growth_last']:.2%} of A_pl, "
+                 f"{curve['rate_last']:.3g} m^2)")
+    if curve['status'] != 'ok':
+        said = (f"yielded at the domain's end in passage {len(curve['rows']) + 1} "
+                f"({curve['status']}); before it {said}")
+    return said
 
 
 def main(argv=None) -> int:
