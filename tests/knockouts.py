@@ -100,8 +100,42 @@ def _short_radiation_window():
     RADIATION['numerics.tail'] = 10.0
 
 
+def _no_lookahead_restore():
+    """Keep what the lookahead stepped at a speed change inside its window."""
+    from transrad_ros.core.zone import Zone
+    Zone.restore = lambda self, checkpoint: None
+
+
+def _elastic_samples_a_step_late():
+    """Give the frames and the zone the elastic run's samples one step late."""
+    from transrad_ros.core import superposition
+    from transrad_ros.core.solver import Frames
+    run = superposition.elastic_run
+
+    def late(params, track):
+        sim, envelope, s = run(params, track)
+        w, w_dot = (np.concatenate([a[1:], a[-1:]]) for a in (s.w, s.w_dot))
+        return sim, envelope, Frames(s.t, w, w_dot, s.x_load)
+    superposition.elastic_run = late
+
+
+def _no_kept_candidate_set():
+    """Forget, for a later passage's Y, the set the last passage on the track grew to."""
+    from transrad_ros.core import superposition
+    candidates = superposition.Superposition._candidates
+
+    def forgetful(self, extra=()):
+        store = superposition.kept(self.track)
+        kept, store['nodes'] = store['nodes'], np.zeros(0, dtype=int)
+        try:
+            return candidates(self, extra)
+        finally:
+            store['nodes'] = kept
+    superposition.Superposition._candidates = forgetful
+
+
 NONLINEAR, NO_REFLECTION = 'tests/test_nonlinear.py', 'tests/test_no_reflection.py'
-ENERGY = 'tests/test_energy.py'
+ENERGY, SUPERPOSITION = 'tests/test_energy.py', 'tests/test_superposition.py'
 RADIATED_LINEAR = f'{ENERGY}::test_linear_radiated_energy_matches_the_exact_value_on_both_sides'
 RADIATED_NEWMARK = f'{ENERGY}::test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid'
 KNOCKOUTS = {
@@ -123,6 +157,13 @@ KNOCKOUTS = {
         RADIATED_LINEAR, RADIATED_NEWMARK]),
     'radiation_window_start': (_radiation_from_the_start, [RADIATED_LINEAR]),
     'radiation_window_end': (_short_radiation_window, [RADIATED_LINEAR]),
+    'lookahead_restore': (_no_lookahead_restore, [
+        f'{SUPERPOSITION}::test_the_lookahead_changes_nothing[0.05]']),
+    'elastic_samples': (_elastic_samples_a_step_late, [
+        f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum',
+        f'{SUPERPOSITION}::test_streaming_does_not_depend_on_the_slices']),
+    'kept_candidate_set': (_no_kept_candidate_set, [
+        f'{SUPERPOSITION}::test_a_later_passage_starts_from_the_set_the_last_one_grew_to']),
 }
 
 
