@@ -173,7 +173,7 @@ class Simulation(FoundationView):
     def _emit(self, stop: float) -> None:
         """Advance through [T, stop): sample on the global grid, restarting at events."""
         g = self.track.grid
-        k_stop = int(np.ceil(stop / g.dt - 1e-9))
+        k_stop = self._index(stop)
         chunk = CHUNK
         while True:
             # in growing chunks: an event ends the interval, the samples after it are wasted
@@ -420,6 +420,18 @@ class Simulation(FoundationView):
         """The passage is over: the load is numerics.tail metres past x = L."""
         return self.k_next * self.track.grid.dt > self.track.duration
 
+    def _index(self, stop: float) -> int:
+        """Return the first global sample index at or past time ``stop``."""
+        return int(np.ceil(stop / self.track.grid.dt - 1e-9))
+
+    def _advance_stop(self, t: float) -> float:
+        """Return where :meth:`advance` to t stops sampling (see there)."""
+        return min(t, self.track.duration + 0.5 * self.track.grid.dt) + 1e-12
+
+    def samples_until(self, t: float) -> int:
+        """Return the global sample index up to which (exclusive) ``advance(t)`` samples."""
+        return self._index(self._advance_stop(t))
+
     def advance(self, t: float, stride: int = 1, rates: str = 'all') -> Frames:
         """Solve up to time t (capped at the passage's end) and return the new samples.
 
@@ -428,7 +440,7 @@ class Simulation(FoundationView):
         cap is the end :meth:`run` reaches, half a step past the duration: the two gave
         different frame counts whenever the duration fell in a step's first half.
         """
-        self._emit(min(t, self.track.duration + 0.5 * self.track.grid.dt) + 1e-12)
+        self._emit(self._advance_stop(t))
         chunks = slice(self._returned, len(self._frames_t))
         self._returned = len(self._frames_t)
         if chunks.start == chunks.stop:

@@ -361,8 +361,7 @@ class Superposition(FoundationView):
             with one_blas_thread():
                 frames = self.elastic.advance(t, stride)
         else:                           # Simulation.advance's samples, from the elastic run's
-            stop = min(t, self.track.duration + 0.5 * g.dt) + 1e-12
-            k = np.arange(self._next, max(self._next, int(np.ceil(stop / g.dt - 1e-9))))
+            k = np.arange(self._next, max(self._next, self.elastic.samples_until(t)))
             self._next += k.size
             k = k[k % stride == 0]
             run = self._samples
