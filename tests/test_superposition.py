@@ -277,17 +277,17 @@ def test_streaming_does_not_depend_on_the_slices(monkeypatch, coarse):
 
 @pytest.mark.parametrize('at', [0.05, 0.07])
 def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
-    """Stepping the zone's next window on a second thread gives the very same passage.
+    """Stepping the zone ahead on a second thread gives the very same passage.
 
     Streamed in 20 ms slices with a 0.3 % speed change after the call at 0.06 s: at 0.05 s,
-    inside the window that the lookahead has stepped at the old speed (it goes back to the
-    end of the frames given out and steps again), or at 0.07 s, where the restart gives out
-    part of a later window (no lookahead after it). The frames, and the events and plastic
-    deformation seen after each call (the lookahead joined first, so that it has stepped
-    its window), are those of the run without it. Measured: equal to 0. Computing a
-    window's hats after its lookahead, showing the lookahead's events, not going back at
-    the speed change (0.05 s), or a lookahead after a window given in part (0.07 s) each
-    fails it (checked once).
+    inside what the lookahead has stepped at the old speed (it goes back to the end of the
+    frames given out and steps again), or at 0.07 s, where the restart gives out part of a
+    later window. After every other call the lookahead is stopped, as a speed change stops
+    it, and started again from where it had stepped to. The frames, and the events and
+    plastic deformation seen after each call, are those of the run without it. Measured:
+    equal to 0. Each of these fails it (checked once): the hats of a window taken after the
+    lookahead stepped on; the lookahead's events shown; no going back at the speed change;
+    no going back when it is started again.
     """
     sim, _ = coarse
 
@@ -300,8 +300,9 @@ def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
             frames = solver.advance(t)
             times.append(frames.t)
             parts.append(frames.w)
-            solver._join()
             seen.append((list(solver.events), solver.w_pl.copy()))
+            if len(parts) % 2:
+                solver._join()
             if abs(t - 0.06) < 1e-9:
                 assert solver.set_velocity(at, 1.003 * solver.v)
         return np.concatenate(parts), seen
@@ -318,6 +319,24 @@ def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
     for (events_on, pl_on), (events_off, pl_off) in zip(seen_on, seen_off):
         assert events_on == events_off
         assert np.array_equal(pl_on, pl_off)
+
+
+def test_a_dropped_passage_stops_its_lookahead(monkeypatch, coarse):
+    """A passage left mid-way, its lookahead waiting for the frames, takes its thread along.
+
+    The zone refers back to its passage, so the thread must not hold it while it waits:
+    with the zone held throughout, the thread outlives the passage (checked once).
+    """
+    sim, _ = coarse
+    monkeypatch.setattr(superposition, 'AHEAD', 1)
+    solver = Superposition(sim.track.params, track=sim.track)
+    solver.advance(0.02)
+    thread = solver._ahead._thread
+    assert thread.is_alive()
+    del solver
+    gc.collect()
+    thread.join(timeout=10.0)
+    assert not thread.is_alive()
 
 
 def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
@@ -404,17 +423,17 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     columns = sim.green.columns(nodes)
     forces = np.random.default_rng(1).standard_normal((track.grid.n, nodes.size, 2)) @ [1, 1j]
     direct = sum(col * forces[:, j, None] for j, col in enumerate(columns))
-    stacked = np.zeros((2 * track.grid.n, track.M))
+    stacked = np.full((2 * track.grid.n, track.M), np.nan)     # each run writes its own
     parts = sim.green.exterior(nodes)
     for part in parts:
-        part.add_field(stacked, forces)
+        part.field(stacked, forces)
     field = stacked[:track.grid.n] + 1j * stacked[track.grid.n:]
     others = np.setdiff1d(np.arange(track.M), nodes)
-    assert [p.U.shape[1] for p in parts] == [4, 4]
+    assert [p.rank for p in parts] == [4, 4]
     assert np.array_equal(np.concatenate([p.rows for p in parts]), others)
     error = np.abs(field[:, others] - direct[:, others]).max()
     assert error < 5e-15 * np.abs(direct).max()
-    assert np.all(field[:, nodes] == 0)
+    assert np.all(np.isnan(field[:, nodes]))
 
 
 def test_a_zone_too_large_for_the_memory_is_refused(monkeypatch, coarse):

@@ -77,44 +77,60 @@ class Kernels:
     tail_v_first: np.ndarray
 
 
-@numba.njit(numba.void(numba.float64[:, :], numba.int64, numba.complex128[:, :, :],
-                       numba.complex128[:, :, :], numba.complex128[:, :]), cache=True, nogil=True)
-def _add_field(W, first, U, V, forces):  # pragma: no cover (compiled)
-    """W[k (n + k), first + x] += Re (Im) (U[k].T @ (V[k] @ forces[k]))[x] at each k < n."""
+@numba.njit(numba.void(numba.float64[:, :], numba.int64, numba.float64[:, :, :],
+                       numba.float64[:, :, :], numba.complex128[:, :, :],
+                       numba.complex128[:, :]), cache=True, nogil=True)
+def _field(W, first, U_re, U_im, V, forces):  # pragma: no cover (compiled)
+    """W[k (n + k), first + x] = Re (Im) (U[k].T @ (V[k] @ forces[k]))[x] at each k < n.
+
+    U by its real and imaginary parts, so that the loop over x is one of real products.
+    """
     n, rank, sources = V.shape[0], V.shape[1], V.shape[2]
-    c = np.empty(rank, dtype=np.complex128)
+    rows = U_re.shape[2]
+    c_re, c_im = np.empty(rank), np.empty(rank)
     for k in range(n):
         for q in range(rank):
             acc = 0j
             for j in range(sources):
                 acc += V[k, q, j] * forces[k, j]
-            c[q] = acc
+            c_re[q], c_im[q] = acc.real, acc.imag
+        w_re = W[k, first:first + rows]
+        w_im = W[n + k, first:first + rows]
+        w_re[:] = 0.0
+        w_im[:] = 0.0
         for q in range(rank):
-            cq = c[q]
-            for x in range(U.shape[2]):
-                z = U[k, q, x] * cq
-                W[k, first + x] += z.real
-                W[n + k, first + x] += z.imag
+            a, b = c_re[q], c_im[q]
+            u_re, u_im = U_re[k, q], U_im[k, q]
+            for x in range(rows):
+                w_re[x] += u_re[x] * a - u_im[x] * b
+                w_im[x] += u_re[x] * b + u_im[x] * a
 
 
 @dataclass
 class Exterior:
     """The columns at a run of non-source nodes ``rows``: G[rows, :](s_k) = U[k].T @ V[k].
 
-    ``rows`` are consecutive nodes.
+    ``rows`` are consecutive nodes; U by its real and imaginary parts.
     """
 
     rows: np.ndarray
-    U: np.ndarray           # (n, rank, len(rows))
+    U_re: np.ndarray        # (n, rank, len(rows))
+    U_im: np.ndarray
     V: np.ndarray           # (n, rank, sources)
 
-    def add_field(self, W: np.ndarray, forces: np.ndarray) -> None:
-        """Add the response at ``rows`` to forces (n, sources) at the sources to W.
+    @property
+    def rank(self) -> int:
+        """How many solutions the factors span, the same at every frequency."""
+        return self.V.shape[1]
+
+    def field(self, W: np.ndarray, forces: np.ndarray) -> None:
+        """Write the response at ``rows`` to forces (n, sources) at the sources into W.
 
         W (2n, M) holds the spectra's real parts over their imaginary parts, the form that
-        :meth:`~.laplace.FrequencyGrid.inverse_at` takes without a copy.
+        :meth:`~.laplace.FrequencyGrid.inverse_at` takes without a copy; its other columns
+        are left as they are.
         """
-        _add_field(W, int(self.rows[0]), self.U, self.V, forces)
+        _field(W, int(self.rows[0]), self.U_re, self.U_im, self.V, forces)
 
 
 class Green:
@@ -236,8 +252,9 @@ class Green:
                 if width == len(cols) or miss <= RANK_BELOW * np.abs(direct).max():
                     break
                 width = min(len(cols), 2 * width)
-            out.append(Exterior(rows.astype(np.int64), np.ascontiguousarray(U.transpose(0, 2, 1)),
-                                np.ascontiguousarray(V)))
+            U = U.transpose(0, 2, 1)
+            out.append(Exterior(rows.astype(np.int64), np.ascontiguousarray(U.real),
+                                np.ascontiguousarray(U.imag), np.ascontiguousarray(V)))
         return out
 
     def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,

@@ -63,7 +63,7 @@ class FrequencyGrid:
         """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...).
 
         F is complex, or its real and imaginary parts stacked along the first axis ((2n,
-        ...) real, as :meth:`~.green.Exterior.add_field` makes them: no copy). With ``rate``
+        ...) real, as :meth:`~.green.Exterior.field` makes them: no copy). With ``rate``
         also s F, the time derivative, from the same spectra: returns the pair; ``rate`` an
         index of F's last axis gives the derivative there only, (len(t), len(rate)).
         """

@@ -25,7 +25,7 @@ A node outside Y whose settlement reaches that level in the frames is added and 
 solved again from t = 0: the whole passage (:meth:`Superposition.run`), or while streaming
 (:meth:`Superposition.advance`) up to the frames being made; after a change of speed a
 streamed passage is refused instead (:meth:`Superposition._solved`). While streaming, the
-zone steps each next window on a second thread as the frames are made (zone.Lookahead).
+zone steps ahead of the frames on a second thread, window by window (zone.Lookahead).
 
 It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
 ``set_velocity``, ``done``, ``foundation``, ``events``, ``coefficient_log``.
@@ -51,7 +51,8 @@ REGROWTH = 10               # re-solves of a batch run with a grown Y, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
-LOOK_AHEAD = True           # while streaming, step the zone's next window on a second thread
+LOOK_AHEAD = True           # while streaming, step the zone ahead on a second thread
+AHEAD = 8                   # windows the zone may be stepped ahead of the frames, at most
 
 
 class ZoneExceeded(RuntimeError):
@@ -135,7 +136,7 @@ class Superposition(FoundationView):
         self.level = (tr.u_steady + tr.u_el) / 2.0
         self.green = green_of(tr)
         self._elastic_cache = None
-        self._ahead = None          # the zone's next window, being stepped (Lookahead)
+        self._ahead = None          # the zone stepped ahead of the frames (Lookahead)
         self._given = None          # the zone's Checkpoint at the end of the frames given out
         self.zone = self._zone(self._candidates())
         self._speed_changed = False
@@ -198,6 +199,11 @@ class Superposition(FoundationView):
                 'numerics.method=sequential, or a lower numerics.f_max')
         self._nodes = np.asarray(nodes)
         kept(tr)['nodes'] = self._nodes
+        # the corrections' field off Y at each frequency, Re over Im, rewritten by each
+        # window; zero at Y, whose frames take the zone's own values. One buffer, its
+        # pages touched now: a new one per window cost their first touch, 3 ms at dx 0.04 m
+        self._spectra = np.empty((2 * tr.grid.n, tr.M))
+        self._spectra.fill(0.0)
         self._elastic_cache = None
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
                     self._elastic_part)
@@ -271,39 +277,47 @@ class Superposition(FoundationView):
             ahead.join(raise_error)
 
     def _corrected(self, frames: Frames, window: int, rates: str = 'all',
-                   ahead: int | None = None) -> Frames | np.ndarray:
+                   stream: bool = False) -> Frames | np.ndarray:
         """Add the corrections' field to elastic frames; at Y take the zone's own values.
 
         Frames are assembled by windows of ``window`` samples on the global grid, each with
         the hats up to its own end (the field at nodes outside Y sees the next hats of its
         window through the band limit's precursor only). ``rates`` as :meth:`advance`. With
-        ``ahead`` (a sample count) the zone steps the next window on a second thread while
-        the frames of each window that ends by sample ``ahead`` are assembled, and after the
-        call returns (:class:`~.zone.Lookahead`); what it steps there is not seen (events,
-        foundation) until that window's frames are made. (A window that ends later, given
-        out in part after a speed change, is completed at the next call on the zone as it
-        was.)
+        ``stream`` the zone steps ahead on a second thread, window by window up to
+        ``AHEAD`` windows ahead of the frames, during the call and after it returns
+        (:class:`~.zone.Lookahead`); what it steps there is not seen (events, foundation)
+        until that window's frames are made.
         Returns the nodes outside Y that came near yielding instead, if any.
         """
         if frames.t.size == 0:
             return frames
         with one_blas_thread():
-            return self._assemble(frames, window, rates, ahead if LOOK_AHEAD else None)
+            return self._assemble(frames, window, rates, stream and LOOK_AHEAD)
+
+    def _stepped(self, end: int, window: int, stream: bool):
+        """Return the zone's checkpoint and hats (None before any correction) at step end."""
+        zone = self.zone
+        if not stream:
+            self._join()
+        if self._ahead is None:
+            if zone.n > end:        # stepped ahead, then stopped: again from the frames given
+                zone.restore(self._given)
+            if not stream:
+                zone.advance(end)
+                checkpoint = zone.checkpoint()
+                return checkpoint, zone.hats() if checkpoint.active.any() else None
+            step = window * self.substeps
+            self._ahead = Lookahead(zone, range(end, zone.w.shape[0] - 1 + step, step), AHEAD)
+        return self._ahead.take(end)
 
     def _assemble(self, frames: Frames, window: int, rates: str,
-                  ahead: int | None) -> Frames | np.ndarray:
+                  stream: bool) -> Frames | np.ndarray:
         zone, tr, g = self.zone, self.track, self.track.grid
         k = np.rint(frames.t / g.dt).astype(int)
         for j in np.unique(k // window):
             rows = np.flatnonzero(k // window == j)
-            self._join()
-            end = (j + 1) * window * self.substeps
-            zone.advance(end)
-            self._given = zone.checkpoint()
-            zone.write_back(self.foundation)
-            ghat = zone.hats() if self._given.active.any() else None
-            if ahead is not None and (j + 1) * window <= ahead and end < zone.w.shape[0] - 1:
-                self._ahead = Lookahead(zone, end + window * self.substeps)
+            self._given, ghat = self._stepped((j + 1) * window * self.substeps, window, stream)
+            zone.write_back(self.foundation, self._given)
             keep = None                                 # w_dot at every node
             if rates == 'axles':
                 keep = under_load_nodes(tr.x, frames.x_load[rows, None] - tr.offsets)
@@ -313,9 +327,9 @@ class Superposition(FoundationView):
                 frames.w_dot[at] = elastic
             if ghat is None:
                 continue
-            S = np.zeros((2 * g.n, tr.M))        # Re over Im; zero at Y: the zone's own
+            S = self._spectra
             for part in zone.exterior:
-                part.add_field(S, ghat)
+                part.field(S, ghat)
             if np.all(np.diff(k[rows]) == 1):
                 t0 = k[rows[0]] * g.dt
                 Wc = S[:g.n] + 1j * S[g.n:]
@@ -331,7 +345,7 @@ class Superposition(FoundationView):
                 frames.w_dot[at] += rate
         nodes = zone.nodes
         steps = k * self.substeps
-        frames.w[:, nodes] = zone.w[steps]
+        frames.w[:, nodes] = zone.w[steps]             # steps up to the checkpoint's
         frames.w_dot[:, nodes] = zone.v[steps]
         if self.plastic:
             outside = np.ones(tr.M, dtype=bool)
@@ -349,12 +363,11 @@ class Superposition(FoundationView):
         grid index k with k % stride == 0, the others are not assembled. ``rates``
         ``'axles'``: w_dot only at the nodes that give the axles' power
         (:func:`~.energy.under_load_nodes`) and at Y, NaN elsewhere; ``'all'``: everywhere.
-        Meanwhile, and after it returns, the zone steps the next window on a second thread
+        Meanwhile, and after it returns, the zone steps ahead on a second thread
         (``LOOK_AHEAD``, :meth:`_corrected`), which changes nothing in what comes out.
         """
         g = self.track.grid
-        complete = None                 # samples in the windows complete by t
-        if t < self.track.duration:
+        if t < self.track.duration:     # samples in the windows complete by t
             complete = int(np.floor(t / g.dt + 1e-9) + 1) // self._window * self._window
             t = (complete - 1) * g.dt
         if self._samples is None:
@@ -366,10 +379,10 @@ class Superposition(FoundationView):
             k = k[k % stride == 0]
             run = self._samples
             frames = Frames(run.t[k], run.w[k], run.w_dot[k], run.x_load[k])
-        return self._solved(frames, self._window, rates, ahead=complete)
+        return self._solved(frames, self._window, rates, stream=True)
 
     def _solved(self, elastic: Frames, window: int, rates: str = 'all',
-                ahead: int | None = None) -> Frames:
+                stream: bool = False) -> Frames:
         """Return the elastic frames corrected (:meth:`_corrected`), growing Y as needed.
 
         A node outside Y that came near yielding joins Y, and the zone is solved again from
@@ -378,7 +391,7 @@ class Superposition(FoundationView):
         again (the zone's w_A was the old speed's): the passage is refused instead.
         """
         for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic), window, rates, ahead)
+            frames = self._corrected(copy.deepcopy(elastic), window, rates, stream)
             if isinstance(frames, Frames):
                 return frames
             self._join(raise_error=False)           # what it stepped is solved again

@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 import threading
+import weakref
 
 import numba
 import numpy as np
@@ -316,30 +317,92 @@ class Checkpoint:
 
 
 class Lookahead:
-    """A zone advanced to step ``n_stop`` on a thread of its own while the caller goes on.
+    """The zone stepped ahead window by window on a thread of its own, to the passage's end.
 
-    The steps run compiled without the GIL, so that on a second core they overlap the
-    frames' assembly and whatever the caller does between calls. Nothing else may read or
-    step the zone until :meth:`join` has returned.
+    From the zone's current step the thread advances it to each of ``ends`` in turn and
+    keeps what the frames of the window that ends there need: the zone's checkpoint and the
+    hats' transforms (None while no correction has acted). It keeps ``depth`` of them at
+    most, so that it waits while the caller is that far behind. The steps run compiled
+    without the GIL, so that on a second core they overlap the frames' assembly and
+    whatever the caller does between calls. Until :meth:`join` has returned, nothing else
+    may step the zone or read what it steps beyond a step taken: its solution (w, v) up to
+    that step, its events up to the checkpoint's count. A Lookahead that is dropped stops
+    after its current window.
     """
 
-    def __init__(self, zone: 'Zone', n_stop: int):
-        self._error = None
-        self._thread = threading.Thread(target=self._run, args=(zone, n_stop), daemon=True,
-                                        name='transrad zone lookahead')
+    def __init__(self, zone: 'Zone', ends, depth: int):
+        self._state = state = _Ahead(depth)
+        self._thread = threading.Thread(target=state.run, args=(weakref.ref(zone), list(ends)),
+                                        daemon=True, name='transrad zone lookahead')
+        weakref.finalize(self, state.stop)
         self._thread.start()
 
-    def _run(self, zone: 'Zone', n_stop: int) -> None:
-        try:
-            zone.advance(n_stop)
-        except Exception as error:  # noqa: B902 - raised again by join()
-            self._error = error
+    def take(self, end: int) -> tuple[Checkpoint, np.ndarray | None]:
+        """Return (checkpoint, hats) at step ``end`` once stepped; forget the earlier ones.
+
+        Raises the error the steps met before ``end``, if any.
+        """
+        state = self._state
+        with state.ready:
+            state.ready.wait_for(lambda: end in state.kept or state.finished)
+            for older in [e for e in state.kept if e < end]:
+                del state.kept[older]
+            state.ready.notify_all()
+            if end in state.kept:
+                return state.kept[end]
+        self.join()
+        raise RuntimeError(f'the lookahead was not asked to step to {end}')
 
     def join(self, raise_error: bool = True) -> None:
-        """Wait for the steps; raise the error they met, if any and ``raise_error``."""
+        """Stop after the current window; raise the error the steps met, if ``raise_error``."""
+        self._state.stop()
         self._thread.join()
-        if raise_error and self._error is not None:
-            raise self._error
+        if raise_error and self._state.error is not None:
+            raise self._state.error
+
+
+class _Ahead:
+    """The state a :class:`Lookahead` shares with its thread.
+
+    The thread holds neither the Lookahead nor, while it waits, the zone: a passage dropped
+    with its lookahead waiting (the zone refers back to its passage) is collected, and the
+    Lookahead's finalizer stops the thread.
+    """
+
+    def __init__(self, depth: int):
+        self.depth = depth
+        self.ready = threading.Condition()
+        self.kept: dict[int, tuple] = {}
+        self.stopped = self.finished = False
+        self.error = None
+
+    def stop(self) -> None:
+        with self.ready:
+            self.stopped = True
+            self.ready.notify_all()
+
+    def run(self, zone_ref: weakref.ref, ends: list[int]) -> None:
+        """Step the zone to each end in turn; while it waits, it holds the zone weakly."""
+        try:
+            for end in ends:
+                with self.ready:
+                    self.ready.wait_for(lambda: self.stopped or len(self.kept) < self.depth)
+                    zone = zone_ref()
+                    if self.stopped or zone is None:
+                        return
+                zone.advance(end)
+                checkpoint = zone.checkpoint()
+                hats = zone.hats() if checkpoint.active.any() else None
+                del zone
+                with self.ready:
+                    self.kept[end] = (checkpoint, hats)
+                    self.ready.notify_all()
+        except Exception as error:  # noqa: B902 - raised again by take() and join()
+            self.error = error
+        finally:
+            with self.ready:
+                self.finished = True
+                self.ready.notify_all()
 
 
 class Zone:
@@ -564,8 +627,9 @@ class Zone:
         del self.events[cp.events:]
         del self.states[cp.events:]
 
-    def write_back(self, foundation: law.Foundation) -> None:
-        """Copy the zone's foundation state into the track-wide one."""
-        foundation.branch[self.nodes] = self.sub.branch
-        foundation.u_m[self.nodes] = self.sub.u_m
-        foundation.R_m[self.nodes] = self.sub.R_m
+    def write_back(self, foundation: law.Foundation, checkpoint: Checkpoint) -> None:
+        """Copy the zone's foundation state at a checkpoint into the track-wide one."""
+        branch, u_m, R_m = checkpoint.state
+        foundation.branch[self.nodes] = branch
+        foundation.u_m[self.nodes] = u_m
+        foundation.R_m[self.nodes] = R_m
