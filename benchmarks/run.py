@@ -143,29 +143,35 @@ def streaming():
 
     At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz, one step per
     sample) and at dx 0.1 m, the track's and the speed's set-up not timed; w in full, w_dot
-    where the power needs it (``rates='axles'``), as the node asks; with the zone's next
-    window stepped on the second core (``superposition.LOOK_AHEAD``, the default) and without.
+    where the power needs it (``rates='axles'``), as the node asks. Called back to back, as
+    fast as the solver goes, with the zone stepped ahead on the second core
+    (``superposition.LOOK_AHEAD``, the default) and without; and fed at real time, each
+    slice asked for when its 20 ms have passed (as the node is), with the zone ahead.
     """
-    print('\n| case | dx [m] | lookahead | slices | frames | whole passage real-time factor '
-          '| worst slice real-time factor | events | Y | A_pl [m^2] |')
-    print('| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    print('\n| case | dx [m] | lookahead | fed | slices | frames | whole passage real-time '
+          'factor | worst slice real-time factor | events | Y | A_pl [m^2] |')
+    print('| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for dx in (0.04, 0.1):
         for name, sets in METHOD_CASES:
             params = load_params(shipped_config('track_response.yaml'),
                                  [f'domain.dx={dx}', *sets])
             track = Track(params)
             stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
-            for look in (True, False):              # the zone's next window on a 2nd core
+            for look, paced in ((True, False), (False, False), (True, True)):
                 superposition.LOOK_AHEAD = look
                 sim = Superposition(params, track=track)
                 walls, frames, t = [], 0, 0.0
+                start = time.perf_counter()
                 while not sim.done:
                     t += SLICE
+                    if paced:
+                        time.sleep(max(0.0, start + t - time.perf_counter()))
                     t0 = time.perf_counter()
                     frames += sim.advance(t, stride, rates='axles').t.size
                     walls.append(time.perf_counter() - t0)
                 simulated = min(t, track.duration)
-                print(f'| {name} | {dx:g} | {"on" if look else "off"} | {len(walls)} | {frames} '
+                print(f'| {name} | {dx:g} | {"on" if look else "off"} '
+                      f'| {"real time" if paced else "back to back"} | {len(walls)} | {frames} '
                       f'| {simulated / sum(walls):.2f} | {SLICE / max(walls):.2f} '
                       f'| {len(sim.events)} | {sim.zone_nodes.size} | {area(sim):.4e} |',
                       flush=True)

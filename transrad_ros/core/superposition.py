@@ -297,18 +297,24 @@ class Superposition(FoundationView):
     def _stepped(self, end: int, window: int, stream: bool):
         """Return the zone's checkpoint and hats (None before any correction) at step end."""
         zone = self.zone
-        if not stream:
-            self._join()
+        if stream:
+            self._look_ahead(end, window)
+            return self._ahead.take(end)
+        self._join()
+        if zone.n > end:            # stepped ahead, then stopped: again from the frames given
+            zone.restore(self._given)
+        zone.advance(end)
+        checkpoint = zone.checkpoint()
+        return checkpoint, zone.hats() if checkpoint.active.any() else None
+
+    def _look_ahead(self, end: int, window: int) -> None:
+        """Have the zone stepped ahead by windows of ``window`` samples from step end on."""
         if self._ahead is None:
+            zone = self.zone
             if zone.n > end:        # stepped ahead, then stopped: again from the frames given
                 zone.restore(self._given)
-            if not stream:
-                zone.advance(end)
-                checkpoint = zone.checkpoint()
-                return checkpoint, zone.hats() if checkpoint.active.any() else None
             step = window * self.substeps
             self._ahead = Lookahead(zone, range(end, zone.w.shape[0] - 1 + step, step), AHEAD)
-        return self._ahead.take(end)
 
     def _assemble(self, frames: Frames, window: int, rates: str,
                   stream: bool) -> Frames | np.ndarray:
@@ -379,6 +385,9 @@ class Superposition(FoundationView):
             k = k[k % stride == 0]
             run = self._samples
             frames = Frames(run.t[k], run.w[k], run.w_dot[k], run.x_load[k])
+            if LOOK_AHEAD and not k.size:       # none yet: the zone goes ahead meanwhile
+                self._look_ahead((self._next // self._window + 1) * self._window * self.substeps,
+                                 self._window)
         return self._solved(frames, self._window, rates, stream=True)
 
     def _solved(self, elastic: Frames, window: int, rates: str = 'all',
@@ -390,8 +399,9 @@ class Superposition(FoundationView):
         correction was zero until then. After a change of speed the past cannot be solved
         again (the zone's w_A was the old speed's): the passage is refused instead.
         """
-        for _ in range(REGROWTH + 1):
-            frames = self._corrected(copy.deepcopy(elastic), window, rates, stream)
+        for _ in range(REGROWTH + 1):       # (w and w_dot are corrected in place)
+            frames = self._corrected(Frames(elastic.t, elastic.w.copy(), elastic.w_dot.copy(),
+                                            elastic.x_load), window, rates, stream)
             if isinstance(frames, Frames):
                 return frames
             self._join(raise_error=False)           # what it stepped is solved again

@@ -538,10 +538,11 @@ class Zone:
             at0 = np.abs(tl) < 1e-12        # the transform gives the mean of the jump there
             w[at0], v[at0] = iv.w0, iv.v0
         if self.folded and self.active.any():     # tail[n - m] g_m over the folded m
+            cols = np.flatnonzero(self.active)
             for out, tail in zip((w, v), self._tails):
                 rows = sliding_window_view(tail[::-1], self.folded)
                 top = tail.size - 1
-                out += rows[top - n] @ self.g[:self.folded]
+                out[:, cols] += rows[top - n] @ self.g[:self.folded, cols]
         g0 = self.g[0]
         if np.any(g0):
             for out, tail in zip((w, v), self._tail_first):
