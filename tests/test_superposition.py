@@ -16,7 +16,7 @@ from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
 from transrad_ros.core import law, newmark, superposition, zone
-from transrad_ros.core.green import hat_transforms
+from transrad_ros.core.green import FIELD_DTYPE, hat_transforms
 from transrad_ros.core.energy import train_power
 from transrad_ros.core.solver import Frames, Simulation
 from transrad_ros.core.superposition import WINDOW, Superposition, ZoneExceeded
@@ -412,18 +412,20 @@ def test_stiff_to_soft_does_not_deform_and_needs_no_zone():
 
 
 def test_exterior_factors_reproduce_the_green_columns(coarse):
-    """Off Y the field of forces at Y comes from rank-4 factors per run of nodes, exactly.
+    """Off Y the field of forces at Y comes from rank-4 factors per run of nodes.
 
     Against the columns themselves (Green.columns, the banded solves) for random forces at
-    every frequency: measured 1.4e-15 of the field's largest value, rank 4 on each side.
-    Factors that keep singular values above 1e-3 of the largest (rank 2) miss by 1.6e-6.
+    every frequency: measured 1.2e-7 of the field's largest value, the single precision
+    that the factors are held and the field made in (1.4e-15 in double), rank 4 on each
+    side. Factors that keep singular values above 1e-3 of the largest (rank 2) miss by
+    1.6e-6 (checked once).
     """
     sim, _ = coarse
     track, nodes = sim.track, sim.zone.nodes
     columns = sim.green.columns(nodes)
     forces = np.random.default_rng(1).standard_normal((track.grid.n, nodes.size, 2)) @ [1, 1j]
     direct = sum(col * forces[:, j, None] for j, col in enumerate(columns))
-    stacked = np.full((2 * track.grid.n, track.M), np.nan)     # each run writes its own
+    stacked = np.full((2 * track.grid.n, track.M), np.nan, FIELD_DTYPE)  # runs write theirs
     parts = sim.green.exterior(nodes)
     for part in parts:
         part.field(stacked, forces)
@@ -432,7 +434,7 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     assert [p.rank for p in parts] == [4, 4]
     assert np.array_equal(np.concatenate([p.rows for p in parts]), others)
     error = np.abs(field[:, others] - direct[:, others]).max()
-    assert error < 5e-15 * np.abs(direct).max()
+    assert error < 3e-7 * np.abs(direct).max()
     assert np.all(np.isnan(field[:, nodes]))
 
 
@@ -523,8 +525,9 @@ def test_the_axles_rates_give_the_power_of_the_whole_field():
 
     Streamed at the node's decimation (every 5th sample: the direct inverse), the bogie's
     frames with w_dot at every node and at the axles only: w equal, w_dot equal at the
-    nodes kept (5e-18 of max|w_dot|: the products' shapes differ) and NaN at the others
-    outside Y, the power of both axles equal to 1.9e-18 of its largest value.
+    nodes kept to 1.8e-8 of max|w_dot| (the single-precision products of the exterior
+    field differ in shape; 5e-18 in double) and NaN at the others outside Y, the power of
+    both axles equal to 7.9e-9 of its largest value.
     """
     params = load_params(CONFIG / 'train_bogie.yaml', MEASURED + COARSE)
     track = Track(params)
@@ -543,7 +546,7 @@ def test_the_axles_rates_give_the_power_of_the_whole_field():
     assert np.array_equal(axles.w, every.w)
     kept = np.isfinite(axles.w_dot)
     scale = np.abs(every.w_dot).max()
-    assert np.abs(axles.w_dot[kept] - every.w_dot[kept]).max() <= 1e-15 * scale
+    assert np.abs(axles.w_dot[kept] - every.w_dot[kept]).max() <= 5e-8 * scale
     outside = np.setdiff1d(np.arange(track.M), solver.zone.nodes)
     assert (~kept[:, outside]).mean() > 0.8           # 87 % at 500 Hz, dx 0.1 m
     P_every, P_axles = (train_power(params, track.x, f.w_dot, f.x_load)[1] for f in (every, axles))
@@ -551,4 +554,4 @@ def test_the_axles_rates_give_the_power_of_the_whole_field():
     assert inside[:, 1].sum() > 60                   # the trailing axle: 69 of 87 frames
     assert np.array_equal(np.isfinite(P_axles), inside)
     scale = np.abs(P_every[inside]).max()
-    assert np.abs(P_axles[inside] - P_every[inside]).max() <= 1e-15 * scale
+    assert np.abs(P_axles[inside] - P_every[inside]).max() <= 2.5e-8 * scale

@@ -26,6 +26,10 @@ RANK_BELOW = 1e-12          # singular values dropped from an exterior block, re
 BATCH = 16                  # columns at a time while factoring an exterior block
 COLUMNS_KEPT = 2e9          # [bytes] of Green's columns kept beyond a candidate set's set-up
 QUADRATURE = np.polynomial.legendre.leggauss(8)
+# the corrections' field off the sources, as the frames take it (Exterior): its rounding,
+# 1.3e-7 of max|w| at dx 0.04 m, is far below the band limit's precursor that windows of
+# frames differ by (1e-4); twice as fast as double precision, and half the memory
+FIELD_DTYPE = np.float32
 
 
 def _half_hat(x: np.ndarray) -> np.ndarray:
@@ -77,17 +81,18 @@ class Kernels:
     tail_v_first: np.ndarray
 
 
-@numba.njit(numba.void(numba.float64[:, :], numba.int64, numba.float64[:, :, :],
-                       numba.float64[:, :, :], numba.complex128[:, :, :],
+@numba.njit(numba.void(numba.float32[:, :], numba.int64, numba.float32[:, :, :],
+                       numba.float32[:, :, :], numba.complex128[:, :, :],
                        numba.complex128[:, :]), cache=True, nogil=True)
 def _field(W, first, U_re, U_im, V, forces):  # pragma: no cover (compiled)
     """W[k (n + k), first + x] = Re (Im) (U[k].T @ (V[k] @ forces[k]))[x] at each k < n.
 
-    U by its real and imaginary parts, so that the loop over x is one of real products.
+    U by its real and imaginary parts, so that the loop over x is one of real products;
+    V @ forces in double precision.
     """
     n, rank, sources = V.shape[0], V.shape[1], V.shape[2]
     rows = U_re.shape[2]
-    c_re, c_im = np.empty(rank), np.empty(rank)
+    c_re, c_im = np.empty(rank, dtype=np.float32), np.empty(rank, dtype=np.float32)
     for k in range(n):
         for q in range(rank):
             acc = 0j
@@ -110,7 +115,8 @@ def _field(W, first, U_re, U_im, V, forces):  # pragma: no cover (compiled)
 class Exterior:
     """The columns at a run of non-source nodes ``rows``: G[rows, :](s_k) = U[k].T @ V[k].
 
-    ``rows`` are consecutive nodes; U by its real and imaginary parts.
+    ``rows`` are consecutive nodes. U is held by its real and imaginary parts in single
+    precision (``FIELD_DTYPE``), V in double.
     """
 
     rows: np.ndarray
@@ -126,9 +132,9 @@ class Exterior:
     def field(self, W: np.ndarray, forces: np.ndarray) -> None:
         """Write the response at ``rows`` to forces (n, sources) at the sources into W.
 
-        W (2n, M) holds the spectra's real parts over their imaginary parts, the form that
-        :meth:`~.laplace.FrequencyGrid.inverse_at` takes without a copy; its other columns
-        are left as they are.
+        W (2n, M) of ``FIELD_DTYPE`` holds the spectra's real parts over their imaginary
+        parts, the form that :meth:`~.laplace.FrequencyGrid.inverse_at` takes without a
+        copy; its other columns are left as they are.
         """
         _field(W, int(self.rows[0]), self.U_re, self.U_im, self.V, forces)
 
@@ -253,8 +259,9 @@ class Green:
                     break
                 width = min(len(cols), 2 * width)
             U = U.transpose(0, 2, 1)
-            out.append(Exterior(rows.astype(np.int64), np.ascontiguousarray(U.real),
-                                np.ascontiguousarray(U.imag), np.ascontiguousarray(V)))
+            out.append(Exterior(rows.astype(np.int64), np.ascontiguousarray(U.real, FIELD_DTYPE),
+                                np.ascontiguousarray(U.imag, FIELD_DTYPE),
+                                np.ascontiguousarray(V)))
         return out
 
     def kernels(self, nodes: np.ndarray, spectra: np.ndarray, h: float, lags: int,

@@ -63,9 +63,10 @@ class FrequencyGrid:
         """Invert spectra F (n, ...) at arbitrary times t -> (len(t), ...).
 
         F is complex, or its real and imaginary parts stacked along the first axis ((2n,
-        ...) real, as :meth:`~.green.Exterior.field` makes them: no copy). With ``rate``
-        also s F, the time derivative, from the same spectra: returns the pair; ``rate`` an
-        index of F's last axis gives the derivative there only, (len(t), len(rate)).
+        ...) real, as :meth:`~.green.Exterior.field` makes them: no copy), whose precision
+        the product keeps (single for the exterior field). With ``rate`` also s F, the time
+        derivative, from the same spectra: returns the pair; ``rate`` an index of F's last
+        axis gives the derivative there only, (len(t), len(rate)).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         kern = np.exp(np.outer(t, self.s)) * self.weights * (self.domega / np.pi)
@@ -73,14 +74,17 @@ class FrequencyGrid:
         shape = (t.size,) + F.shape[1:]
         stacked = (F if np.isrealobj(F) else np.concatenate([F.real, F.imag])).reshape(
             2 * self.n, -1)
-        # Re(K F) as one real product: [Re K, -Im K] [Re F; Im F]
-        w = (np.hstack([kern.real, -kern.imag]) @ stacked).reshape(shape)
+
+        def product(K, columns=slice(None)):    # Re(K F) as one real product
+            K = np.hstack([K.real, -K.imag]).astype(stacked.dtype, copy=False)
+            return K @ stacked[:, columns]
+        w = product(kern).reshape(shape)
         if rate is False:
             return w
         kern = kern * self.s
         if rate is True:
-            return w, (np.hstack([kern.real, -kern.imag]) @ stacked).reshape(shape)
-        return w, np.hstack([kern.real, -kern.imag]) @ stacked[:, rate]
+            return w, product(kern).reshape(shape)
+        return w, product(kern, rate)
 
     def correction(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(I_a, I_b)(t): exact inverses of 1/s and 1/s^2 beyond omega_max (Eqs. 32, 33)."""

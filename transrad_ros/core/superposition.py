@@ -39,7 +39,7 @@ import numpy as np
 
 from . import law
 from .energy import under_load_nodes
-from .green import Green
+from .green import FIELD_DTYPE, Green
 from .interval import Coefficients
 from .params import Params, with_overrides
 from .solver import FoundationView, Frames, Result, Simulation
@@ -200,9 +200,9 @@ class Superposition(FoundationView):
         self._nodes = np.asarray(nodes)
         kept(tr)['nodes'] = self._nodes
         # the corrections' field off Y at each frequency, Re over Im, rewritten by each
-        # window; zero at Y, whose frames take the zone's own values. One buffer, its
-        # pages touched now: a new one per window cost their first touch, 3 ms at dx 0.04 m
-        self._spectra = np.empty((2 * tr.grid.n, tr.M))
+        # window (green.FIELD_DTYPE); zero at Y, whose frames take the zone's own values.
+        # One buffer, its pages touched now: one per window cost their first touch, 3 ms
+        self._spectra = np.empty((2 * tr.grid.n, tr.M), dtype=FIELD_DTYPE)
         self._spectra.fill(0.0)
         self._elastic_cache = None
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
