@@ -106,6 +106,17 @@ def _no_lookahead_restore():
     Zone.restore = lambda self, checkpoint: None
 
 
+def _lookahead_holds_its_zone():
+    """Have the lookahead's thread hold its zone, also while it waits for the frames."""
+    from transrad_ros.core import zone
+    run = zone._Ahead.run
+
+    def holding(self, zone_ref, ends):
+        held = zone_ref()
+        return run(self, lambda: held, ends)
+    zone._Ahead.run = holding
+
+
 def _elastic_samples_a_step_late():
     """Give the frames and the zone the elastic run's samples one step late."""
     from transrad_ros.core import superposition
@@ -159,6 +170,8 @@ KNOCKOUTS = {
     'radiation_window_end': (_short_radiation_window, [RADIATED_LINEAR]),
     'lookahead_restore': (_no_lookahead_restore, [
         f'{SUPERPOSITION}::test_the_lookahead_changes_nothing[0.05]']),
+    'lookahead_weak_zone': (_lookahead_holds_its_zone, [
+        f'{SUPERPOSITION}::test_a_dropped_passage_stops_its_lookahead']),
     'elastic_samples': (_elastic_samples_a_step_late, [
         f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum',
         f'{SUPERPOSITION}::test_streaming_does_not_depend_on_the_slices']),
