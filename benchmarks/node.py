@@ -3,7 +3,7 @@
 Run with ``make bench`` (its last table) or on its own::
 
     python benchmarks/node.py [--time-scale 1.0] [--passages 2] [--rate HZ] \
-        [--train config/train_car.yaml]
+        [--train config/train_car.yaml] [--record [mcap] [rerun]]
 
 It starts ``track_response`` and ``train_simulator`` as two processes over DDS on the
 shipped config (config/track_response.yaml, as scripts/demo.sh does), listens to
@@ -35,10 +35,11 @@ BIN = Path(sys.executable).parent
 
 
 def measure(time_scale: float, passages: int, train: str | None,
-            rate: float | None = None) -> list[dict]:
+            rate: float | None = None, record: tuple = ('mcap', 'rerun')) -> list[dict]:
     """Run both nodes until the track node has finished every passage; its last statuses.
 
-    ``rate`` [Hz] replaces the simulator's odometry rate (config/train_simulator.yaml).
+    ``rate`` [Hz] replaces the simulator's odometry rate (config/train_simulator.yaml);
+    ``record`` names the recordings the node makes.
     """
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randrange(100, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -50,8 +51,10 @@ def measure(time_scale: float, passages: int, train: str | None,
         named = {f'{g}.{n}' for g, values in load_tree(ROOT / train).items() for n in values}
         case += [arg for name, value in to_flat(load_params(ROOT / train)).items()
                  if name in named for arg in ('-p', f'{name}:={json.dumps(value)}')]
-    node = subprocess.Popen([BIN / 'track_response', '--ros-args', *case,
-                             '-p', f'mcap_path:={out}/run.mcap', '-p', f'rrd_path:={out}/run.rrd'],
+    paths = {name: str(out / file) if name in record else "''"          # '': not recorded
+             for name, file in (('mcap', 'run.mcap'), ('rerun', 'run.rrd'))}
+    node = subprocess.Popen([BIN / 'track_response', '--ros-args', *case, '-p',
+                             f'mcap_path:={paths["mcap"]}', '-p', f'rrd_path:={paths["rerun"]}'],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     listener = rclpy.create_node('bench_listener')
@@ -73,7 +76,8 @@ def measure(time_scale: float, passages: int, train: str | None,
             executor.spin_once(timeout_sec=0.1)
             while statuses:
                 status = statuses.pop(0)
-                if status['lag_s'] is not None and status['state'] != 'idle':
+                running = status['state'] in ('approaching', 'in_domain')
+                if status['lag_s'] is not None and running:
                     lags.append(status['lag_s'])
                 if status['passages_done'] + status['passages_failed'] > done:
                     done = status['passages_done'] + status['passages_failed']
@@ -94,11 +98,14 @@ def main():
     ap.add_argument('--passages', type=int, default=2)
     ap.add_argument('--train', help='a train preset to add, e.g. config/train_car.yaml')
     ap.add_argument('--rate', type=float, help='odometry rate [Hz] (default: the simulator\'s)')
+    ap.add_argument('--record', nargs='*', choices=('mcap', 'rerun'), default=['mcap', 'rerun'],
+                    help='the recordings the node makes (default: both; none: --record)')
     args = ap.parse_args()
-    reports = measure(args.time_scale, args.passages, args.train, args.rate)
+    reports = measure(args.time_scale, args.passages, args.train, args.rate, args.record)
     print(f'\ntrack node at time_scale {args.time_scale:g}'
           f'{", " + args.train if args.train else ""}'
-          f'{f", odometry at {args.rate:g} Hz" if args.rate else ""}:\n')
+          f'{f", odometry at {args.rate:g} Hz" if args.rate else ""}'
+          f', recording {" and ".join(args.record) or "nothing"}:\n')
     print('| passage | real-time factor | capacity | max lag [s] | latency p95 / max [ms] '
           '| frames published | frames skipped |')
     print('| ---: | ---: | ---: | ---: | ---: | ---: | ---: |')

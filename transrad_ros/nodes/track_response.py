@@ -24,6 +24,7 @@ own outputs is their simulation time (that of odometry is its source timestamp).
 """
 from array import array
 from collections import Counter, deque
+import gc
 import json
 import math
 from pathlib import Path
@@ -186,6 +187,10 @@ class TrackResponse(Node):
             {'case': to_flat(self.params), 'settings': s})), 0.0)
         self._worker = threading.Thread(target=self._work, name='track_response:solver',
                                         daemon=True)
+        # what exists now (modules, the solver's set-up) goes to the permanent generation,
+        # which a full collection skips: 1.6 ms instead of 77-121 ms, a stall of the frames
+        # mid-passage (measured at dx 0.04 m)
+        gc.freeze()
         self._worker.start()
         self.create_timer(s['status_period'], self._publish_status)
         self.get_logger().info(
