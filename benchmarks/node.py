@@ -9,8 +9,9 @@ It starts ``track_response`` and ``train_simulator`` as two processes over DDS o
 shipped config (config/track_response.yaml, as scripts/demo.sh does), listens to
 track/status and prints, per passage, the node's own figures: its real-time factor (solved
 simulated seconds per wall second over the passage) and capacity (per busy second), the
-largest lag behind the odometry stamps seen in a status message, the latency from an
-odometry message to its last frame going out, and the frames published and skipped.
+largest lag behind the odometry stamps seen in a status message while the train is in the
+domain, the latency from an odometry message to its last frame going out, and the frames
+published and skipped (both counted from the node's start).
 """
 import argparse
 import json
@@ -76,8 +77,7 @@ def measure(time_scale: float, passages: int, train: str | None,
             executor.spin_once(timeout_sec=0.1)
             while statuses:
                 status = statuses.pop(0)
-                running = status['state'] in ('approaching', 'in_domain')
-                if status['lag_s'] is not None and running:
+                if status['lag_s'] is not None and status['state'] == 'in_domain':
                     lags.append(status['lag_s'])
                 if status['passages_done'] + status['passages_failed'] > done:
                     done = status['passages_done'] + status['passages_failed']

@@ -106,15 +106,11 @@ def _no_lookahead_restore():
     Zone.restore = lambda self, checkpoint: None
 
 
-def _lookahead_holds_its_zone():
-    """Have the lookahead's thread hold its zone, also while it waits for the frames."""
-    from transrad_ros.core import zone
-    run = zone._Ahead.run
-
-    def holding(self, zone_ref, ends):
-        held = zone_ref()
-        return run(self, lambda: held, ends)
-    zone._Ahead.run = holding
+def _zone_holds_its_passage():
+    """Give the zone the passage's own bound method: a reference cycle."""
+    from types import SimpleNamespace
+    from transrad_ros.core import superposition
+    superposition.weakref = SimpleNamespace(WeakMethod=lambda method: lambda: method)
 
 
 def _elastic_samples_a_step_late():
@@ -170,8 +166,8 @@ KNOCKOUTS = {
     'radiation_window_end': (_short_radiation_window, [RADIATED_LINEAR]),
     'lookahead_restore': (_no_lookahead_restore, [
         f'{SUPERPOSITION}::test_the_lookahead_changes_nothing[0.05]']),
-    'lookahead_weak_zone': (_lookahead_holds_its_zone, [
-        f'{SUPERPOSITION}::test_a_dropped_passage_stops_its_lookahead']),
+    'no_passage_cycle': (_zone_holds_its_passage, [
+        f'{SUPERPOSITION}::test_a_dropped_passage_is_freed_at_once']),
     'elastic_samples': (_elastic_samples_a_step_late, [
         f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum',
         f'{SUPERPOSITION}::test_streaming_does_not_depend_on_the_slices']),

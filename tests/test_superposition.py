@@ -321,20 +321,26 @@ def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
         assert np.array_equal(pl_on, pl_off)
 
 
-def test_a_dropped_passage_stops_its_lookahead(monkeypatch, coarse):
-    """A passage left mid-way, its lookahead waiting for the frames, takes its thread along.
+def test_a_dropped_passage_is_freed_at_once(monkeypatch, coarse):
+    """A passage left mid-way is freed when dropped, with no collection, and so is its thread.
 
-    The zone refers back to its passage, so the thread must not hold it while it waits:
-    with the zone held throughout, the thread outlives the passage (checked once).
+    The zone must not hold its passage: with the cycle (the zone holding the passage's
+    bound method), the collector has to find it, and the node's next passage allocated its
+    arrays afresh meanwhile (42 ms became 141 ms in page faults); the lookahead's thread,
+    waiting for the frames, outlived the passage until then. Checked once.
     """
     sim, _ = coarse
     monkeypatch.setattr(superposition, 'AHEAD', 1)
     solver = Superposition(sim.track.params, track=sim.track)
     solver.advance(0.02)
-    thread = solver._ahead._thread
+    thread, passage = solver._ahead._thread, weakref.ref(solver)
     assert thread.is_alive()
-    del solver
-    gc.collect()
+    gc.disable()
+    try:
+        del solver
+        assert passage() is None
+    finally:
+        gc.enable()
     thread.join(timeout=10.0)
     assert not thread.is_alive()
 

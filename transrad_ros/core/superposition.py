@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import copy
 import os
+import weakref
 
 import numpy as np
 
@@ -205,8 +206,9 @@ class Superposition(FoundationView):
         self._spectra = np.empty((2 * tr.grid.n, tr.M), dtype=FIELD_DTYPE)
         self._spectra.fill(0.0)
         self._elastic_cache = None
+        part = weakref.WeakMethod(self._elastic_part)   # the zone must not hold the passage:
         zone = Zone(self.track, self.green, self._nodes, self.foundation, self.h, self.steps,
-                    self._elastic_part)
+                    lambda: part()())                   # a dropped one is freed at once
         # the zone steps from t = 0; the elastic run may start earlier (Track.t_start): the
         # corrections of a deformed foundation act from t = 0, when the load is lead metres
         # inside the left domain and the deformed nodes are at rest to its eigenfield's decay

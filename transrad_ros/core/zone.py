@@ -332,8 +332,8 @@ class Lookahead:
 
     def __init__(self, zone: 'Zone', ends, depth: int):
         self._state = state = _Ahead(depth)
-        self._thread = threading.Thread(target=state.run, args=(weakref.ref(zone), list(ends)),
-                                        daemon=True, name='transrad zone lookahead')
+        self._thread = threading.Thread(target=state.run, args=(zone, list(ends)), daemon=True,
+                                        name='transrad zone lookahead')
         weakref.finalize(self, state.stop)
         self._thread.start()
 
@@ -362,11 +362,10 @@ class Lookahead:
 
 
 class _Ahead:
-    """The state a :class:`Lookahead` shares with its thread.
+    """The state a :class:`Lookahead` shares with its thread, which must not hold the former.
 
-    The thread holds neither the Lookahead nor, while it waits, the zone: a passage dropped
-    with its lookahead waiting (the zone refers back to its passage) is collected, and the
-    Lookahead's finalizer stops the thread.
+    A Lookahead dropped with its owner (the zone does not refer back to its passage) is
+    freed, and its finalizer stops the thread.
     """
 
     def __init__(self, depth: int):
@@ -381,19 +380,17 @@ class _Ahead:
             self.stopped = True
             self.ready.notify_all()
 
-    def run(self, zone_ref: weakref.ref, ends: list[int]) -> None:
-        """Step the zone to each end in turn; while it waits, it holds the zone weakly."""
+    def run(self, zone: 'Zone', ends: list[int]) -> None:
+        """Step the zone to each end in turn, keeping what the frames need at each."""
         try:
             for end in ends:
                 with self.ready:
                     self.ready.wait_for(lambda: self.stopped or len(self.kept) < self.depth)
-                    zone = zone_ref()
-                    if self.stopped or zone is None:
+                    if self.stopped:
                         return
                 zone.advance(end)
                 checkpoint = zone.checkpoint()
                 hats = zone.hats() if checkpoint.active.any() else None
-                del zone
                 with self.ready:
                     self.kept[end] = (checkpoint, hats)
                     self.ready.notify_all()
