@@ -421,10 +421,10 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     """Off Y the field of forces at Y comes from rank-4 factors per run of nodes.
 
     Against the columns themselves (Green.columns, the banded solves) for random forces at
-    every frequency: measured 1.2e-7 of the field's largest value, the single precision
-    that the factors are held and the field made in (1.4e-15 in double), rank 4 on each
-    side. Factors that keep singular values above 1e-3 of the largest (rank 2) miss by
-    1.6e-6 (checked once).
+    every frequency: measured 7.2e-8 of the field's largest value, the single precision
+    that the factors are held and the field made in (4e-13 in double), rank 4 on each side:
+    the sources that the run's rows reach. Factors from 3 of those 4 miss by 4.1e-3 (checked
+    once).
     """
     sim, _ = coarse
     track, nodes = sim.track, sim.zone.nodes
@@ -440,7 +440,7 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
     assert [p.rank for p in parts] == [4, 4]
     assert np.array_equal(np.concatenate([p.rows for p in parts]), others)
     error = np.abs(field[:, others] - direct[:, others]).max()
-    assert error < 3e-7 * np.abs(direct).max()
+    assert error < 2e-7 * np.abs(direct).max()
     assert np.all(np.isnan(field[:, nodes]))
 
 

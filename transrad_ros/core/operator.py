@@ -171,6 +171,18 @@ class BeamOperator:
                 i, j = M - 4 + r, M - 1 - n
                 self._corners[1, r, j - i + BAND] = cornerR[r, n]
 
+    def coupled(self, rows: np.ndarray) -> np.ndarray:
+        """Return the columns that rows ``rows`` of Z(s) reach at some frequency, ascending."""
+        reach = self._static != 0
+        reach[:, BAND] = True
+        reach[:4] |= np.any(self._corners[0] != 0, axis=-1)
+        reach[-4:] |= np.any(self._corners[1] != 0, axis=-1)
+        if self._interface is not None:
+            reach[self._interface[:2]] = True
+        rows = np.asarray(rows)
+        i, d = np.nonzero(reach[rows])
+        return np.unique(rows[i] + d - BAND)
+
     def band(self, c: np.ndarray, k: np.ndarray, rho: float) -> np.ndarray:
         """Z(s) by rows (M, 2 BAND + 1, n) for nodal damping c and stiffness k."""
         R = np.empty(self._static.shape + (len(self.s),), dtype=complex)
