@@ -66,3 +66,20 @@ def test_a_zero_pivot_is_refused_with_its_place():
     R[1:7, BAND + 1:, 1] = 0.0
     with pytest.raises(np.linalg.LinAlgError, match='row 7, frequency index 1'):
         _Sweep(R, 20)
+
+
+@pytest.mark.parametrize('rows', [[0], [3, 4, 5], [100, 101], [196, 197, 198, 199, 200]])
+def test_coupled_columns_are_the_nonzeros_of_z(track, rows):
+    """``coupled`` gives the columns that rows of Z(s) reach, Z's own nonzeros.
+
+    The 9-point stencil's 4 either side in the interior, further at the ends (ghosts
+    eliminated, the semi-infinite domains' dynamic stiffness); against Z's nonzeros at
+    every frequency, for random damping and stiffness.
+    """
+    rng = np.random.default_rng(0)
+    R = track.op.band(rng.random(track.M), rng.random(track.M), 1.0)
+    rows = np.array(rows)
+    i, d = np.nonzero(np.any(R[rows] != 0, axis=-1))
+    assert np.array_equal(track.op.coupled(rows), np.unique(rows[i] + d - BAND))
+    if rows.min() > 10 and rows.max() < track.M - 10:
+        assert np.array_equal(track.op.coupled(rows), np.arange(rows.min() - 4, rows.max() + 5))
