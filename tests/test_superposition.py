@@ -7,6 +7,7 @@ resolved; the sequential method needs 2000 Hz at dx 0.1 m for that (at 1000 Hz i
 7 % short, the superposition's within 0.02 % of its 2000 Hz value).
 """
 import gc
+import time
 import weakref
 
 import numpy as np
@@ -319,6 +320,36 @@ def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
     for (events_on, pl_on), (events_off, pl_off) in zip(seen_on, seen_off):
         assert events_on == events_off
         assert np.array_equal(pl_on, pl_off)
+
+
+def test_a_speed_change_before_the_first_frames_goes_back_to_the_start(monkeypatch, coarse):
+    """The lookahead starts with the first call: a speed change before any frame is out.
+
+    The zone has stepped ahead at the old speed (waited for here) and goes back to its
+    start (the checkpoint taken at set-up). Frames and events equal those without the
+    lookahead; without that checkpoint it kept the steps at the old speed (checked once).
+    """
+    sim, _ = coarse
+
+    def stream(look):
+        monkeypatch.setattr(superposition, 'LOOK_AHEAD', look)
+        solver = Superposition(sim.track.params, track=sim.track)
+        parts = [solver.advance(0.01).w]
+        deadline = time.monotonic() + 30.0
+        while look and solver.zone.n * solver.h < 0.03 and time.monotonic() < deadline:
+            time.sleep(0.001)
+        assert solver.zone.n * solver.h >= (0.03 if look else 0.0)
+        assert solver.set_velocity(0.01, 1.003 * solver.v)
+        t = 0.01
+        while not solver.done:
+            t += 0.02
+            parts.append(solver.advance(t).w)
+        return np.concatenate(parts), list(solver.events)
+
+    (w_on, events_on), (w_off, events_off) = stream(True), stream(False)
+    assert w_on.shape == w_off.shape and events_off
+    assert np.array_equal(w_on, w_off)
+    assert events_on == events_off
 
 
 def test_a_dropped_passage_is_freed_at_once(monkeypatch, coarse):

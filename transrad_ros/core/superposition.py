@@ -214,14 +214,14 @@ class Superposition(FoundationView):
         # inside the left domain and the deformed nodes are at rest to its eigenfield's decay
         w0, v0 = self.elastic.interval.state_at(self.track, np.array([0.0]))
         zone.start(w0[0, self._nodes], v0[0, self._nodes])
+        self._given = zone.checkpoint()     # nothing given out yet: the start, to go back to
         return zone
 
     # -- state --------------------------------------------------------------------------------
     @property
     def events(self):
         """The events up to the frames given out (the zone may have stepped further)."""
-        given = self._given
-        return self.zone.events if given is None else self.zone.events[:given.events]
+        return self.zone.events[:self._given.events]
 
     @property
     def restarts(self) -> list[float]:
@@ -262,7 +262,7 @@ class Superposition(FoundationView):
         t_r = self.elastic.restart_time(t)
         n_r = int(np.floor(t_r / self.h + 1e-9))
         self._join(raise_error=False)       # stepped at the old speed: again up to t_r
-        if self.zone.n > n_r and self._given is not None:
+        if self.zone.n > n_r:
             self.zone.restore(self._given)
         self.zone.advance(n_r)
         followed = self.elastic.set_velocity(t, v)
@@ -303,18 +303,24 @@ class Superposition(FoundationView):
             self._look_ahead(end, window)
             return self._ahead.take(end)
         self._join()
-        if zone.n > end:            # stepped ahead, then stopped: again from the frames given
-            zone.restore(self._given)
+        self._back_to(end)
         zone.advance(end)
         checkpoint = zone.checkpoint()
         return checkpoint, zone.hats() if checkpoint.active.any() else None
+
+    def _back_to(self, end: int) -> None:
+        """Go back to the end of the frames given out if the zone was stepped past step end.
+
+        (By a lookahead since stopped.)
+        """
+        if self.zone.n > end:
+            self.zone.restore(self._given)
 
     def _look_ahead(self, end: int, window: int) -> None:
         """Have the zone stepped ahead by windows of ``window`` samples from step end on."""
         if self._ahead is None:
             zone = self.zone
-            if zone.n > end:        # stepped ahead, then stopped: again from the frames given
-                zone.restore(self._given)
+            self._back_to(end)
             step = window * self.substeps
             self._ahead = Lookahead(zone, range(end, zone.w.shape[0] - 1 + step, step), AHEAD)
 
