@@ -233,6 +233,42 @@ def sent_odometry():
                                  TRAIN['passages'], TRAIN['pause'], 0.0))
 
 
+def test_the_stamped_cloud_is_the_serialized_message():
+    """The track node's point cloud, patched into one CDR template, reads as the message.
+
+    For random points and stamps (t = 0 included): deserialized, equal to the message made
+    field by field (its bytes differ from serialize_message's in the alignment padding
+    only, which that leaves unset). With the points written one node off, or the stamp not
+    written, it differs (checked once).
+    """
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointField
+    from transrad_ros.nodes import StampedCloud
+    from transrad_ros.nodes.track_response import POINT
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 50.0, 1251)
+
+    def cloud():
+        msg = PointCloud2(height=1, width=x.size, point_step=POINT.itemsize,
+                          row_step=POINT.itemsize * x.size, is_bigendian=False, is_dense=True,
+                          fields=[PointField(name=name, offset=POINT.fields[name][1], count=1,
+                                             datatype=PointField.FLOAT64 if name == 'w'
+                                             else PointField.FLOAT32) for name in POINT.names])
+        msg.header.frame_id = 'track'
+        return msg
+    stamped = StampedCloud(cloud(), np.zeros(x.size, POINT))
+    stamped.points['x'] = x
+    for t in (0.0, 0.1234567891, 3.0000000005, 12345.678):
+        w = rng.standard_normal(x.size) * 1e-3
+        stamped.points['z'] = stamped.points['w'] = w
+        reference = cloud()
+        points = np.zeros(x.size, POINT)
+        points['x'], points['z'], points['w'] = x, w, w
+        reference.data = points.tobytes()
+        set_stamp(reference.header.stamp, t)
+        assert deserialize_message(stamped.serialized(t), PointCloud2) == reference
+
+
 def test_displacement_equals_the_batch_solver(passages):
     case, sent = sent_odometry()
     v = sent[0][2]

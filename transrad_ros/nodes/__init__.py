@@ -4,13 +4,17 @@ Both nodes read the case from the same parameters: the core's dataclass fields u
 dotted names (``beam.EI``, ``load.speed``, ...), so one ``/**`` section of a parameters file
 gives the train and the track the same c_min, domain and speed.
 """
+from array import array
+import struct
 import sys
 
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 import rclpy.logging
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
@@ -184,6 +188,39 @@ class SequenceGaps:
 def set_stamp(stamp, seconds):
     """Write seconds >= 0 into a builtin_interfaces/Time, to the nanosecond."""
     stamp.sec, stamp.nanosec = divmod(round(seconds * 1e9), 10**9)
+
+
+class StampedCloud:
+    """The CDR bytes of one sensor_msgs/PointCloud2 whose stamp and points change.
+
+    ``serialize_message`` copies a cloud's uint8 data element by element: 0.31 ms for the
+    25 kB of 1251 points, at every frame. This serializes the cloud once, finds where its
+    stamp and its points lie (by marker values), and patches them in: deserialized, the
+    message made field by field (tests/test_ros_nodes.py). ``points`` is the structured
+    array whose bytes are the cloud's data; fill it, then call :meth:`serialized`.
+    """
+
+    _MARK = (0x5EC0_5EC0, 0x0A1B_2C3D)             # a stamp no frame has
+
+    def __init__(self, cloud, points: np.ndarray):
+        self.points = points
+        marker = np.random.default_rng(0).integers(0, 256, points.nbytes, dtype=np.uint8)
+        cloud.data = array('B', marker.tobytes())
+        cloud.header.stamp.sec, cloud.header.stamp.nanosec = self._MARK
+        self._cdr = bytearray(serialize_message(cloud))
+        self._order = '<' if self._cdr[1] == 1 else '>'     # the encapsulation's CDR_LE / BE
+        self._stamp = self._cdr.find(struct.pack(f'{self._order}iI', *self._MARK))
+        self._data = self._cdr.find(marker.tobytes())
+        if self._stamp < 0 or self._data < 0:
+            raise RuntimeError('the point cloud\'s stamp or data not found in its CDR')
+
+    def serialized(self, seconds: float) -> bytes:
+        """Return the CDR of the cloud with the points as they are, stamped seconds >= 0."""
+        data = self.points.tobytes()
+        self._cdr[self._data:self._data + len(data)] = data
+        struct.pack_into(f'{self._order}iI', self._cdr, self._stamp,
+                         *divmod(round(seconds * 1e9), 10**9))
+        return bytes(self._cdr)
 
 
 def run_node(name, make, body, args=None):

@@ -47,7 +47,7 @@ from transrad_ros.core.zone import one_blas_thread
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
     command_line_parameters, LATCHED_QOS, odometry_qos, read_parameters, run_node,
-    SequenceGaps, set_stamp)
+    SequenceGaps, StampedCloud)
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 #: The node's own parameters (the case's are the core's fields, core.describe.PARAMETERS).
@@ -165,15 +165,16 @@ class TrackResponse(Node):
                 self._recorder.add_topic(self._pub[key].topic_name,
                                          f'{kind.__module__.split(".")[0]}/msg/{kind.__name__}',
                                          qos if qos is LATCHED_QOS else None)
-        self._points = np.zeros(self.grid_x.size, POINT)
-        self._points['x'] = self.grid_x
-        self._cloud = PointCloud2(
+        points = np.zeros(self.grid_x.size, POINT)
+        cloud = PointCloud2(
             height=1, width=self.grid_x.size, point_step=POINT.itemsize,
             row_step=POINT.itemsize * self.grid_x.size, is_bigendian=False, is_dense=True,
             fields=[PointField(name=name, offset=POINT.fields[name][1], count=1,
                                datatype=PointField.FLOAT64 if name == 'w' else PointField.FLOAT32)
                     for name in POINT.names])
-        self._cloud.header.frame_id = 'track'
+        cloud.header.frame_id = 'track'
+        self._cloud = StampedCloud(cloud, points)
+        self._cloud.points['x'] = self.grid_x
         qos = odometry_qos(s['odometry_reliability'])
         self._sub = self.create_subscription(Odometry, 'train/odometry', self._on_odometry, qos,
                                              raw=True)
@@ -204,16 +205,15 @@ class TrackResponse(Node):
         return msg
 
     def _deflection(self, w, t):
-        """Return the stamped point cloud of the beam deflected by w [m] at simulation time t."""
-        self._points['z'] = w
-        self._points['w'] = w
-        self._cloud.data = array('B', self._points.tobytes())
-        set_stamp(self._cloud.header.stamp, max(t, 0.0))
-        return self._cloud
+        """Return the CDR of the point cloud of the beam deflected by w [m], stamped t [s]."""
+        points = self._cloud.points
+        points['z'] = w
+        points['w'] = w
+        return self._cloud.serialized(max(t, 0.0))
 
     def _send(self, key, msg, t):
-        """Publish one message and record the same CDR bytes, now, with t [s] as publish time."""
-        data = serialize_message(msg)
+        """Publish one message (or its CDR bytes) and record the same bytes, now, at t [s]."""
+        data = msg if isinstance(msg, bytes) else serialize_message(msg)
         publisher = self._pub[key]
         publisher.publish(data)
         if self._recorder is not None:
