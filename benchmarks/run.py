@@ -146,20 +146,26 @@ def streaming():
     where the power needs it (``rates='axles'``), as the node asks. Called back to back, as
     fast as the solver goes, with the zone stepped ahead on the second core
     (``superposition.LOOK_AHEAD``, the default) and without; and fed at real time, each
-    slice asked for when its 20 ms have passed (as the node is), with the zone ahead.
+    slice asked for when its 20 ms have passed (as the node is), with the zone ahead. The
+    second passage runs over the foundation that a batch run of the first left.
     """
     print('\n| case | dx [m] | lookahead | fed | slices | frames | whole passage real-time '
           'factor | worst slice real-time factor | events | Y | A_pl [m^2] |')
     print('| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
     for dx in (0.04, 0.1):
-        for name, sets in METHOD_CASES:
+        for name, sets in METHOD_CASES + [('Fig. 8, second passage', [])]:
             params = load_params(shipped_config('track_response.yaml'),
                                  [f'domain.dx={dx}', *sets])
             track = Track(params)
             stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
+            foundation = None
+            if name.endswith('second passage'):     # over the foundation the first left
+                first = Superposition(params, track=track)
+                first.run()
+                foundation = first.foundation
             for look, paced in ((True, False), (False, False), (True, True)):
                 superposition.LOOK_AHEAD = look
-                sim = Superposition(params, track=track)
+                sim = Superposition(params, track=track, foundation=foundation)
                 walls, frames, t = [], 0, 0.0
                 start = time.perf_counter()
                 while not sim.done:
