@@ -262,8 +262,7 @@ class Superposition(FoundationView):
         t_r = self.elastic.restart_time(t)
         n_r = int(np.floor(t_r / self.h + 1e-9))
         self._join(raise_error=False)       # stepped at the old speed: again up to t_r
-        if self.zone.n > n_r:
-            self.zone.restore(self._given)
+        self._back_to(n_r)
         self.zone.advance(n_r)
         followed = self.elastic.set_velocity(t, v)
         if followed:
@@ -311,7 +310,7 @@ class Superposition(FoundationView):
     def _back_to(self, end: int) -> None:
         """Go back to the end of the frames given out if the zone was stepped past step end.
 
-        (By a lookahead since stopped.)
+        (By a lookahead since stopped, or at the old speed past a restart.)
         """
         if self.zone.n > end:
             self.zone.restore(self._given)

@@ -185,9 +185,14 @@ class SequenceGaps:
         self._last = sequence
 
 
+def stamp_of(seconds):
+    """Return (sec, nanosec) of a builtin_interfaces/Time for seconds >= 0, to the ns."""
+    return divmod(round(seconds * 1e9), 10**9)
+
+
 def set_stamp(stamp, seconds):
     """Write seconds >= 0 into a builtin_interfaces/Time, to the nanosecond."""
-    stamp.sec, stamp.nanosec = divmod(round(seconds * 1e9), 10**9)
+    stamp.sec, stamp.nanosec = stamp_of(seconds)
 
 
 class StampedCloud:
@@ -218,8 +223,7 @@ class StampedCloud:
         """Return the CDR of the cloud with the points as they are, stamped seconds >= 0."""
         data = self.points.tobytes()
         self._cdr[self._data:self._data + len(data)] = data
-        struct.pack_into(f'{self._order}iI', self._cdr, self._stamp,
-                         *divmod(round(seconds * 1e9), 10**9))
+        struct.pack_into(f'{self._order}iI', self._cdr, self._stamp, *stamp_of(seconds))
         return bytes(self._cdr)
 
 
