@@ -269,6 +269,38 @@ def test_the_stamped_cloud_is_the_serialized_message():
         assert deserialize_message(stamped.serialized(t), PointCloud2) == reference
 
 
+def test_the_odometry_fields_are_the_deserialized_ones(monkeypatch):
+    """The track node's reading of stamp, x and v from the CDR equals deserialize_message's.
+
+    For every alignment the two frame ids can leave (lengths 0-8 each), with random values
+    in every field, the covariances included. Another encapsulation is handed to
+    deserialize_message. Reading x one float64 early, or v at 42 float64 on, fails (checked
+    once).
+    """
+    import transrad_ros.nodes as nodes
+    from rclpy.serialization import serialize_message
+    rng = np.random.default_rng(5)
+    for frame, child in np.ndindex(9, 9):
+        msg = Odometry()
+        msg.header.frame_id, msg.child_frame_id = 'f' * frame, 'c' * child
+        msg.header.stamp.sec = int(rng.integers(-2**31, 2**31))
+        msg.header.stamp.nanosec = int(rng.integers(0, 2**32))
+        pose, twist = msg.pose.pose, msg.twist.twist
+        for part in (pose.position, pose.orientation, twist.linear, twist.angular):
+            for name in part.get_fields_and_field_types():
+                setattr(part, name, rng.standard_normal())
+        msg.pose.covariance = rng.standard_normal(36)
+        msg.twist.covariance = rng.standard_normal(36)
+        assert nodes.odometry_fields(serialize_message(msg)) == (
+            msg.header.stamp.sec, msg.header.stamp.nanosec, pose.position.x, twist.linear.x)
+    handed = []
+    monkeypatch.setattr(nodes, 'deserialize_message', lambda raw, kind: handed.append(raw) or msg)
+    other = b'\0\7\0\0' + serialize_message(msg)[4:]        # CDR2_LE: not read here
+    assert nodes.odometry_fields(other) == (msg.header.stamp.sec, msg.header.stamp.nanosec,
+                                            pose.position.x, twist.linear.x)
+    assert handed == [other]
+
+
 def test_displacement_equals_the_batch_solver(passages):
     case, sent = sent_odometry()
     v = sent[0][2]

@@ -9,12 +9,13 @@ import struct
 import sys
 
 import numpy as np
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 import rclpy.logging
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
@@ -225,6 +226,29 @@ class StampedCloud:
         self._cdr[self._data:self._data + len(data)] = data
         struct.pack_into(f'{self._order}iI', self._cdr, self._stamp, *stamp_of(seconds))
         return bytes(self._cdr)
+
+
+def odometry_fields(raw: bytes):
+    """Return (sec, nanosec, x, v) of a serialized nav_msgs/Odometry: stamp, position, speed.
+
+    ``deserialize_message`` builds the whole message, both covariances included: 0.11 ms,
+    a tenth of a core at 1 kHz. This reads the four fields from little-endian classic CDR
+    (CDR_LE, what rmw_fastrtps and rmw_cyclonedds write): the stamp, the two frame ids, then
+    ``pose.pose.position.x`` and, 42 float64 on, ``twist.twist.linear.x``, in 2.5 us. Any
+    other encapsulation goes through ``deserialize_message``. Equal to the deserialized
+    fields (tests/test_ros_nodes.py).
+    """
+    if raw[:4] != b'\0\1\0\0':
+        msg = deserialize_message(raw, Odometry)
+        return (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.pose.pose.position.x,
+                msg.twist.twist.linear.x)
+    sec, nanosec, frame_id = struct.unpack_from('<iII', raw, 4)  # aligned from byte 4 on
+    at = 16 + frame_id                               # child_frame_id's length, 4-aligned
+    at += -(at - 4) % 4
+    at += 4 + struct.unpack_from('<I', raw, at)[0]
+    at += -(at - 4) % 8                              # pose: float64, 8-aligned
+    return sec, nanosec, *struct.unpack_from('<d', raw, at), *struct.unpack_from(
+        '<d', raw, at + 43 * 8)
 
 
 def run_node(name, make, body, args=None):

@@ -35,7 +35,7 @@ import time
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
@@ -46,8 +46,8 @@ from transrad_ros.core.params import ParameterError, to_flat
 from transrad_ros.core.zone import one_blas_thread
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
-    command_line_parameters, LATCHED_QOS, odometry_qos, read_parameters, run_node,
-    SequenceGaps, StampedCloud)
+    command_line_parameters, LATCHED_QOS, odometry_fields, odometry_qos, read_parameters,
+    run_node, SequenceGaps, StampedCloud)
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 #: The node's own parameters (the case's are the core's fields, core.describe.PARAMETERS).
@@ -81,7 +81,8 @@ SLICE = 0.02
 #: A point of track/deflection: float32 x, y, z for viewers, float64 w [m] exact.
 POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
                   'offsets': [0, 4, 8, 16], 'itemsize': 24})
-_WARN_PERIOD = 1.0  # [s] throttle of each warning and error (rclpy's throttle_duration_sec)
+_WARN_PERIOD = 1.0  # [s] between two warnings or errors of one kind (TrackResponse._throttled)
+ODOMETRY_BATCH = 100  # messages one executor wake takes at most
 SWITCH_INTERVAL = 2e-4  # [s] between GIL hand-overs of the threads (Python: 5e-3; see main)
 
 
@@ -141,6 +142,7 @@ class TrackResponse(Node):
         self._rates = (None, None)
         self._published_pl = None
         self._rerun_state_due = False      # w_pl changed since Rerun last got it
+        self._logged = {}                    # kind of warning -> when it was last logged
 
         self._recorder = None
         if s['mcap_path']:
@@ -198,6 +200,17 @@ class TrackResponse(Node):
             f'{self.grid_x.size} nodes over {self.params.domain.L:g} m, f_max '
             f'{self.params.numerics.f_max:g} Hz; waiting for {self._sub.topic_name}')
 
+    def _throttled(self, level, kind, text):
+        """Log text at most once per `_WARN_PERIOD` for each kind (either thread).
+
+        rclpy's ``throttle_duration_sec`` finds its caller's source line before it decides:
+        0.44 ms a call, even when it then says nothing: at every slice while the node lags.
+        """
+        now = time.monotonic()
+        if now - self._logged.get(kind, -math.inf) >= _WARN_PERIOD:
+            self._logged[kind] = now
+            getattr(self.get_logger(), level)(text)
+
     # -- output ------------------------------------------------------------------------
     def _array(self, values):
         msg = Float64MultiArray(data=array('d', np.ascontiguousarray(values, float).tobytes()))
@@ -226,11 +239,23 @@ class TrackResponse(Node):
 
     # -- input (executor thread) ----------------------------------------------------------
     def _on_odometry(self, raw, info):
+        """Take this message, then those that arrived meanwhile, in order: one executor wake.
+
+        A wake of rclpy's executor costs 0.3-0.5 ms on this machine, half a core at 1 kHz;
+        taking a message 10 us. A busy solver holds the GIL, messages queue, and one wake
+        takes them all (at most `ODOMETRY_BATCH`, so that timers and services still run).
+        """
+        self._take_odometry(raw, info)
+        with self._sub.handle:
+            for _ in range(ODOMETRY_BATCH - 1):
+                taken = self._sub.handle.take_message(Odometry, True)
+                if taken is None:
+                    break
+                self._take_odometry(*taken)
+
+    def _take_odometry(self, raw, info):
         received = time.monotonic()
-        msg = deserialize_message(raw, Odometry)
-        stamp = msg.header.stamp
-        verdict = self._gate.check(stamp.sec, stamp.nanosec, msg.pose.pose.position.x,
-                                   msg.twist.twist.linear.x)
+        verdict = self._gate.check(*odometry_fields(raw))
         sample, reason = verdict.sample, verdict.refused
         with self._lock:
             self._counts['odometry'] += 1
@@ -242,16 +267,15 @@ class TrackResponse(Node):
             self._recorder.write(self._sub.topic_name, raw, info['received_timestamp'],
                                  info['source_timestamp'])
         if reason is not None:
-            self.get_logger().warning(
+            self._throttled('warning', 'refused odometry', (
                 f'refused odometry ({reason}, {count} so far; all counts in track/status): '
-                f't = {sample.t!r} s, x = {sample.x!r} m, v = {sample.v!r} m/s',
-                throttle_duration_sec=_WARN_PERIOD)
+                f't = {sample.t!r} s, x = {sample.x!r} m, v = {sample.v!r} m/s'))
             return
         if verdict.jump is not None:
             self._jumps += 1
-            self.get_logger().warning(
+            self._throttled('warning', 'time jump', (
                 f'time jump at t = {sample.t!r} s ({verdict.jump}): the passage is reset, the '
-                'foundation state kept', throttle_duration_sec=_WARN_PERIOD)
+                'foundation state kept'))
             self._request_reset(sample.t, f'time jump, {verdict.jump}', undeform=False)
         self._last = sample
         with self._wake:
@@ -304,12 +328,12 @@ class TrackResponse(Node):
                 if self._stopping or self._reset is not None:
                     return
         except TrainRefused as error:
-            self.get_logger().warning(f'{error}', throttle_duration_sec=_WARN_PERIOD)
+            self._throttled('warning', 'train refused', f'{error}')
         except Exception as error:  # noqa: B902 - the solver's or a publisher's, reported
             if self._stopping or not self.context.ok():
                 return                      # shutting down: publishers are gone
-            self.get_logger().error(f'passage {follower.passages} abandoned: {error!r}',
-                                    throttle_duration_sec=_WARN_PERIOD)
+            self._throttled('error', 'passage abandoned',
+                            f'passage {follower.passages} abandoned: {error!r}')
             follower.abort(sample.t, error)
         if published is not None:
             with self._lock:
@@ -349,9 +373,8 @@ class TrackResponse(Node):
         chosen = np.flatnonzero(keep)
         lag = self._last.t - batch.t[-1]
         if chosen.size > 1 and lag > s['max_lag']:
-            self.get_logger().warning(f'{lag:.4f} s behind the odometry stamps: publishing only '
-                                      'the newest frame of each slice',
-                                      throttle_duration_sec=_WARN_PERIOD)
+            self._throttled('warning', 'lag', f'{lag:.4f} s behind the odometry stamps: '
+                            'publishing only the newest frame of each slice')
             chosen = chosen[-1:]
         with self._lock:
             self._counts['frames_skipped'] += batch.t.size - chosen.size
