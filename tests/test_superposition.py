@@ -193,6 +193,27 @@ def test_a_restart_at_the_same_speed_changes_nothing(coarse):
         assert low <= abs(change) < high
 
 
+def test_the_elastic_runs_share_their_first_interval_not_their_state(coarse):
+    """Each passage's elastic run is a copy of the kept one that shares its first interval.
+
+    The interval's arrays are read-only (a write raises). A copy advanced, restarted at
+    another speed and advanced again leaves the next copy's frames equal to an earlier
+    copy's. With the interval copied at every passage, np.shares_memory fails (checked once).
+    """
+    sim, _ = coarse
+    runs = [superposition.elastic_run(sim.track.params, sim.track)[0] for _ in range(3)]
+    assert runs[0].interval is not runs[1].interval
+    assert np.shares_memory(runs[0].interval.W, runs[1].interval.W)
+    with pytest.raises(ValueError, match='read-only'):
+        runs[0].interval.W[0, 0] = 0.0
+    reference = runs[0].advance(0.06)
+    runs[1].advance(0.03)
+    assert runs[1].set_velocity(0.03, 1.03 * runs[1].v)
+    runs[1].advance(0.06)
+    again = runs[2].advance(0.06)
+    assert np.array_equal(again.w, reference.w) and np.array_equal(again.w_dot, reference.w_dot)
+
+
 @pytest.mark.slow
 def test_speed_change_agrees_with_the_sequential_solver(converged_track):
     """3 % faster from t = 0.07 s (before the transition), both methods.

@@ -93,7 +93,8 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, F
     track and case, for the last ``SPEEDS_KEPT`` cases: the next passage at the same speed
     finds them ready. The envelope is each node's largest settlement from t = 0; the
     samples are the run's own from t = 0 on (shared, not to be written to), which it gives
-    until a change of speed. Each call returns its own copy of the run (the track shared).
+    until a change of speed. Each call returns its own copy of the run: the track and the
+    first interval's arrays (70 MB at dx 0.04 m, 1000 Hz; copied, 18-92 ms) are shared.
     """
     elastic = with_overrides(params, foundation={'plastic': False})
     runs = kept(track)['elastic']
@@ -106,11 +107,16 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, F
         w, v = sim.interval.sample(track, k0, count)
         t = track.grid.dt * np.arange(count + k0)
         samples = Frames(t, w[-k0:], v[-k0:], sim.load_position(t))
+        iv = sim.interval
+        for array in (iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:]):
+            array.flags.writeable = False
         runs[key] = (sim, -samples.w.min(axis=0), samples)
         while len(runs) > SPEEDS_KEPT:
             runs.pop(next(iter(runs)))
     sim, envelope, samples = runs[key]
-    return copy.deepcopy(sim, {id(track): track}), envelope, samples
+    iv = sim.interval       # its arrays, read-only, are shared: a restart solves a new one
+    shared = (track, iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:])
+    return copy.deepcopy(sim, {id(a): a for a in shared}), envelope, samples
 
 
 class Superposition(FoundationView):
