@@ -30,8 +30,8 @@ def log_run(sink):
         sink.log_frame(t, w, 10.0 + k, w_pl=0.1 * w, branch=np.arange(X.size) % 5)
         sink.log_scalar('w_load', t, w.max())
         sink.log_scalar('power', t, 2.0 * k)
-        if k % 10 == 0:
-            sink.log_event(t, f'passage step {k}')
+    sink.log_events([0.0, 0.1, 0.2], [f'passage step {k}' for k in (0, 10, 20)])
+    sink.log_events([], [])
 
 
 def verify(path):
@@ -47,12 +47,16 @@ def test_recording_verifies_and_holds_the_frames(tmp_path):
         log_run(sink)
     verify(path)
     rows = Counter()
-    strips = {}
+    strips, events = {}, []
     for chunk in rr_chunk.RrdReader(path).stream():
         if chunk.is_static:
             continue
         assert 'sim_time' in chunk.timeline_names
         rows[chunk.entity_path] += chunk.num_rows
+        if chunk.entity_path == '/events':
+            batch = chunk.to_record_batch()
+            events += zip(batch.column('sim_time').to_pylist(),
+                          batch.column('TextLog:text').to_pylist())
         if chunk.entity_path == '/beam/deflection':
             batch = chunk.to_record_batch()
             times = batch.column('sim_time').to_pylist()
@@ -61,6 +65,8 @@ def test_recording_verifies_and_holds_the_frames(tmp_path):
     assert rows == {'/beam/deflection': FRAMES, '/beam/load': FRAMES, '/beam/plastic': FRAMES,
                     '/beam/branch': FRAMES, '/series/w_load': FRAMES, '/series/power': FRAMES,
                     '/events': 3}
+    assert [(t.total_seconds(), text[0]) for t, text in sorted(events)] == [
+        (0.0, 'passage step 0'), (0.1, 'passage step 10'), (0.2, 'passage step 20')]
     last = strips[max(strips)]
     np.testing.assert_allclose(last[:, 0], X, rtol=1e-6)
     np.testing.assert_allclose(last[:, 1], -1e3 * pulse(FRAMES - 1), rtol=1e-6, atol=1e-9)

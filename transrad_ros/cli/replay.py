@@ -192,8 +192,8 @@ def to_rerun(run, path):
             last_pl = max(last_pl, j)
             sink.log_frame(t, run.w[k], x_load[k] if np.isfinite(x_load[k]) else 0.0,
                            w_pl=w_pl)
-        for event in run.events():
-            sink.log_event(event['t'], event['text'])
+        events = run.events()
+        sink.log_events([e['t'] for e in events], [e['text'] for e in events])
 
 
 def parse(argv=None):

@@ -119,18 +119,26 @@ class RerunSink:
         self._at(t)
         self._rec.log(f'series/{name}', rr.Scalars(float(value)))
 
-    def log_event(self, t, text):
-        """Log a discrete event (branch change, passage start, restart) as text.
+    def log_events(self, t, texts):
+        """Log discrete events (branch changes, passage starts, restarts) as text, at once.
+
+        One ``send_columns`` for all: ``log`` takes 85 us an event, this 350 us for 20, and
+        a passage over a deformed track has hundreds of events.
 
         Parameters
         ----------
-        t : float
-            Simulation time [s].
-        text : str
-            What happened, for the viewer's text log.
+        t : array_like
+            Simulation time [s] of each event.
+        texts : sequence of str
+            What happened, for the viewer's text log, one per time.
         """
-        self._at(t)
-        self._rec.log('events', rr.TextLog(text, level='INFO'))
+        t = np.asarray(t, dtype=float)
+        if t.shape != (len(texts),):
+            raise ValueError(f'{t.size} times for {len(texts)} events')
+        if len(texts):
+            self._rec.send_columns('events', indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                                   columns=rr.TextLog.columns(text=list(texts),
+                                                              level=['INFO'] * len(texts)))
 
     def close(self):
         """Flush everything to the sinks and close them; idempotent.

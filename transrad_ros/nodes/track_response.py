@@ -360,9 +360,8 @@ class TrackResponse(Node):
         self._mark = now
         if events:          # one line per report: rclpy's logger reads its caller's source
             self.get_logger().info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
-        for t, text in events:
-            if self._rerun is not None:
-                self._rerun.log_event(t, text)
+        if self._rerun is not None:
+            self._rerun.log_events([t for t, _ in events], [text for _, text in events])
         if events:
             self._publish_status()
 
