@@ -177,12 +177,7 @@ class TrackResponse(Node):
         cloud.header.frame_id = 'track'
         self._cloud = StampedCloud(cloud, points)
         self._cloud.points['x'] = self.grid_x
-        qos = odometry_qos(s['odometry_reliability'])
-        self._sub = self.create_subscription(Odometry, 'train/odometry', self._on_odometry, qos,
-                                             raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        if self._recorder is not None:
-            self._recorder.add_topic(self._sub.topic_name, 'nav_msgs/msg/Odometry')
         self._layout_dim = MultiArrayDimension(label='x', size=self.grid_x.size,
                                                stride=self.grid_x.size)
         self._send('grid', self._array(self.grid_x), 0.0)
@@ -196,9 +191,17 @@ class TrackResponse(Node):
         gc.freeze()
         self._worker.start()
         self.create_timer(s['status_period'], self._publish_status)
-        self.get_logger().info(
+        topic = self.resolve_topic_name('train/odometry')
+        self.get_logger().info(   # the first line logged: rclpy's inspect.getmodule, 0.1 s
             f'{self.grid_x.size} nodes over {self.params.domain.L:g} m, f_max '
-            f'{self.params.numerics.f_max:g} Hz; waiting for {self._sub.topic_name}')
+            f'{self.params.numerics.f_max:g} Hz; waiting for {topic}')
+        if self._recorder is not None:
+            self._recorder.add_topic(topic, 'nav_msgs/msg/Odometry')
+        # last, once all is ready: a publisher that waits for this match (the simulator)
+        # starts at once, and what it sends while the node is still busy here queues up
+        self._sub = self.create_subscription(
+            Odometry, topic, self._on_odometry, odometry_qos(s['odometry_reliability']),
+            raw=True)
 
     def _throttled(self, level, kind, text):
         """Log text at most once per `_WARN_PERIOD` for each kind (either thread).
