@@ -245,8 +245,9 @@ class TrackResponse(Node):
         """Take this message, then those that arrived meanwhile, in order: one executor wake.
 
         A wake of rclpy's executor costs 0.3-0.5 ms on this machine, half a core at 1 kHz;
-        taking a message 10 us. A busy solver holds the GIL, messages queue, and one wake
-        takes them all (at most `ODOMETRY_BATCH`, so that timers and services still run).
+        taking one more message from the subscription a small part of it. While the solver
+        holds the GIL messages queue, and one wake takes them all (at most `ODOMETRY_BATCH`,
+        so that timers and services still run).
         """
         self._take_odometry(raw, info)
         with self._sub.handle:
