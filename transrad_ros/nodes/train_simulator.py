@@ -10,10 +10,13 @@ acknowledged.
 """
 import math
 import sys
+import threading
 import time
 
 from nav_msgs.msg import Odometry
+import rclpy
 from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from transrad_ros.core.describe import Setting
@@ -140,11 +143,19 @@ class TrainSimulator(Node):
                 return
             executor.spin_once(timeout_sec=0.05)
 
-    def start(self):
-        """Start the simulated clock and the timer that publishes the samples due."""
+    def run(self):
+        """Publish every sample at its wall time until the last one, or until shutdown.
+
+        A sleep until each sample is due, not a timer: a 1 ms timer's executor wakes took 0.4
+        of a core (0.3-0.5 ms a wake here), which a track node on the same machine needs.
+        """
         s = self.settings
         self._wall0 = time.monotonic()
-        self.create_timer(max(1e-3, 1.0 / (s['rate'] * s['time_scale'])), self._tick)
+        while not self.finished and self.context.ok():
+            self._tick()
+            if self._next is not None:
+                due = self._wall0 + self._next[0] / s['time_scale']
+                time.sleep(max(0.0, due - time.monotonic()))
 
     def _tick(self):
         now = self.settings['time_scale'] * (time.monotonic() - self._wall0)
@@ -163,11 +174,26 @@ class TrainSimulator(Node):
                                    + ('' if acked else ' (not all acknowledged)'))
 
 
+def _spin(executor):
+    """Serve the parameter services meanwhile, until the executor or ROS shuts down."""
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+    except RuntimeError:        # the context shut down mid-wait (see run_node)
+        if rclpy.ok():
+            raise
+
+
 def _publish(node, executor):
     node.wait_for_subscriber(executor)
-    node.start()
-    while not node.finished:
-        executor.spin_once(timeout_sec=0.1)
+    spinner = threading.Thread(target=_spin, args=(executor,), name='train_simulator:executor')
+    spinner.start()
+    try:
+        node.run()
+    finally:        # the spinner out of rclpy's C++ before the process ends (else: abort)
+        executor.shutdown()
+        spinner.join()
 
 
 def main(args=None):
