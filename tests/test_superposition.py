@@ -252,6 +252,34 @@ def test_far_history_equals_the_near_sum(monkeypatch):
     assert np.abs(ra.w - rb.w).max() < 1e-9 * np.abs(ra.w).max()
 
 
+def test_the_events_do_not_depend_on_how_many_a_call_of_the_steps_logs(monkeypatch, coarse):
+    """The compiled steps log events in buffers; Python takes them when the steps return.
+
+    With room for one event per call (a return at every event) and for the default
+    ``zone.EVENTS``, the events, the states after them, w and A_pl are identical. The
+    second passage over the deformed track has events from its first steps on. With the
+    branches' bounds, or the mask of nodes on B, not renewed after an event within a call,
+    it fails (checked once each).
+    """
+    sim, _ = coarse
+    runs = []
+    for events in (1, zone.EVENTS):
+        monkeypatch.setattr(zone, 'EVENTS', events)
+        first = Superposition(sim.track.params, track=sim.track)
+        first.run()
+        second = Superposition(sim.track.params, track=sim.track, foundation=first.foundation)
+        runs.append((first, second, second.run()))
+    (a1, a2, ra), (b1, b2, rb) = runs
+    assert len(a1.events) > 20 and len(a2.events) > 20
+    for x, y in ((a1, b1), (a2, b2)):
+        assert [str(e) for e in x.events] == [str(e) for e in y.events]
+        assert len(x.zone.states) == len(y.zone.states)
+        for (t, *state), (u, *other) in zip(x.zone.states, y.zone.states):
+            assert t == u and all(np.array_equal(p, q) for p, q in zip(state, other))
+        assert np.array_equal(x.w_pl, y.w_pl)
+    assert np.array_equal(ra.w, rb.w)
+
+
 def test_soft_to_stiff_yields_just_left_of_the_transition(coarse):
     """Fig. 8's finding, and the events' bookkeeping."""
     sim, res = coarse

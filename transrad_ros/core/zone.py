@@ -43,6 +43,9 @@ from .solver import EDGE_NODES, Event, PlasticAtBoundary
 from .track import Track
 
 BLOCK = 128                 # steps per block of the far history
+#: Events the compiled steps log before they hand back to Python (at most a block's steps):
+#: a return at every event cost a GIL hand-over each, 20 in a yielding window.
+EVENTS = 32
 ITERATIONS = 8              # solves of a step while its branches settle, at most
 FIXED_POINT = 40            # iterations of a step's system before it is solved directly
 TOLERANCE = 1e-12           # on a settled peak's R_h, relative to k_A u_el
@@ -239,21 +242,26 @@ def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling,
 
 @numba.njit(cache=True, nogil=True)
 def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_w, tail_v,
-           k0w, k0v, zone, support, coupling, changes):  # pragma: no cover (compiled)
-    """Solve the steps n..last of the block that starts at n0; stop after an event.
+           k0w, k0v, zone, support, coupling, changes, events, branches, u_ms,
+           R_ms):  # pragma: no cover (compiled)
+    """Solve the steps n..last of the block that starts at n0, logging their events.
 
     Step n's state is base (w_A and the far part) plus the sum over the block's earlier
     steps m of the weights of lag n - m (``kern_*[l, j, i]``: column j's weight in row i;
     ``tail_*[l]`` on the diagonal) times g_m, plus the lag-0 weights times g_n
     (:func:`_solve`). A step whose end leaves its branch is settled by :func:`_settle`.
-    Returns the last step solved, the number of branch changes in it (``changes``; 0 when
-    it reached ``last``) and the (support, coupling) the steps end with.
+    A step with branch changes is an event: ``events[e]`` = (step, first row, count) of its
+    rows (zone index, from, to) in ``changes``, and ``branches[e]``, ``u_ms[e]``,
+    ``R_ms[e]`` the zone's foundation state after it. The steps stop early once these
+    cannot take another event (``changes`` keeps room for 4 changes a node). Returns the
+    last step solved, the number of events and the (support, coupling) the steps end with.
     """
     Y = g.shape[1]
     dk, dc, R_h, lower, upper = _coefficients(zone)
     on_b = zone[0] == law.B
     a_w, a_v = np.empty(Y), np.empty(Y)
     w_n, v_n = np.empty(Y), np.empty(Y)
+    found, row = 0, 0
     while n <= last:
         q = n - n0
         a_w[:] = base_w[q]
@@ -274,14 +282,20 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
             on_b & (v[n - 1] <= 0.0) & (v_n > 0.0))
         if leaves:
             count, g_n, w_n, v_n, support, coupling = _settle(
-                n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling, changes)
+                n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling, changes[row:])
         w[n], v[n], g[n] = w_n, v_n, g_n
         if count:
-            return n, count, support, coupling
-        if leaves:                           # settled back on its branches: same bounds
+            events[found, 0], events[found, 1], events[found, 2] = n, row, count
+            branches[found], u_ms[found], R_ms[found] = zone[0], zone[1], zone[2]
+            found += 1
+            row += count
+            on_b = zone[0] == law.B
+            if found == events.shape[0] or changes.shape[0] - row < 4 * Y:
+                return n, found, support, coupling
+        if leaves:                           # new branches, or settled back: new bounds
             dk, dc, R_h, lower, upper = _coefficients(zone)
         n += 1
-    return last, 0, support, coupling
+    return last, found, support, coupling
 
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
@@ -465,7 +479,11 @@ class Zone:
                        float(sub.c_S), float(sub.u_el), float(sub.switch_ratio), self.kA,
                        self.cA)
         self._system = _system(self.kA - k, self.cA - c, R_h, self._k0w, self._k0v)
-        self._changes = np.zeros((4 * self.nodes.size, 3), dtype=np.int64)
+        Y = self.nodes.size          # a block's events, logged by the compiled steps
+        self._changes = np.zeros((16 * Y, 3), dtype=np.int64)   # 4 changes a node, 4 times
+        self._events = np.zeros((EVENTS, 3), dtype=np.int64)
+        self._after = (np.zeros((EVENTS, Y), dtype=np.int8), np.zeros((EVENTS, Y)),
+                       np.zeros((EVENTS, Y)))
         self.w[0], self.v[0] = w0, v0
         self.base_w, self.base_v = self.w[:1], self.v[:1]
         self._steps(1, 0)           # compiled now (or loaded from numba's cache), not later
@@ -576,28 +594,30 @@ class Zone:
             if b != self.block:
                 self._start_block(b)
             last = min(n_stop, (b + 1) * BLOCK - 1)
-            done, count = self._steps(n, last)
+            done, found = self._steps(n, last)
             self.active |= np.any(self.g[n:done + 1] != 0, axis=0)
             self.n = done
-            if count:
-                self._record(done, self._changes[:count])
+            for e in range(found):
+                self._record(e)
 
     def _steps(self, n: int, last: int) -> tuple[int, int]:
-        done, count, *self._system = _steps(
+        done, found, *self._system = _steps(
             n, last, self.n0, self.h, self.scale, self.g, self.w, self.v, self.base_w,
             self.base_v, self._kern_w, self._kern_v, *self._tails, self._k0w, self._k0v,
-            self._state, *self._system, self._changes)
-        return done, count
+            self._state, *self._system, self._changes, self._events, *self._after)
+        return done, found
 
-    def _record(self, n: int, changes: np.ndarray) -> None:
-        """Keep step n's branch changes (zone index, from, to) as an event."""
-        sub = self.sub
-        moves = [(int(self.nodes[i]), int(a), int(b)) for i, a, b in changes]
+    def _record(self, e: int) -> None:
+        """Keep the steps' e-th logged event: its branch changes and the state after it."""
+        n, row, count = (int(x) for x in self._events[e])
+        moves = [(int(self.nodes[i]), int(a), int(b))
+                 for i, a, b in self._changes[row:row + count]]
         self.events.append(Event(t=n * self.h, nodes=sorted({m[0] for m in moves}),
                                  changes=moves))
-        self.states.append((n * self.h, sub.branch.copy(), sub.u_m.copy(), sub.R_m.copy()))
-        if np.any(self.edge & (sub.branch != law.A)):
-            bad = self.track.x[self.nodes[sub.branch != law.A]]
+        branch, u_m, R_m = (part[e].copy() for part in self._after)
+        self.states.append((n * self.h, branch, u_m, R_m))
+        if np.any(self.edge & (branch != law.A)):
+            bad = self.track.x[self.nodes[branch != law.A]]
             raise PlasticAtBoundary(
                 f'the foundation yielded at x = {bad.min():.2f}..{bad.max():.2f} m, '
                 f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
