@@ -252,6 +252,22 @@ def test_far_history_equals_the_near_sum(monkeypatch):
     assert np.abs(ra.w - rb.w).max() < 1e-9 * np.abs(ra.w).max()
 
 
+def test_a_passage_on_the_same_track_reuses_what_its_zone_derives(coarse):
+    """A later passage's zone takes the block's transforms and weights its set-up derived.
+
+    They are shared (the transforms and the start state read-only; the weights with the
+    candidate set's cache), and the start state is the kept run's: the spare solver a node
+    builds at a passage's end took 27-40 ms, now 2 ms (measured at dx 0.04 m). Made afresh
+    for each zone, the identities fail (checked once).
+    """
+    sim, _ = coarse
+    other = Superposition(sim.track.params, track=sim.track, foundation=sim.foundation)
+    assert other.zone._first[0] is sim.zone._first[0]
+    for mine, theirs in ((other.zone._E, sim.zone._E), (other.zone._D, sim.zone._D),
+                         (other._start[0], sim._start[0])):
+        assert mine is theirs and not mine.flags.writeable
+
+
 def test_the_events_do_not_depend_on_how_many_a_call_of_the_steps_logs(monkeypatch, coarse):
     """The compiled steps log events in buffers; Python takes them when the steps return.
 

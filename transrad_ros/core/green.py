@@ -64,10 +64,11 @@ class Kernels:
 
     ``w[l, j, i]``, ``v[l, j, i]`` for l = 0..L (each source's weights contiguous): the
     band-limited inverse of G_ij times the hat's transform; lag 0 is the left half hat (the
-    step's own force), lags >= 1 the whole hat; ``w_first``, ``v_first`` the right half hat
-    of m = 0. ``tail_w``, ``tail_v`` (by lag up to the run's last step) and
-    ``tail_w_first``, ``tail_v_first`` are the same for the asymptote's part beyond
-    omega_max, I_b / rho and I_a / rho, on the diagonal only.
+    step's own force), lags >= 1 the whole hat; ``w_first``, ``v_first`` what m = 0's hat,
+    its right half only, changes in them (the right half's weights less the whole's).
+    ``tail_w``, ``tail_v`` (by lag up to the run's last step) and ``tail_w_first``,
+    ``tail_v_first`` are the same for the asymptote's part beyond omega_max, I_b / rho and
+    I_a / rho, on the diagonal only.
     """
 
     w: np.ndarray
@@ -145,6 +146,16 @@ class Green:
         self.track = track
         self._columns: dict[int, np.ndarray] = {}
         self._kept: tuple[bytes, dict] = (b'', {})     # what one candidate set needs
+        self._derived: dict = {}
+
+    def derived(self, key, make):
+        """Return ``make()``, made once per ``key`` for this track: shared, not to be written."""
+        if key not in self._derived:
+            made = make()
+            for part in made if isinstance(made, tuple) else (made,):
+                part.flags.writeable = False
+            self._derived[key] = made
+        return self._derived[key]
 
     def _of(self, nodes: np.ndarray) -> dict:
         """Return the cache of one candidate set; a new set replaces the last one.
@@ -271,8 +282,12 @@ class Green:
             for key, factor in factors.items():
                 out[key][:, a:b] = g.inverse_at(block * factor[:, None, None], times[key])
         out['w'][0], out['v'][0] = out.pop('w0')[0], out.pop('v0')[0]
-        tails = [a / self.track.rho for a in self._tails(h, steps)]
-        return Kernels(out['w'], out['v'], out['w_first'], out['v_first'], *tails)
+        out['w_first'] -= out['w']
+        out['v_first'] -= out['v']
+        tail_w, tail_v, tail_w_first, tail_v_first = (
+            a / self.track.rho for a in self._tails(h, steps))
+        return Kernels(out['w'], out['v'], out['w_first'], out['v_first'], tail_w, tail_v,
+                       tail_w_first - tail_w, tail_v_first - tail_v)
 
     def _tails(self, h: float, lags: int):
         """Hat-weighted integrals of I_b (displacement) and I_a (velocity) by lag."""

@@ -86,15 +86,16 @@ def green_of(track: Track) -> Green:
     return store['green']
 
 
-def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, Frames]:
-    """Return a fresh all-elastic run of the case, its settlement envelope and samples.
+def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, Frames, tuple]:
+    """Return a fresh all-elastic run of the case, its envelope, samples and start state.
 
     The run's first interval is transformed (one FFT of the passage's samples) once per
     track and case, for the last ``SPEEDS_KEPT`` cases: the next passage at the same speed
     finds them ready. The envelope is each node's largest settlement from t = 0; the
     samples are the run's own from t = 0 on (shared, not to be written to), which it gives
-    until a change of speed. Each call returns its own copy of the run: the track and the
-    first interval's arrays (70 MB at dx 0.04 m, 1000 Hz; copied, 18-92 ms) are shared.
+    until a change of speed; the start state is (w, w_dot) at t = 0, (1, M) each, shared
+    too. Each call returns its own copy of the run: the track and the first interval's
+    arrays (70 MB at dx 0.04 m, 1000 Hz; copied, 18-92 ms) are shared.
     """
     elastic = with_overrides(params, foundation={'plastic': False})
     runs = kept(track)['elastic']
@@ -108,15 +109,16 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, F
         t = track.grid.dt * np.arange(count + k0)
         samples = Frames(t, w[-k0:], v[-k0:], sim.load_position(t))
         iv = sim.interval
-        for array in (iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:]):
+        start = iv.state_at(track, np.array([0.0]))
+        for array in (iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:], *start):
             array.flags.writeable = False
-        runs[key] = (sim, -samples.w.min(axis=0), samples)
+        runs[key] = (sim, -samples.w.min(axis=0), samples, start)
         while len(runs) > SPEEDS_KEPT:
             runs.pop(next(iter(runs)))
-    sim, envelope, samples = runs[key]
+    sim, envelope, samples, start = runs[key]
     iv = sim.interval       # its arrays, read-only, are shared: a restart solves a new one
     shared = (track, iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:])
-    return copy.deepcopy(sim, {id(a): a for a in shared}), envelope, samples
+    return copy.deepcopy(sim, {id(a): a for a in shared}), envelope, samples, start
 
 
 class Superposition(FoundationView):
@@ -128,7 +130,7 @@ class Superposition(FoundationView):
         self.track = track or Track(params)
         tr = self.track
         self.params = params
-        self.elastic, self._envelope, self._samples = elastic_run(params, tr)
+        self.elastic, self._envelope, self._samples, self._start = elastic_run(params, tr)
         self._next = 0              # the next sample advance() gives from self._samples
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
@@ -218,7 +220,8 @@ class Superposition(FoundationView):
         # the zone steps from t = 0; the elastic run may start earlier (Track.t_start): the
         # corrections of a deformed foundation act from t = 0, when the load is lead metres
         # inside the left domain and the deformed nodes are at rest to its eigenfield's decay
-        w0, v0 = self.elastic.interval.state_at(self.track, np.array([0.0]))
+        # (the first interval's state: a zone is only made before any change of speed)
+        w0, v0 = self._start
         zone.start(w0[0, self._nodes], v0[0, self._nodes])
         self._given = zone.checkpoint()     # nothing given out yet: the start, to go back to
         return zone

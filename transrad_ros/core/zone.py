@@ -416,6 +416,18 @@ class _Ahead:
                 self.ready.notify_all()
 
 
+def _block_transforms(g, h: float) -> tuple[np.ndarray, ...]:
+    """Return the hat's transform, its right half's less it, a block's E (B, 2n), D (n, B).
+
+    E takes spectra to a block's steps (real form: Re(E F) = [Re E, -Im E] [Re F; Im F]),
+    D shifts a hat to its step in the block.
+    """
+    hat, _, right = hat_transforms(g.s, h)
+    q = np.arange(BLOCK)
+    E = np.exp(np.outer(q * h, g.s)) * (g.weights * g.domega / np.pi)
+    return hat, right - hat, np.hstack([E.real, -E.imag]), np.exp(-np.outer(g.s, q * h))
+
+
 class Zone:
     """The candidate nodes Y, their foundation state and the history of their corrections.
 
@@ -438,8 +450,8 @@ class Zone:
         self._k0v = kern.v[0] + kern.tail_v[0] * eye
         self._tails = (kern.tail_w, kern.tail_v)
         # the first step's hat is its right half: its weights less the whole hat's
-        self._first = (kern.w_first - kern.w, kern.v_first - kern.v)
-        self._tail_first = (kern.tail_w_first - kern.tail_w, kern.tail_v_first - kern.tail_v)
+        self._first = (kern.w_first, kern.v_first)
+        self._tail_first = (kern.tail_w_first, kern.tail_v_first)
         self.sub = law.Foundation(k={b: foundation.k[b][self.nodes] for b in 'ABCD'},
                                   c=foundation.c[self.nodes], c_S=foundation.c_S,
                                   u_el=foundation.u_el, switch_ratio=foundation.switch_ratio)
@@ -453,12 +465,8 @@ class Zone:
         self.v = np.zeros((steps + 1, Y))
         self.g = np.zeros((steps + 1, Y))
         g = track.grid
-        self._hat, _, right = hat_transforms(g.s, h)
-        self._right = right - self._hat
-        q = np.arange(BLOCK)
-        E = np.exp(np.outer(q * h, g.s)) * (g.weights * g.domega / np.pi)      # (B, n)
-        self._E = np.hstack([E.real, -E.imag])      # Re(E F) = [Re E, -Im E] [Re F; Im F]
-        self._D = np.exp(-np.outer(g.s, q * h))                                 # (n, B)
+        self._hat, self._right, self._E, self._D = green.derived(
+            ('block', h, BLOCK), lambda: _block_transforms(g, h))
         self.ghat_far = np.zeros((g.n, Y), dtype=complex)     # hats m < folded
         self.S = np.zeros((g.n, Y), dtype=complex)             # their response at Y
         self.folded = 0
