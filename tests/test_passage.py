@@ -83,7 +83,9 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
 
     The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
     batch run's at the candidate nodes (the zone's own values) and elsewhere within the
-    batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|).
+    batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|). The zone is
+    stepped ahead from the first sample on, while the train approaches (without
+    ``look_ahead`` in ``Follower._prepare`` that fails, checked once).
     """
     case = load_params(CONFIG / 'soft_to_stiff.yaml',
                        MEASURED + ['numerics.f_max=500.0', 'numerics.method=superposition'])
@@ -93,7 +95,9 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     res = batch.run()
     samples = [Sample(t, -1.0 + v * t, v, 1, -1.0)
                for t in np.arange(0.0, (1.0 + case.domain.L + 10.5) / v, 1e-3)]
-    frames = [b for s in samples for b in follower.follow(s, 0.02) if b.index is not None]
+    assert list(follower.follow(samples[0], 0.02)) and follower.state == 'approaching'
+    assert follower.sim._ahead is not None
+    frames = [b for s in samples[1:] for b in follower.follow(s, 0.02) if b.index is not None]
     index = np.concatenate([b.index for b in frames])
     w = np.concatenate([b.w for b in frames])
     assert np.array_equal(index, np.arange(0, res.t.size, stride))

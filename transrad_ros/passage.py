@@ -323,6 +323,7 @@ class Follower:
                 self._events.append((sample.t, text))
                 raise TrainRefused(text) from error
         self.sim = spare
+        spare.look_ahead()      # while the train approaches (Superposition: the zone)
         self.velocity = spare.v
         what = 'approaching' if self.state == 'idle' else 'changed speed before entry'
         self._events.append((sample.t, f'train {sample.train} {what}: solver for '

@@ -378,6 +378,9 @@ class Simulation(FoundationView):
         if t > self.T:                       # an event may have restarted past t already
             self._restart_here(t)
 
+    def look_ahead(self) -> None:
+        """Do nothing: each interval is solved when advanced to (Superposition steps ahead)."""
+
     def set_velocity(self, t: float, v: float) -> bool:
         """Change the load's velocity at (about) time t: a restart point (Sect. 2.2).
 

@@ -401,10 +401,20 @@ class Superposition(FoundationView):
             k = k[k % stride == 0]
             run = self._samples
             frames = Frames(run.t[k], run.w[k], run.w_dot[k], run.x_load[k])
-            if LOOK_AHEAD and not k.size:       # none yet: the zone goes ahead meanwhile
-                self._look_ahead((self._next // self._window + 1) * self._window * self.substeps,
-                                 self._window)
+            if not k.size:                      # none yet: the zone goes ahead meanwhile
+                self.look_ahead()
         return self._solved(frames, self._window, rates, stream=True)
+
+    def look_ahead(self) -> None:
+        """Have the zone stepped ahead of the frames from now on, as :meth:`advance` does.
+
+        For a node to call while the load approaches, before the first frames: a later
+        passage's corrections act from t = 0. Changes nothing in what comes out (until a
+        change of speed, which the run's own samples stop at: then it does nothing).
+        """
+        if LOOK_AHEAD and self._samples is not None:
+            self._look_ahead((self._next // self._window + 1) * self._window * self.substeps,
+                             self._window)
 
     def _solved(self, elastic: Frames, window: int, rates: str = 'all',
                 stream: bool = False) -> Frames:
