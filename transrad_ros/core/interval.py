@@ -49,6 +49,10 @@ class Interval:
         return self._complete(track, tl, g.inverse_at(self.W[:, nodes], tl),
                               g.inverse_at(self.V[:, nodes], tl), nodes)
 
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """Return the arrays the interval holds: spectra, initial state, cached samples."""
+        return (self.W, self.V, self.w0, self.v0, self.a0, *(self._fft or ())[1:])
+
     def drop_samples(self) -> None:
         """Free the cached FFT samples (n_fft/2 x M x 2, 0.5 GB at dx 0.025 m, 8000 Hz)."""
         self._fft = None

@@ -108,16 +108,15 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, F
         w, v = sim.interval.sample(track, k0, count)
         t = track.grid.dt * np.arange(count + k0)
         samples = Frames(t, w[-k0:], v[-k0:], sim.load_position(t))
-        iv = sim.interval
-        start = iv.state_at(track, np.array([0.0]))
-        for array in (iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:], *start):
+        start = sim.interval.state_at(track, np.array([0.0]))
+        for array in (*sim.interval.arrays(), *start):
             array.flags.writeable = False
         runs[key] = (sim, -samples.w.min(axis=0), samples, start)
         while len(runs) > SPEEDS_KEPT:
             runs.pop(next(iter(runs)))
     sim, envelope, samples, start = runs[key]
-    iv = sim.interval       # its arrays, read-only, are shared: a restart solves a new one
-    shared = (track, iv.W, iv.V, iv.w0, iv.v0, iv.a0, *(iv._fft or ())[1:])
+    # the first interval's arrays, read-only, are shared: a restart solves a new interval
+    shared = (track, *sim.interval.arrays())
     return copy.deepcopy(sim, {id(a): a for a in shared}), envelope, samples, start
 
 
