@@ -252,6 +252,35 @@ def test_far_history_equals_the_near_sum(monkeypatch):
     assert np.abs(ra.w - rb.w).max() < 1e-9 * np.abs(ra.w).max()
 
 
+def test_the_near_sums_by_sub_blocks_equal_those_summed_step_by_step(monkeypatch, coarse):
+    """The near sums of the block's earlier sub-blocks, pushed ahead, are the direct sums.
+
+    With ``zone.SUB`` = ``zone.BLOCK`` (every step sums its block's earlier steps itself),
+    16 (the default) and 5 (a last sub-block cut short by the block's end), a first and a
+    second passage give the same events; w and A_pl differ by rounding only (measured:
+    w 7e-16 and 3.4e-15 of max|w| in the first and second passage, A_pl 2.6e-15). Without
+    the push (the near sums of the earlier sub-blocks left out), the test fails (checked
+    once).
+    """
+    sim, _ = coarse
+    params, track = sim.track.params, sim.track
+    runs = []
+    for sub in (zone.BLOCK, 16, 5):
+        monkeypatch.setattr(zone, 'SUB', sub)
+        first = Superposition(params, track=track)
+        w_first = first.run().w
+        second = Superposition(params, track=track, foundation=first.foundation)
+        runs.append((first, w_first, second, second.run().w))
+    (a, wa, a2, wa2) = runs[0]
+    assert len(a.events) > 20 and len(a2.events) > 20
+    for b, wb, b2, wb2 in runs[1:]:
+        assert [str(e) for e in b.events] == [str(e) for e in a.events]
+        assert [str(e) for e in b2.events] == [str(e) for e in a2.events]
+        assert np.abs(wb - wa).max() < 3e-14 * np.abs(wa).max()
+        assert np.abs(wb2 - wa2).max() < 3e-14 * np.abs(wa2).max()
+        assert abs(plastic_area(b2) / plastic_area(a2) - 1) < 3e-14
+
+
 def test_a_passage_on_the_same_track_reuses_what_its_zone_derives(coarse):
     """A later passage's zone takes the block's transforms and weights its set-up derived.
 

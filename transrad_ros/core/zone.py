@@ -43,6 +43,7 @@ from .solver import EDGE_NODES, Event, PlasticAtBoundary
 from .track import Track
 
 BLOCK = 128                 # steps per block of the far history
+SUB = 16                    # steps per sub-block of the near sums (:func:`_push`)
 #: Events the compiled steps log before they hand back to Python (at most a block's steps):
 #: a return at every event cost a GIL hand-over each, 20 in a yielding window.
 EVENTS = 32
@@ -241,18 +242,20 @@ def _settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling,
 
 
 @numba.njit(cache=True, nogil=True)
-def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_w, tail_v,
-           k0w, k0v, zone, support, coupling, changes, events, branches, u_ms,
+def _steps(n, last, n0, sub, h, scale, g, w, v, base_w, base_v, near_w, near_v, kern_w, kern_v,
+           tail_w, tail_v, k0w, k0v, zone, support, coupling, changes, events, branches, u_ms,
            R_ms):  # pragma: no cover (compiled)
     """Solve the steps n..last of the block that starts at n0, logging their events.
 
     Step n's state is base (w_A and the far part) plus the sum over the block's earlier
     steps m of the weights of lag n - m (``kern_*[l, j, i]``: column j's weight in row i;
     ``tail_*[l]`` on the diagonal) times g_m, plus the lag-0 weights times g_n
-    (:func:`_solve`). A step whose end leaves its branch is settled by :func:`_settle`.
-    A step with branch changes is an event: ``events[e]`` = (step, first row, count) of its
-    rows (zone index, from, to) in ``changes``, and ``branches[e]``, ``u_ms[e]``,
-    ``R_ms[e]`` the zone's foundation state after it. The steps stop early once these
+    (:func:`_solve`). Of that sum, the steps of the block's earlier sub-blocks of ``sub``
+    steps are in ``near_*[n - n0]`` (:func:`_push`, at each sub-block's end), the current
+    sub-block's are summed here. A step whose end leaves its branch is settled by
+    :func:`_settle`. A step with branch changes is an event: ``events[e]`` = (step, first
+    row, count) of its rows (zone index, from, to) in ``changes``, and ``branches[e]``,
+    ``u_ms[e]``, ``R_ms[e]`` the zone's foundation state after it. The steps stop early once these
     cannot take another event (``changes`` keeps room for 4 changes a node). Returns the
     last step solved, the number of events and the (support, coupling) the steps end with.
     """
@@ -261,21 +264,18 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
     on_b = zone[0] == law.B
     a_w, a_v = np.empty(Y), np.empty(Y)
     w_n, v_n = np.empty(Y), np.empty(Y)
+    cols, gs = np.empty(Y, dtype=np.int64), np.empty(Y)
     found, row = 0, 0
     while n <= last:
         q = n - n0
         a_w[:] = base_w[q]
         a_v[:] = base_v[q]
-        for m in range(n0, n):
-            lag = n - m
-            for j in range(Y):
-                gm = g[m, j]
-                if gm != 0.0:
-                    a_w[j] += tail_w[lag] * gm
-                    a_v[j] += tail_v[lag] * gm
-                    for i in range(Y):
-                        a_w[i] += kern_w[lag, j, i] * gm
-                        a_v[i] += kern_v[lag, j, i] * gm
+        a_w += near_w[q]
+        a_v += near_v[q]
+        for m in range(n0 + q // sub * sub, n):
+            count = _nonzero(g[m], cols, gs)
+            _add(a_w, a_v, kern_w[n - m], kern_v[n - m], tail_w[n - m], tail_v[n - m], cols,
+                 gs, count)
         g_n, w_n, v_n = _solve(support, coupling, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w, k0v)
         count = 0
         leaves = np.any(-w_n > upper) or np.any(-w_n < lower) or np.any(
@@ -284,6 +284,8 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
             count, g_n, w_n, v_n, support, coupling = _settle(
                 n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling, changes[row:])
         w[n], v[n], g[n] = w_n, v_n, g_n
+        if q % sub == sub - 1:
+            _push(n + 1 - sub, n + 1, n0, g, kern_w, kern_v, tail_w, tail_v, near_w, near_v)
         if count:
             events[found, 0], events[found, 1], events[found, 2] = n, row, count
             branches[found], u_ms[found], R_ms[found] = zone[0], zone[1], zone[2]
@@ -296,6 +298,69 @@ def _steps(n, last, n0, h, scale, g, w, v, base_w, base_v, kern_w, kern_v, tail_
             dk, dc, R_h, lower, upper = _coefficients(zone)
         n += 1
     return last, found, support, coupling
+
+
+@numba.njit(cache=True, nogil=True)
+def _nonzero(g_m, cols, gs):  # pragma: no cover (compiled)
+    """Write the indices and values of g_m's non-zero entries into cols, gs; their count."""
+    count = 0
+    for j in range(g_m.size):
+        if g_m[j] != 0.0:
+            cols[count], gs[count] = j, g_m[j]
+            count += 1
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def _add(out_w, out_v, kern_w, kern_v, tail_w, tail_v, cols, gs,
+         count):  # pragma: no cover (compiled)
+    """Add one lag's weights times g to w and w_dot: out_* += K_*[:, cols] gs (+ the tails).
+
+    ``kern_*[j]`` is column j of the lag's weights, ``tail_*`` their diagonal beyond
+    omega_max; the columns go four at a time, so that each pass over the rows reads and
+    writes the sums once for four products.
+    """
+    a = 0
+    while a + 4 <= count:
+        j1, j2, j3, j4 = cols[a], cols[a + 1], cols[a + 2], cols[a + 3]
+        g1, g2, g3, g4 = gs[a], gs[a + 1], gs[a + 2], gs[a + 3]
+        w1, w2, w3, w4 = kern_w[j1], kern_w[j2], kern_w[j3], kern_w[j4]
+        v1, v2, v3, v4 = kern_v[j1], kern_v[j2], kern_v[j3], kern_v[j4]
+        for i in range(out_w.size):
+            out_w[i] += w1[i] * g1 + w2[i] * g2 + w3[i] * g3 + w4[i] * g4
+            out_v[i] += v1[i] * g1 + v2[i] * g2 + v3[i] * g3 + v4[i] * g4
+        a += 4
+    while a < count:
+        j1, g1 = cols[a], gs[a]
+        w1, v1 = kern_w[j1], kern_v[j1]
+        for i in range(out_w.size):
+            out_w[i] += w1[i] * g1
+            out_v[i] += v1[i] * g1
+        a += 1
+    for a in range(count):
+        out_w[cols[a]] += tail_w * gs[a]
+        out_v[cols[a]] += tail_v * gs[a]
+
+
+@numba.njit(cache=True, nogil=True)
+def _push(m_a, m_b, n0, g, kern_w, kern_v, tail_w, tail_v, near_w,
+          near_v):  # pragma: no cover (compiled)
+    """Add the steps m_a <= m < m_b's terms to the near sums of the block's later steps.
+
+    ``near_*[q]`` gains sum_m K_{n0 + q - m} g_m for every q with n0 + q >= m_b. By lag
+    and then step, so that each lag's weights are read once for the sub-block's steps,
+    from the cache.
+    """
+    B, Y = near_w.shape
+    cols, gs = np.empty((m_b - m_a, Y), dtype=np.int64), np.empty((m_b - m_a, Y))
+    counts = np.empty(m_b - m_a, dtype=np.int64)
+    for m in range(m_a, m_b):
+        counts[m - m_a] = _nonzero(g[m], cols[m - m_a], gs[m - m_a])
+    for lag in range(1, B):
+        for m in range(max(m_a, m_b - lag), min(m_b, n0 + B - lag)):
+            q, a = m + lag - n0, m - m_a
+            _add(near_w[q], near_v[q], kern_w[lag], kern_v[lag], tail_w[lag], tail_v[lag],
+                 cols[a], gs[a], counts[a])
 
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
@@ -322,6 +387,7 @@ class Checkpoint:
     n0: int
     folded: int
     base: tuple
+    near: tuple
     ghat_far: np.ndarray
     S: np.ndarray
     active: np.ndarray
@@ -470,6 +536,7 @@ class Zone:
         self.ghat_far = np.zeros((g.n, Y), dtype=complex)     # hats m < folded
         self.S = np.zeros((g.n, Y), dtype=complex)             # their response at Y
         self.folded = 0
+        self._near = (np.zeros((BLOCK, Y)), np.zeros((BLOCK, Y)))  # the earlier sub-blocks'
         self.block, self.n0 = -1, 0
         self.n = 0                                             # last step solved
         self.events: list[Event] = []
@@ -577,6 +644,8 @@ class Zone:
 
     def _start_block(self, b: int) -> None:
         self.block, self.n0 = b, b * BLOCK
+        for near in self._near:
+            near[...] = 0.0
         self._fold(self.n0)
         self.base_w, self.base_v = self._far(self.n0, BLOCK)
 
@@ -610,9 +679,9 @@ class Zone:
 
     def _steps(self, n: int, last: int) -> tuple[int, int]:
         done, found, *self._system = _steps(
-            n, last, self.n0, self.h, self.scale, self.g, self.w, self.v, self.base_w,
-            self.base_v, self._kern_w, self._kern_v, *self._tails, self._k0w, self._k0v,
-            self._state, *self._system, self._changes, self._events, *self._after)
+            n, last, self.n0, SUB, self.h, self.scale, self.g, self.w, self.v, self.base_w,
+            self.base_v, *self._near, self._kern_w, self._kern_v, *self._tails, self._k0w,
+            self._k0v, self._state, *self._system, self._changes, self._events, *self._after)
         return done, found
 
     def _record(self, e: int) -> None:
@@ -636,7 +705,8 @@ class Zone:
         """Return the state that stepping on changes, to go back to with :meth:`restore`."""
         sub = self.sub
         return Checkpoint(self.n, self.block, self.n0, self.folded, (self.base_w, self.base_v),
-                          self.ghat_far.copy(), self.S.copy(), self.active.copy(),
+                          tuple(near.copy() for near in self._near), self.ghat_far.copy(),
+                          self.S.copy(), self.active.copy(),
                           tuple(self._system), (sub.branch.copy(), sub.u_m.copy(),
                                                 sub.R_m.copy()), len(self.events))
 
@@ -645,6 +715,8 @@ class Zone:
         cp = checkpoint
         self.n, self.block, self.n0, self.folded = cp.n, cp.block, cp.n0, cp.folded
         self.base_w, self.base_v = cp.base
+        for now, then in zip(self._near, cp.near):
+            now[...] = then
         self.ghat_far[...], self.S[...], self.active[...] = cp.ghat_far, cp.S, cp.active
         self._system = list(cp.system)
         sub = self.sub
