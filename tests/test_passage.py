@@ -84,19 +84,20 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
     batch run's at the candidate nodes (the zone's own values) and elsewhere within the
     batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|). The zone is
-    stepped ahead from the first sample on, while the train approaches (without
-    ``look_ahead`` in ``Follower._prepare`` that fails, checked once).
+    stepped ahead from the solver's construction on, before a train is in sight, and so is
+    the next passage's (without ``look_ahead`` in ``Follower._simulation`` that fails,
+    checked once).
     """
     case = load_params(CONFIG / 'soft_to_stiff.yaml',
                        MEASURED + ['numerics.f_max=500.0', 'numerics.method=superposition'])
     v, stride = case.velocity(), 3
     follower = Follower(case, 0.02, stride)
+    assert follower._spare._ahead is not None
     batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
     res = batch.run()
     samples = [Sample(t, -1.0 + v * t, v, 1, -1.0)
                for t in np.arange(0.0, (1.0 + case.domain.L + 10.5) / v, 1e-3)]
     assert list(follower.follow(samples[0], 0.02)) and follower.state == 'approaching'
-    assert follower.sim._ahead is not None
     frames = [b for s in samples[1:] for b in follower.follow(s, 0.02) if b.index is not None]
     index = np.concatenate([b.index for b in frames])
     w = np.concatenate([b.w for b in frames])
@@ -107,6 +108,7 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
     assert np.abs(w - expected).max() < 2.5e-4 * scale
     assert np.array_equal(follower.w_pl, batch.w_pl)
+    assert follower.state == 'done' and follower._spare._ahead is not None
 
 
 def test_a_train_passage_ends_when_its_last_axle_is_tail_past_the_domain():

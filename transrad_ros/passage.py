@@ -169,7 +169,8 @@ class Follower:
     abandoned), ``refused`` (the solver cannot follow this train). Each passage starts from
     the foundation state the last completed one left. A solver for the next passage is built
     ahead, at start-up (~1 s for the paper's grid), when a passage ends (then reusing its
-    operators) and at a reset, so that a train at the same speed finds it ready.
+    operators) and at a reset, so that a train at the same speed finds it ready; the
+    superposition solver's zone is stepped from then on (``look_ahead``).
 
     Parameters
     ----------
@@ -212,10 +213,15 @@ class Follower:
         """Build a solver for speed v [m/s] from the last foundation state; reuse `track`.
 
         The method is the case's ``numerics.method`` (:func:`transrad_ros.core.method.simulation`).
+        Its passage starts at once where it can without a train (``look_ahead``: the
+        superposition solver's zone, on a thread of its own), so that a train at that
+        speed finds it solved.
         """
         params = track.params if track is not None else with_overrides(
             self.params, load={'speed': float(v), 'speed_unit': 'm/s'})
-        return simulation(params, track=track, foundation=self._foundation)
+        sim = simulation(params, track=track, foundation=self._foundation)
+        sim.look_ahead()
+        return sim
 
     def off_speed(self, v, velocity=None):
         """Whether v departs from the passage's velocity beyond the tolerance."""
@@ -323,7 +329,6 @@ class Follower:
                 self._events.append((sample.t, text))
                 raise TrainRefused(text) from error
         self.sim = spare
-        spare.look_ahead()      # while the train approaches (Superposition: the zone)
         self.velocity = spare.v
         what = 'approaching' if self.state == 'idle' else 'changed speed before entry'
         self._events.append((sample.t, f'train {sample.train} {what}: solver for '
