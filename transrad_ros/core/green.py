@@ -81,14 +81,16 @@ class Kernels:
     tail_v_first: np.ndarray
 
 
-@numba.njit(numba.void(numba.float32[:, :], numba.int64, numba.float32[:, :, :],
-                       numba.float32[:, :, :], numba.complex128[:, :, :],
-                       numba.complex128[:, :]), cache=True, nogil=True)
+@numba.njit(numba.void(numba.float32[:, ::1], numba.int64, numba.float32[:, :, ::1],
+                       numba.float32[:, :, ::1], numba.complex128[:, :, ::1],
+                       numba.complex128[:, ::1]), cache=True, nogil=True)
 def _field(W, first, U_re, U_im, V, forces):  # pragma: no cover (compiled)
     """W[k (n + k), first + x] = Re (Im) (U[k].T @ (V[k] @ forces[k]))[x] at each k < n.
 
     U by its real and imaginary parts, so that the loop over x is one of real products;
-    V @ forces in double precision.
+    V @ forces in double precision. The arrays are C-contiguous (the signature says so):
+    typed as of any layout, the loop over x was not vectorised, 6-9 ms a window of Fig. 8's
+    exterior field at dx 0.04 m against 3.2-3.9 ms.
     """
     n, rank, sources = V.shape[0], V.shape[1], V.shape[2]
     rows = U_re.shape[2]
