@@ -1,4 +1,6 @@
 """The passage state machine without ROS: odometry checks, time jumps and resets."""
+import time
+
 import numpy as np
 import pytest
 from tools import CONFIG, MEASURED
@@ -109,6 +111,100 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     assert np.abs(w - expected).max() < 2.5e-4 * scale
     assert np.array_equal(follower.w_pl, batch.w_pl)
     assert follower.state == 'done' and follower._spare._ahead is not None
+
+
+def _fig8_by_superposition():
+    return load_params(CONFIG / 'soft_to_stiff.yaml',
+                       MEASURED + ['numerics.f_max=500.0', 'numerics.method=superposition'])
+
+
+def _passage(train, v, t0, length):
+    """Samples of one train every 1 ms from 1 m before the domain to past its end."""
+    return [Sample(t0 + t, -1.0 + v * t, v, train, -1.0)
+            for t in np.arange(0.0, (1.0 + length + 10.5) / v, 1e-3)]
+
+
+def _wait_for(condition, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+
+
+@pytest.mark.slow
+def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_streams():
+    """The next passage's solver is built on the state its zone foresees, and kept if met.
+
+    Fig. 8 at 500 Hz by superposition, two trains at the same speed. Once the first
+    passage's zone has been stepped to its end (here before the entry: the test waits for
+    it), the solver for the second is built on that end state; the passage ends in it, so
+    that solver is the second passage's, and its frames equal the batch run of a second
+    passage over the first's foundation (at Y the zone's own values, elsewhere within the
+    batch's single window, as the first passage's in the test above). Without the solver
+    built on the foreseen state the identity fails (checked once).
+    """
+    case = _fig8_by_superposition()
+    v, stride, L = case.velocity(), 3, case.domain.L
+    follower = Follower(case, 0.02, stride)
+    first = _passage(1, v, 0.0, L)
+    foreseen = []
+    for sample in first:
+        list(follower.follow(sample, 0.02))
+        if follower.state == 'approaching':     # the zone steps ahead meanwhile (all of it)
+            _wait_for(lambda: follower.sim.foreseen() is not None)
+        if follower._foreseen is not None and not foreseen:
+            foreseen.append(follower._foreseen)
+    assert foreseen and follower.state == 'done' and follower._spare is foreseen[0]
+    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    batch.run()
+    second = simulation(batch.track.params, track=batch.track, foundation=batch.foundation)
+    res = second.run()
+    frames = [b for s in _passage(2, v, first[-1].t + 0.1, L)
+              for b in follower.follow(s, 0.02) if b.index is not None]
+    assert follower.sim is None and follower.completed == 2
+    index = np.concatenate([b.index for b in frames])
+    w = np.concatenate([b.w for b in frames])
+    assert np.array_equal(index, np.arange(0, res.t.size, stride))
+    expected = res.w[index]
+    Y, scale = second.zone.nodes, np.abs(expected).max()
+    assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
+    assert np.abs(w - expected).max() < 2.5e-4 * scale
+    assert np.array_equal(follower.w_pl, second.w_pl)
+
+
+@pytest.mark.slow
+def test_a_passage_that_ends_otherwise_than_foreseen_gets_its_next_solver_afresh():
+    """A speed change after the end state was foreseen: that solver is dropped at the end.
+
+    The first passage slows down by 3 % once the next passage's solver has been built on
+    the state foreseen at the entry speed. The passage ends in another state (the speed
+    change moves the plastic deformation), and the next solver starts from that one. Kept
+    without comparing the states, it fails (checked once).
+    """
+    case = _fig8_by_superposition()
+    v, L = case.velocity(), case.domain.L
+    follower = Follower(case, 0.02, 3)
+    samples = iter(_passage(1, v, 0.0, L))
+    for sample in samples:
+        list(follower.follow(sample, 0.02))
+        if follower.state == 'in_domain':
+            break
+    _wait_for(lambda: follower.sim.foreseen() is not None)
+    for sample in samples:
+        list(follower.follow(sample, 0.02))
+        if follower._foreseen is not None:
+            break
+    foreseen, t0, x0 = follower._foreseen, sample.t, sample.x
+    slower = [Sample(t0 + t, x0 + 0.97 * v * t, 0.97 * v, 1, -1.0)
+              for t in np.arange(1e-3, (L + 10.5 - x0) / (0.97 * v), 1e-3)]
+    for sample in slower:
+        list(follower.follow(sample, 0.02))
+    assert follower.state == 'done' and foreseen is not None
+    assert follower._spare is not foreseen
+    assert not np.array_equal(foreseen.foundation.u_m, follower._spare.foundation.u_m)
+    for name in ('branch', 'u_m', 'R_m'):
+        assert np.array_equal(getattr(follower._spare.foundation, name),
+                              getattr(follower._foundation, name))
 
 
 def test_a_train_passage_ends_when_its_last_axle_is_tail_past_the_domain():

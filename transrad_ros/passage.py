@@ -170,7 +170,10 @@ class Follower:
     the foundation state the last completed one left. A solver for the next passage is built
     ahead, at start-up (~1 s for the paper's grid), when a passage ends (then reusing its
     operators) and at a reset, so that a train at the same speed finds it ready; the
-    superposition solver's zone is stepped from then on (``look_ahead``).
+    superposition solver's zone is stepped from then on (``look_ahead``). Once that zone
+    has been stepped to the passage's end, the state it ends in is known (``foreseen``):
+    the next passage's solver is then built on it, while this one streams, and is kept at
+    the end if the passage did end in that state.
 
     Parameters
     ----------
@@ -206,20 +209,22 @@ class Follower:
         self.w_pl = np.zeros(params.nodes())
         self.branch = np.zeros(params.nodes(), dtype=np.int8)
         self._spare = self._simulation(params.velocity())
+        self._foreseen = None      # the next passage's, on the running one's foreseen end state
         self._events = []
         self._seen = 0
 
-    def _simulation(self, v, track=None):
-        """Build a solver for speed v [m/s] from the last foundation state; reuse `track`.
+    def _simulation(self, v, track=None, foundation=None):
+        """Build a solver for speed v [m/s] from ``foundation`` (default: the last passage's).
 
         The method is the case's ``numerics.method`` (:func:`transrad_ros.core.method.simulation`).
         Its passage starts at once where it can without a train (``look_ahead``: the
         superposition solver's zone, on a thread of its own), so that a train at that
-        speed finds it solved.
+        speed finds it solved. ``track`` is reused, its speed with it.
         """
         params = track.params if track is not None else with_overrides(
             self.params, load={'speed': float(v), 'speed_unit': 'm/s'})
-        sim = simulation(params, track=track, foundation=self._foundation)
+        sim = simulation(params, track=track,
+                         foundation=self._foundation if foundation is None else foundation)
         sim.look_ahead()
         return sim
 
@@ -294,7 +299,7 @@ class Follower:
             reason += f', train {self.train} abandoned'
         self.resets += 1
         self.state = 'idle'
-        self.sim = self.velocity = self.reached = None
+        self.sim = self.velocity = self.reached = self._foreseen = None
         if undeform:
             self._foundation = None
         if self._foundation is None:
@@ -341,7 +346,7 @@ class Follower:
             self._events.append((t, f'train {self.train} abandoned: {error}'))
             self.failed += 1
             self.state = 'done'
-            self.sim = self.velocity = self._spare = None   # the next train builds afresh
+            self.sim = self.velocity = self._spare = self._foreseen = None  # built afresh
 
     def _enter(self, sample):
         self.t_entry = sample.t - sample.x / self.velocity
@@ -386,5 +391,16 @@ class Follower:
                 self.t_end = self.reached
                 self._events.append((self.reached, f'passage {self.passages} done'))
                 self._foundation = sim.foundation
-                self._spare = self._simulation(sim.v, track=sim.track)
+                self._spare = self._next_solver(sim)
                 self.sim = self.velocity = None
+            elif self._foreseen is None and (end := sim.foreseen()) is not None:
+                self._foreseen = self._simulation(sim.v, track=sim.track, foundation=end)
+
+    def _next_solver(self, sim):
+        """Return the next passage's solver: the foreseen one if the passage ended so."""
+        foreseen, self._foreseen = self._foreseen, None
+        if foreseen is not None and all(
+                np.array_equal(getattr(foreseen.foundation, name), getattr(sim.foundation, name))
+                for name in ('branch', 'u_m', 'R_m')):
+            return foreseen
+        return self._simulation(sim.v, track=sim.track)

@@ -381,6 +381,9 @@ class Simulation(FoundationView):
     def look_ahead(self) -> None:
         """Do nothing: each interval is solved when advanced to (Superposition steps ahead)."""
 
+    def foreseen(self) -> None:
+        """Return None: the end state is known at the end only (Superposition foresees it)."""
+
     def set_velocity(self, t: float, v: float) -> bool:
         """Change the load's velocity at (about) time t: a restart point (Sect. 2.2).
 

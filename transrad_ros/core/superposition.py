@@ -415,6 +415,21 @@ class Superposition(FoundationView):
             self._look_ahead((self._next // self._window + 1) * self._window * self.substeps,
                              self._window)
 
+    def foreseen(self) -> law.Foundation | None:
+        """Return the foundation state the passage ends in, once its zone is stepped there.
+
+        The lookahead (:meth:`look_ahead`, :meth:`advance`) steps it; None until then. It
+        holds while the speed stays and the candidate set does not grow, which only the
+        frames show: a next passage started from it is to be checked against
+        :attr:`foundation` at the end.
+        """
+        kept = None if self._ahead is None else self._ahead.last()
+        if kept is None:
+            return None
+        end = copy.deepcopy(self.foundation)
+        self.zone.write_back(end, kept[0])
+        return end
+
     def _solved(self, elastic: Frames, window: int, rates: str = 'all',
                 stream: bool = False) -> Frames:
         """Return the elastic frames corrected (:meth:`_corrected`), growing Y as needed.

@@ -412,7 +412,9 @@ class Lookahead:
 
     def __init__(self, zone: 'Zone', ends, depth: int):
         self._state = state = _Ahead(depth)
-        self._thread = threading.Thread(target=state.run, args=(zone, list(ends)), daemon=True,
+        ends = list(ends)
+        self._last = ends[-1] if ends else None
+        self._thread = threading.Thread(target=state.run, args=(zone, ends), daemon=True,
                                         name='transrad zone lookahead')
         weakref.finalize(self, state.stop)
         self._thread.start()
@@ -432,6 +434,15 @@ class Lookahead:
                 return state.kept[end]
         self.join()
         raise RuntimeError(f'the lookahead was not asked to step to {end}')
+
+    def last(self) -> tuple[Checkpoint, np.ndarray | None] | None:
+        """Return what :meth:`take` gives at the last end once stepped there, else None.
+
+        Does not wait, and forgets nothing.
+        """
+        state = self._state
+        with state.ready:
+            return state.kept.get(self._last)
 
     def join(self, raise_error: bool = True) -> None:
         """Stop after the current window; raise the error the steps met, if ``raise_error``."""
