@@ -33,7 +33,6 @@ import weakref
 
 import numba
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from threadpoolctl import ThreadpoolController
 
@@ -363,6 +362,69 @@ def _push(m_a, m_b, n0, g, kern_w, kern_v, tail_w, tail_v, near_w,
                  cols[a], gs[a], counts[a])
 
 
+@numba.njit(cache=True, nogil=True)
+def _hat_sums(out, hat, D, s, h, g, m_a, m_b):  # pragma: no cover (compiled)
+    """Add the Laplace transforms of sum_m g_m phi_m over m_a <= m < m_b to out (n, Y).
+
+    By blocks of D's length from m_a: the hat's transform ``hat`` times the block's start
+    shift times D's shifts within the block (D[q, k] for step q of the block). Columns of g
+    that are zero there are skipped.
+    """
+    width, n = D.shape
+    shift = np.empty(n, dtype=np.complex128)
+    for a in range(m_a, m_b, width):
+        b = min(m_b, a + width)
+        cols = np.flatnonzero(np.sum(g[a:b] != 0.0, axis=0))
+        if cols.size == 0:
+            continue
+        block = np.empty((cols.size, b - a), dtype=np.complex128)
+        for c in range(cols.size):
+            for q in range(b - a):
+                block[c, q] = g[a + q, cols[c]]
+        sums = np.dot(block, D[:b - a])             # (cols, n)
+        for k in range(n):
+            shift[k] = hat[k] * np.exp(-s[k] * (a * h))
+        for c in range(cols.size):
+            for k in range(n):
+                out[k, cols[c]] += shift[k] * sums[c, k]
+
+
+@numba.njit(cache=True, nogil=True)
+def _band(w, v, E, S, s, t0):  # pragma: no cover (compiled)
+    """Add Re(E F) to w, Re(E s F) to v, F = S e^(s t0): spectra S (n, Y) on E's steps.
+
+    E is in real form ([Re E, -Im E], :func:`_block_transforms`), so that F goes in as
+    its real parts over its imaginary parts.
+    """
+    n, Y = S.shape
+    F, Fv = np.empty((2 * n, Y)), np.empty((2 * n, Y))
+    for k in range(n):
+        lift = np.exp(s[k] * t0)
+        for i in range(Y):
+            f = S[k, i] * lift
+            fv = f * s[k]
+            F[k, i], F[n + k, i] = f.real, f.imag
+            Fv[k, i], Fv[n + k, i] = fv.real, fv.imag
+    w += np.dot(E, F)
+    v += np.dot(E, Fv)
+
+
+@numba.njit(cache=True, nogil=True)
+def _tail_sums(out, tail, g, upto, n0, cols):  # pragma: no cover (compiled)
+    """Add sum over m < upto of tail[n0 + q - m] g[m, j] to out[q, j], for j in cols."""
+    reverse = tail[::-1].copy()                     # tail[l] = reverse[top - l]
+    top = tail.size - 1
+    column = np.empty(upto)
+    for j in cols:
+        column[:] = g[:upto, j]
+        for q in range(out.shape[0]):
+            first = top - n0 - q
+            acc = 0.0
+            for m in range(upto):
+                acc += reverse[first + m] * column[m]
+            out[q, j] += acc
+
+
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
                        numba.complex128[:, :], numba.int64[:]), cache=True, nogil=True)
 def _respond(S, GT, ghat, cols):  # pragma: no cover (compiled)
@@ -494,7 +556,7 @@ class _Ahead:
 
 
 def _block_transforms(g, h: float) -> tuple[np.ndarray, ...]:
-    """Return the hat's transform, its right half's less it, a block's E (B, 2n), D (n, B).
+    """Return the hat's transform, its right half's less it, a block's E (B, 2n), D (B, n).
 
     E takes spectra to a block's steps (real form: Re(E F) = [Re E, -Im E] [Re F; Im F]),
     D shifts a hat to its step in the block.
@@ -502,7 +564,7 @@ def _block_transforms(g, h: float) -> tuple[np.ndarray, ...]:
     hat, _, right = hat_transforms(g.s, h)
     q = np.arange(BLOCK)
     E = np.exp(np.outer(q * h, g.s)) * (g.weights * g.domega / np.pi)
-    return hat, right - hat, np.hstack([E.real, -E.imag]), np.exp(-np.outer(g.s, q * h))
+    return hat, right - hat, np.hstack([E.real, -E.imag]), np.exp(-np.outer(q * h, g.s))
 
 
 class Zone:
@@ -579,16 +641,8 @@ class Zone:
     # -- history ---------------------------------------------------------------------------
     def _hats(self, m_a: int, m_b: int) -> np.ndarray:
         """Laplace transforms of sum_m g_m phi_m over m_a <= m < m_b at every frequency."""
-        g = self.track.grid
-        out = np.zeros((g.n, self.nodes.size), dtype=complex)
-        for a in range(m_a, m_b, BLOCK):
-            b = min(m_b, a + BLOCK)
-            block = self.g[a:b]
-            cols = np.flatnonzero(np.any(block != 0, axis=0))
-            if cols.size == 0:
-                continue
-            shift = np.exp(-g.s * a * self.h)[:, None]
-            out[:, cols] += self._hat[:, None] * shift * (self._D[:, :b - a] @ block[:, cols])
+        out = np.zeros((self.track.grid.n, self.nodes.size), dtype=complex)
+        _hat_sums(out, self._hat, self._D, self.track.grid.s, self.h, self.g, m_a, m_b)
         if m_a == 0 < m_b:
             out += self._right[:, None] * self.g[0]
         return out
@@ -599,9 +653,9 @@ class Zone:
             return
         ghat = self._hats(self.folded, upto)
         self.folded = upto
-        cols = np.flatnonzero(np.any(ghat != 0, axis=0))
+        cols = np.flatnonzero(self.active)           # (the hats are zero elsewhere)
         if cols.size:
-            self.ghat_far[:, cols] += ghat[:, cols]
+            self.ghat_far += ghat
             _respond(self.S, self._GT, ghat, cols)
 
     def hats(self) -> np.ndarray:
@@ -618,32 +672,25 @@ class Zone:
         iv = self.elastic()
         t0 = n0 * self.h
         n = n0 + np.arange(count)
-        F = self.S * np.exp(s * t0)[:, None]
         E = self._E[:count]
-        if iv.steps is not None:            # w_A from its samples; the band part of S alone
+        if iv.steps is not None:            # w_A from its samples
             w, v = np.zeros((2, count, self.nodes.size))
             inside = n < len(iv.steps[0])           # (the block past the last step)
             w[inside], v[inside] = iv.steps[0][n[inside]], iv.steps[1][n[inside]]
-            if self.S.any():
-                Fv = F * s[:, None]
-                w += E @ np.concatenate([F.real, F.imag])
-                v += E @ np.concatenate([Fv.real, Fv.imag])
-        else:
+        else:                               # from its spectra, since its start iv.T
             lift = np.exp(s * (t0 - iv.T))[:, None]
-            Fw = F + iv.W * lift
-            Fv = F * s[:, None] + iv.V * lift
+            Fw, Fv = iv.W * lift, iv.V * lift
             tl = t0 + self.h * np.arange(count) - iv.T
             Ia, Ib = self.track.grid.correction(tl)
             w = E @ np.concatenate([Fw.real, Fw.imag]) + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
             v = E @ np.concatenate([Fv.real, Fv.imag]) + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
             at0 = np.abs(tl) < 1e-12        # the transform gives the mean of the jump there
             w[at0], v[at0] = iv.w0, iv.v0
-        if self.folded and self.active.any():     # tail[n - m] g_m over the folded m
+        if self.folded and self.active.any():     # the folded hats: band, tails tail[n - m]
             cols = np.flatnonzero(self.active)
+            _band(w, v, E, self.S, s, t0)
             for out, tail in zip((w, v), self._tails):
-                rows = sliding_window_view(tail[::-1], self.folded)
-                top = tail.size - 1
-                out[:, cols] += rows[top - n] @ self.g[:self.folded, cols]
+                _tail_sums(out, tail, self.g, self.folded, n0, cols)
         g0 = self.g[0]
         if np.any(g0):
             for out, tail in zip((w, v), self._tail_first):
