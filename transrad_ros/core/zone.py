@@ -419,10 +419,7 @@ def _tail_sums(out, tail, g, upto, n0, cols):  # pragma: no cover (compiled)
         column[:] = g[:upto, j]
         for q in range(out.shape[0]):
             first = top - n0 - q
-            acc = 0.0
-            for m in range(upto):
-                acc += reverse[first + m] * column[m]
-            out[q, j] += acc
+            out[q, j] += np.dot(reverse[first:first + upto], column)
 
 
 @numba.njit(numba.void(numba.complex128[:, :], numba.complex128[:, :, :],
