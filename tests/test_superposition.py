@@ -577,6 +577,36 @@ def test_a_zone_too_large_for_the_memory_is_refused(monkeypatch, coarse):
         Superposition(sim.track.params, track=sim.track)
 
 
+def test_y_grows_where_a_node_off_it_nears_u_el_not_at_the_level_that_chose_it():
+    """Y is chosen at half-way from the steady state to u_el, grown at three quarters.
+
+    Three passages over Fig. 8 (hat load, dx 0.1 m, 500 Hz): in the third the settlement
+    just outside Y reaches 1.003 of the level that chose Y, 0.980 of the limit that grows
+    it (measured). Y stays. Grown at the level instead (as before this release: at the
+    node's dx 0.04 m a 3.6 s stall in the third passage), Y takes 12 more nodes, which
+    stay elastic: the plastic deformation is the same (measured: A_pl identical). With the
+    level as the growth's trigger the test fails (checked once).
+    """
+    params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat'])
+    track = Track(params)
+    foundation = None
+    for _ in range(2):
+        sim = Superposition(params, track=track, foundation=foundation)
+        sim.run()
+        foundation = sim.foundation
+    third = Superposition(params, track=track, foundation=foundation)
+    res = third.run()
+    assert np.array_equal(third.zone.nodes, sim.zone.nodes)
+    outside = np.ones(track.M, dtype=bool)
+    outside[third.zone.nodes] = False
+    assert third.level < -res.w[:, outside].min() < third.limit
+    at_level = Superposition(params, track=track, foundation=foundation)
+    at_level.limit = at_level.level
+    at_level.run()
+    assert at_level.zone.nodes.size > third.zone.nodes.size
+    assert plastic_area(at_level) == pytest.approx(plastic_area(third), rel=1e-12)
+
+
 def test_a_regrown_candidate_set_keeps_what_it_had(monkeypatch, coarse):
     """Each regrowth adds to Y: what came near yielding once stays in, to the same answer.
 

@@ -21,8 +21,10 @@ yielded within Y so has the same Y, and finds its factors and weights ready (gre
 grows it mid-passage at most once. (A bogie's steady
 state is 1.06 u_el / q at 0.95 c_min: the single axle's level put all 362 nodes of the soft
 side in Y, 20 times slower.)
-A node outside Y whose settlement reaches that level in the frames is added and the zone
-solved again from t = 0: the whole passage (:meth:`Superposition.run`), or while streaming
+A node outside Y whose settlement reaches three quarters of the way to u_el in the frames
+(``Superposition.limit``; above the level that chose Y, so that what stays near that level,
+as a later passage's neighbours of the deformed zone do, does not grow Y) is added and the
+zone solved again from t = 0: the whole passage (:meth:`Superposition.run`), or while streaming
 (:meth:`Superposition.advance`) up to the frames being made; after a change of speed a
 streamed passage is refused instead (:meth:`Superposition._solved`). While streaming, the
 zone steps ahead of the frames on a second thread, window by window (zone.Lookahead).
@@ -141,7 +143,8 @@ class Superposition(FoundationView):
         self.h = tr.grid.dt / self.substeps
         self._window = max(1, int(round(WINDOW / tr.grid.dt)))      # frames per window
         self.steps = int(np.ceil(tr.duration / self.h)) + 2
-        self.level = (tr.u_steady + tr.u_el) / 2.0
+        self.level = (tr.u_steady + tr.u_el) / 2.0      # chosen into Y from the elastic run
+        self.limit = (tr.u_steady + 3.0 * tr.u_el) / 4.0  # grows Y, reached off it
         self.green = green_of(tr)
         self._elastic_cache = None
         self._ahead = None          # the zone stepped ahead of the frames (Lookahead)
@@ -371,7 +374,7 @@ class Superposition(FoundationView):
         if self.plastic:
             outside = np.ones(tr.M, dtype=bool)
             outside[nodes] = False
-            near = outside & (-frames.w.min(axis=0) >= self.level)
+            near = outside & (-frames.w.min(axis=0) >= self.limit)
             if near.any():
                 return np.flatnonzero(near)
         return frames
@@ -449,7 +452,7 @@ class Superposition(FoundationView):
                 x = self.track.x[frames]
                 raise ZoneExceeded(
                     f'the settlement at x = {x.min():.2f}..{x.max():.2f} m came within '
-                    f'{(1 - self.level / self.track.u_el) * 100:.0f} % of u_el outside the '
+                    f'{(1 - self.limit / self.track.u_el) * 100:.0f} % of u_el outside the '
                     'candidate nodes the elastic run selected, after a change of speed')
             self.foundation = copy.deepcopy(self._initial)
             grown = np.union1d(self._nodes, self._candidates(extra=frames))
