@@ -141,10 +141,16 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     that solver is the second passage's, and its frames equal the batch run of a second
     passage over the first's foundation (at Y the zone's own values, elsewhere within the
     batch's single window, as the first passage's in the test above). Without the solver
-    built on the foreseen state the identity fails (checked once).
+    built on the foreseen state the identity fails (checked once). The first passage's end
+    state differs from the batch run's by rounding (u_m 4e-19 m, R_m 1.4e-17, as before
+    this release), and so w_pl after the second (measured: 0 or 4.3e-19 m, 3e-15 of it).
     """
     case = _fig8_by_superposition()
     v, stride, L = case.velocity(), 3, case.domain.L
+    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    batch.run()
+    second = simulation(batch.track.params, track=batch.track, foundation=batch.foundation)
+    res = second.run()
     follower = Follower(case, 0.02, stride)
     first = _passage(1, v, 0.0, L)
     foreseen = []
@@ -155,10 +161,6 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
         if follower._foreseen is not None and not foreseen:
             foreseen.append(follower._foreseen)
     assert foreseen and follower.state == 'done' and follower._spare is foreseen[0]
-    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
-    batch.run()
-    second = simulation(batch.track.params, track=batch.track, foundation=batch.foundation)
-    res = second.run()
     frames = [b for s in _passage(2, v, first[-1].t + 0.1, L)
               for b in follower.follow(s, 0.02) if b.index is not None]
     assert follower.sim is None and follower.completed == 2
@@ -169,7 +171,7 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     Y, scale = second.zone.nodes, np.abs(expected).max()
     assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
     assert np.abs(w - expected).max() < 2.5e-4 * scale
-    assert np.array_equal(follower.w_pl, second.w_pl)
+    assert np.abs(follower.w_pl - second.w_pl).max() < 3e-14 * np.abs(second.w_pl).max()
 
 
 @pytest.mark.slow

@@ -21,7 +21,8 @@ except for a peak on B, whose settlement u_m is located on the cubic Hermite int
 The history splits at the start of the current block of B steps: the hats before it enter
 through their Laplace transforms (the far part, one spectral sum per block, the same
 band-limited inverse as the weights, so the split is exact), the block's own through the
-weights (the near part, fewer than B lags). The steps on fixed branches run compiled
+weights (the near part, fewer than B lags; the terms of the block's earlier sub-blocks are
+pushed ahead once per sub-block, :func:`_push`). The steps on fixed branches run compiled
 (:func:`_steps`), a step whose end leaves its branch settles in :func:`_settle`.
 """
 from __future__ import annotations
