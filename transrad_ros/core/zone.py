@@ -657,8 +657,12 @@ class Zone:
             _respond(self.S, self._GT, ghat, cols)
 
     def hats(self) -> np.ndarray:
-        """Return the transforms of every solved step's hat (the newest one whole), (n, Y)."""
-        return self.ghat_far + self._hats(self.folded, self.n + 1)
+        """Return the transforms of every solved step's hat (the newest one whole), (n, Y).
+
+        BLAS on one thread, as in :meth:`advance` (the lookahead calls it after that).
+        """
+        with one_blas_thread():
+            return self.ghat_far + self._hats(self.folded, self.n + 1)
 
     def _far(self, n0: int, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Return w_A plus the far part at Y on the steps n0..n0+count-1.
