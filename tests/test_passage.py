@@ -79,40 +79,6 @@ def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
     assert not follower.w_pl.any() and not follower.branch.any()
 
 
-@pytest.mark.slow
-def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_it():
-    """Odometry through the passage state machine, with the node's stride, against run().
-
-    The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
-    batch run's at the candidate nodes (the zone's own values) and elsewhere within the
-    batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|). The zone is
-    stepped ahead from the solver's construction on, before a train is in sight, and so is
-    the next passage's (without ``look_ahead`` in ``Follower._simulation`` that fails,
-    checked once).
-    """
-    case = load_params(CONFIG / 'soft_to_stiff.yaml',
-                       MEASURED + ['numerics.f_max=500.0', 'numerics.method=superposition'])
-    v, stride = case.velocity(), 3
-    follower = Follower(case, 0.02, stride)
-    assert follower._spare._ahead is not None
-    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
-    res = batch.run()
-    samples = [Sample(t, -1.0 + v * t, v, 1, -1.0)
-               for t in np.arange(0.0, (1.0 + case.domain.L + 10.5) / v, 1e-3)]
-    assert list(follower.follow(samples[0], 0.02)) and follower.state == 'approaching'
-    frames = [b for s in samples[1:] for b in follower.follow(s, 0.02) if b.index is not None]
-    index = np.concatenate([b.index for b in frames])
-    w = np.concatenate([b.w for b in frames])
-    assert np.array_equal(index, np.arange(0, res.t.size, stride))
-    expected = res.w[index]
-    Y = batch.zone.nodes
-    scale = np.abs(expected).max()
-    assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
-    assert np.abs(w - expected).max() < 2.5e-4 * scale
-    assert np.array_equal(follower.w_pl, batch.w_pl)
-    assert follower.state == 'done' and follower._spare._ahead is not None
-
-
 def _fig8_by_superposition():
     return load_params(CONFIG / 'soft_to_stiff.yaml',
                        MEASURED + ['numerics.f_max=500.0', 'numerics.method=superposition'])
@@ -129,6 +95,38 @@ def _wait_for(condition, timeout=60.0):
     while not condition():
         assert time.monotonic() < deadline
         time.sleep(0.01)
+
+
+@pytest.mark.slow
+def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_it():
+    """Odometry through the passage state machine, with the node's stride, against run().
+
+    The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
+    batch run's at the candidate nodes (the zone's own values) and elsewhere within the
+    batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|). The zone is
+    stepped ahead from the solver's construction on, before a train is in sight, and so is
+    the next passage's (without ``look_ahead`` in ``Follower._simulation`` that fails,
+    checked once).
+    """
+    case = _fig8_by_superposition()
+    v, stride = case.velocity(), 3
+    follower = Follower(case, 0.02, stride)
+    assert follower._spare._ahead is not None
+    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    res = batch.run()
+    samples = _passage(1, v, 0.0, case.domain.L)
+    assert list(follower.follow(samples[0], 0.02)) and follower.state == 'approaching'
+    frames = [b for s in samples[1:] for b in follower.follow(s, 0.02) if b.index is not None]
+    index = np.concatenate([b.index for b in frames])
+    w = np.concatenate([b.w for b in frames])
+    assert np.array_equal(index, np.arange(0, res.t.size, stride))
+    expected = res.w[index]
+    Y = batch.zone.nodes
+    scale = np.abs(expected).max()
+    assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
+    assert np.abs(w - expected).max() < 2.5e-4 * scale
+    assert np.array_equal(follower.w_pl, batch.w_pl)
+    assert follower.state == 'done' and follower._spare._ahead is not None
 
 
 @pytest.mark.slow
