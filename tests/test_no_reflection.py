@@ -98,7 +98,7 @@ def test_load_kernels_remove_the_node_passing_ripple(load, power_rel):
 
 def test_restart_is_continuous(homogeneous_case):
     sim = Simulation(homogeneous_case)
-    sim.run(t_end=0.03)
+    sim.advance(0.03)
     old = sim.interval
     T = 0.0301234
     sim.restart(T)
@@ -127,10 +127,9 @@ def test_velocity_change_is_a_restart_towards_the_new_steady_state():
     case = with_overrides(Params(), transition={'p': 1.0, 'x_tc': 10.0},
                           domain={'L': 40.0, 'dx': 0.1}, numerics={'tail': 5.0, 'f_max': 500.0})
     sim = Simulation(case)
-    sim.advance(0.02)
     v2 = 0.8 * case.soft_c_min()
-    assert sim.set_velocity(0.02, v2)
-    res = sim.run()
+    res = sim.run(speeds=[(0.02, v2)])
+    assert len(res.restarts) == 1 and sim.v == v2
     tr = sim.track
     new = Eigenfield(tr.rho, tr.c[0], tr.k['A'][0], tr.F0, v2)
     errors = []

@@ -102,11 +102,12 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     """Odometry through the passage state machine, with the node's stride, against run().
 
     The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
-    batch run's at the candidate nodes (the zone's own values) and elsewhere within the
-    batch's single window (docs/superposition.md; measured 8.4e-5 of max|w|). The zone is
-    stepped ahead from the solver's construction on, before a train is in sight, and so is
-    the next passage's (without ``look_ahead`` in ``Follower._simulation`` that fails,
-    checked once).
+    batch run's, which is the stream of the same windows: at the candidate nodes (the zone's
+    own values) exactly, elsewhere to the single precision of the corrections' field, which
+    the node's stride inverts at its frames alone (measured 5.5e-8 or 1.1e-7 of max|w|,
+    from run to run). The zone is stepped ahead from the solver's construction on, before a
+    train is in sight, and so is the next passage's (without ``look_ahead`` in
+    ``Follower._simulation`` that fails, checked once).
     """
     case = _fig8_by_superposition()
     v, stride = case.velocity(), 3
@@ -124,7 +125,7 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     Y = batch.zone.nodes
     scale = np.abs(expected).max()
     assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
-    assert np.abs(w - expected).max() < 2.5e-4 * scale
+    assert np.abs(w - expected).max() < 2.5e-7 * scale
     assert np.array_equal(follower.w_pl, batch.w_pl)
     assert follower.state == 'done' and follower._spare._ahead is not None
 
@@ -137,9 +138,9 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     passage's zone has been stepped to its end (here before the entry: the test waits for
     it), the solver for the second is built on that end state; the passage ends in it, so
     that solver is the second passage's, and its frames equal the batch run of a second
-    passage over the first's foundation (at Y the zone's own values, elsewhere within the
-    batch's single window, as the first passage's in the test above). Without the solver
-    built on the foreseen state the identity fails (checked once). The first passage's end
+    passage over the first's foundation (as the first passage's in the test above; measured
+    1.0-2.3e-7 of max|w| off Y, 3e-16 at Y). Without the solver built on the foreseen state
+    the identity fails (checked once). The first passage's end
     state differs from the batch run's by rounding (u_m 4e-19 m, R_m 1.4e-17, as before
     this release), and so w_pl after the second (measured: 0 or 4.3e-19 m, 3e-15 of it).
     """
@@ -168,7 +169,7 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     expected = res.w[index]
     Y, scale = second.zone.nodes, np.abs(expected).max()
     assert np.abs(w[:, Y] - expected[:, Y]).max() < 1e-11 * scale
-    assert np.abs(w - expected).max() < 2.5e-4 * scale
+    assert np.abs(w - expected).max() < 5e-7 * scale
     assert np.abs(follower.w_pl - second.w_pl).max() < 3e-14 * np.abs(second.w_pl).max()
 
 

@@ -531,11 +531,11 @@ def test_a_speed_change_restarts_the_solver_like_the_batch_one():
     events = [text for _, text in follower.drain_events()]
     assert any('solver restarted' in text for text in events), events
     batch = Simulation(with_overrides(case, load={'speed': v1, 'speed_unit': 'm/s'}))
-    batch.advance(t_change - follower.t_entry)
+    before = batch.advance(t_change - follower.t_entry)
     assert batch.set_velocity(t_change - follower.t_entry, v2)
     res = batch.advance(t_change + 0.02 - follower.t_entry)
     streamed = np.concatenate([b.w for b in frames])
-    reference = np.concatenate([batch._frames_w[i] for i in range(len(batch._frames_w))])
+    reference = np.concatenate([before.w, res.w])
     n = min(len(streamed), len(reference))
     np.testing.assert_allclose(streamed[:n], reference[:n], rtol=0, atol=1e-12)
     assert res.x_load[-1] > 5.0

@@ -337,15 +337,13 @@ def test_soft_to_stiff_yields_just_left_of_the_transition(coarse):
 
 
 def test_streaming_does_not_depend_on_the_slices(monkeypatch, coarse):
-    """advance() in 20 ms or 7 ms slices gives the same frames; the batch run nearly so.
+    """advance() in 20 ms or 7 ms slices gives the batch run's frames (its own slices).
 
-    Streamed frames are assembled by fixed 20 ms windows, the batch run's as one: at the
-    candidate nodes (the zone's own values) they are equal, elsewhere they differ by the
-    band limit's precursor of the window's later hats, largest at the window's end next to
-    Y. Measured at 500 Hz: 0 between slicings; batch against streamed 0 at Y and 8.4e-5 of
-    max|w| elsewhere (6.2e-4 with 10 ms windows). Solving past the window (the zone advanced
-    to the passage's end) fails the check that each call stops at its window, made without
-    the lookahead (which steps one window further on purpose: the next test).
+    Frames are assembled by fixed 20 ms windows on the global grid, whatever the calls.
+    Measured at 500 Hz: 0 between slicings and against the batch run (which stepped its
+    zone ahead, these not). Solving past the window (the zone advanced to the passage's
+    end) fails the check that each call stops at its window, made without the lookahead
+    (which steps one window further on purpose: the next test).
     """
     monkeypatch.setattr(superposition, 'LOOK_AHEAD', False)
     sim, res = coarse
@@ -364,9 +362,7 @@ def test_streaming_does_not_depend_on_the_slices(monkeypatch, coarse):
     scale = np.abs(res.w).max()
     assert wa.shape == wb.shape == res.w.shape
     assert np.abs(wa - wb).max() < 1e-11 * scale
-    Y = a.zone.nodes
-    assert np.abs(wa[:, Y] - res.w[:, Y]).max() < 1e-11 * scale
-    assert np.abs(wa - res.w).max() < 2.5e-4 * scale
+    assert np.abs(wa - res.w).max() < 1e-11 * scale
     assert plastic_area(a) == pytest.approx(plastic_area(sim), rel=1e-12)
 
 

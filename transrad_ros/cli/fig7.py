@@ -27,7 +27,7 @@ def study(params, f_maxes, events, f_resolved):
     for f_max in f_maxes:
         case = with_overrides(params, numerics={'f_max': float(f_max)})
         for n in (0, events):
-            res, wall = run_case(case, n)
+            res, wall, _ = run_case(case, n)
             cut = benchmark_for(case, res.x, res.t, f_max=f_max)
             resolved = benchmark_for(case, res.x, res.t, f_max=f_resolved)
             e_cut, e_res = relative_error(res.w, cut), relative_error(res.w, resolved)

@@ -30,33 +30,32 @@ def parse(argv=None):
     return ap.parse_args(argv)
 
 
-def run_case(params, artificial_events: int = 0, simulation: bool = False):
-    """Run a case; returns (Result, seconds), or (Result, seconds, Simulation)."""
+def run_case(params, artificial_events: int = 0):
+    """Run a case; returns (Result, seconds of set-up and run, the solver)."""
     t0 = time.perf_counter()
     sim = method.simulation(params, restarts=artificial_events > 0)
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
-    wall = time.perf_counter() - t0
-    return (res, wall, sim) if simulation else (res, wall)
+    return res, time.perf_counter() - t0, sim
 
 
-def outputs(params, res, sim) -> tuple[dict, dict]:
+def outputs(params, res) -> tuple[dict, dict]:
     """Arrays for result.npz and numbers for summary.json of a finished run."""
     w_under = under_load(res.x, res.w, res.x_load)
     v_under = under_load(res.x, res.w_dot, res.x_load)
     power, power_axles = train_power(params, res.x, res.w_dot, res.x_load)
     energy_axles = np.trapezoid(np.nan_to_num(power_axles), res.t, axis=0)
-    ev = [(e.t, n, a, b) for e in sim.events for n, a, b in e.changes]
+    ev = [(e.t, n, a, b) for e in res.events for n, a, b in e.changes]
     ev = np.array(ev, dtype=float).reshape(-1, 4)
-    arrays = dict(x=res.x, t=res.t, w=res.w, x_load=res.x_load, w_pl=sim.w_pl,
-                  branch=sim.branch, w_under_load=w_under, w_dot_under_load=v_under,
+    arrays = dict(x=res.x, t=res.t, w=res.w, x_load=res.x_load, w_pl=res.w_pl,
+                  branch=res.branch, w_under_load=w_under, w_dot_under_load=v_under,
                   power_input=power, power_input_axles=power_axles, event_t=ev[:, 0],
                   event_node=ev[:, 1].astype(int),
                   event_from=ev[:, 2].astype(int), event_to=ev[:, 3].astype(int))
-    numbers = {'A_pl_m2': float(np.trapezoid(sim.w_pl, res.x)),
-               'w_pl_min_m': float(sim.w_pl.min()), 'events': len(sim.events),
+    numbers = {'A_pl_m2': float(np.trapezoid(res.w_pl, res.x)),
+               'w_pl_min_m': float(res.w_pl.min()), 'events': len(res.events),
                'branch_changes': int(len(ev)),
-               'branches_at_end': {law.NAMES[b]: int(np.sum(sim.branch == b))
+               'branches_at_end': {law.NAMES[b]: int(np.sum(res.branch == b))
                                    for b in range(5)},
                'max_power_input_W': float(np.nanmax(power)),
                'energy_input_J': float(energy_axles.sum()),
@@ -73,10 +72,10 @@ def main(argv=None) -> int:
 def simulate(args) -> int:
     """Run the case of parsed arguments and write its outputs."""
     params = load_params(args.case, args.set)
-    res, wall, sim = run_case(params, args.artificial_events, simulation=True)
+    res, wall, _ = run_case(params, args.artificial_events)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    arrays, numbers = outputs(params, res, sim)
+    arrays, numbers = outputs(params, res)
     np.savez_compressed(out / 'result.npz', **arrays)
     summary = {'params': dataclasses.asdict(params), **numbers,
                'intervals': len(res.restarts) + 1,

@@ -35,8 +35,8 @@ def main(argv=None) -> int:
 def draw(args) -> int:
     """Run the case of parsed arguments twice and draw snapshots.png."""
     params = load_params(args.case, args.set)
-    res, wall, sim = run_case(params, simulation=True)
-    lin, wall_lin = run_case(with_overrides(params, foundation={'plastic': False}))
+    res, wall, sim = run_case(params)
+    lin, wall_lin, _ = run_case(with_overrides(params, foundation={'plastic': False}))
     x_tc = params.transition.x_tc
     positions = args.positions or list(x_tc + np.array([-6, -3, -1, 0, 1, 3, 6, 10]))
     import matplotlib
@@ -48,7 +48,7 @@ def draw(args) -> int:
         k = int(np.argmin(np.abs(res.x_load - xp)))
         ax.plot(res.x, 1e3 * res.w[k], 'k-', lw=1.2, label='nonlinear')
         ax.plot(lin.x, 1e3 * lin.w[k], 'k--', lw=0.8, label='linear')
-        ax.plot(res.x, 1e3 * sim.w_pl, 'r-.', lw=1.0, label='plastic deformation (end)')
+        ax.plot(res.x, 1e3 * res.w_pl, 'r-.', lw=1.0, label='plastic deformation (end)')
         ax.axhline(-1e3 * sim.track.u_el, color='0.75', lw=2, label='elastic limit')
         ax.annotate('', xy=(res.x_load[k], 0.2), xytext=(res.x_load[k], 1.2),
                     arrowprops=dict(arrowstyle='->'))
@@ -62,7 +62,7 @@ def draw(args) -> int:
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / 'snapshots.png', dpi=110)
-    _, numbers = outputs(params, res, sim)
+    _, numbers = outputs(params, res)
     numbers.update(wall_time_s=wall, wall_time_linear_s=wall_lin)
     (out / 'summary.json').write_text(json.dumps(numbers, indent=2))
     print(json.dumps(numbers, indent=2))

@@ -1,7 +1,8 @@
 """The solver of a passage, as ``numerics.method`` names it.
 
-Both methods solve the same discrete model and share one interface (``advance``, ``run``,
-``set_velocity``, ``done``, ``foundation``, ``events``): 'sequential' restarts a Laplace
+Both methods solve the same discrete model and share one interface
+(:class:`~.solution.Solver`: ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``,
+``foundation``, ``events``): 'sequential' restarts a Laplace
 interval of the whole domain at every event (:class:`~.solver.Simulation`, the paper's);
 'superposition' steps the yielding nodes' corrections on the elastic track's Green's
 functions (:class:`~.superposition.Superposition`). A linear track needs neither: both are

@@ -23,6 +23,7 @@ from .boundary import TraceTransform
 from .eigenfield import Eigenfield
 from .interval import Coefficients, Interval, solve_interval
 from .params import Params
+from .solution import Frames, Solver
 from .track import Track
 
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
@@ -53,43 +54,7 @@ class Event:
         return f't={self.t:.6f} s {moves}'
 
 
-@dataclass
-class Frames:
-    """New output samples: t [s] (K,), w and w_dot [m, m/s] (K, M), load position [m] (K,)."""
-
-    t: np.ndarray
-    w: np.ndarray
-    w_dot: np.ndarray
-    x_load: np.ndarray
-
-
-@dataclass
-class Result:
-    """Output of a run on the uniform grid t = k dt: x [m], t [s], w [m] (time x node)."""
-
-    x: np.ndarray
-    t: np.ndarray
-    w: np.ndarray
-    w_dot: np.ndarray
-    x_load: np.ndarray
-    restarts: list
-
-
-class FoundationView:
-    """The foundation state a passage's solver holds (``self.foundation``), per node."""
-
-    @property
-    def w_pl(self) -> np.ndarray:
-        """Plastic deformation [m] (<= 0)."""
-        return self.foundation.w_pl
-
-    @property
-    def branch(self) -> np.ndarray:
-        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
-        return self.foundation.branch
-
-
-class Simulation(FoundationView):
+class Simulation(Solver):
     """A run of one case, advanced in time interval by interval."""
 
     def __init__(self, params: Params, track: Track | None = None,
@@ -121,7 +86,6 @@ class Simulation(FoundationView):
         self.restarts: list[float] = []
         self.events: list[Event] = []
         self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
-        self._returned = 0                  # chunks already handed out by advance()
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self._w_dot_max = np.abs(self.w_dot).max()      # the largest |w_dot| output so far
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
@@ -443,29 +407,15 @@ class Simulation(FoundationView):
 
         With ``stride``, only the samples of global grid index k with k % stride == 0.
         ``rates`` is :meth:`.Superposition.advance`'s; w_dot here is everywhere anyway. The
-        cap is the end :meth:`run` reaches, half a step past the duration: the two gave
-        different frame counts whenever the duration fell in a step's first half.
+        cap is half a step past the duration: the last sample is the one nearest it.
         """
         self._emit(self._advance_stop(t))
-        chunks = slice(self._returned, len(self._frames_t))
-        self._returned = len(self._frames_t)
-        if chunks.start == chunks.stop:
+        if not self._frames_t:
             M = self.track.M
             return Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))
-        t_new = np.concatenate(self._frames_t[chunks])
+        t_new = np.concatenate(self._frames_t)
         keep = np.rint(t_new / self.track.grid.dt).astype(int) % stride == 0
-        return Frames(t_new[keep], np.concatenate(self._frames_w[chunks])[keep],
-                      np.concatenate(self._frames_v[chunks])[keep],
-                      np.concatenate(self._frames_x[chunks])[keep])
-
-    def run(self, t_end: float | None = None, restarts=()) -> Result:
-        """Advance to t_end (default: the case's duration) with restarts at given times."""
-        t_end = self.track.duration if t_end is None else t_end
-        for tr_ in sorted(restarts):
-            if self.T < tr_ < t_end:
-                self.restart(tr_)
-        self._emit(t_end + 0.5 * self.track.grid.dt)
-        t = np.concatenate(self._frames_t)
-        return Result(x=self.track.x, t=t, w=np.concatenate(self._frames_w),
-                      w_dot=np.concatenate(self._frames_v), x_load=np.concatenate(self._frames_x),
-                      restarts=list(self.restarts))
+        frames = Frames(t_new[keep], np.concatenate(self._frames_w)[keep],
+                        np.concatenate(self._frames_v)[keep], np.concatenate(self._frames_x)[keep])
+        self._frames_t, self._frames_w, self._frames_v, self._frames_x = [], [], [], []
+        return frames

@@ -24,13 +24,14 @@ side in Y, 20 times slower.)
 A node outside Y whose settlement reaches three quarters of the way to u_el in the frames
 (``Superposition.limit``; above the level that chose Y, so that what stays near that level,
 as a later passage's neighbours of the deformed zone do, does not grow Y) is added and the
-zone solved again from t = 0: the whole passage (:meth:`Superposition.run`), or while streaming
-(:meth:`Superposition.advance`) up to the frames being made; after a change of speed a
-streamed passage is refused instead (:meth:`Superposition._solved`). While streaming, the
-zone steps ahead of the frames on a second thread, window by window (zone.Lookahead).
+zone solved again from t = 0 up to the frames being made (the frames given out before
+stand); after a change of speed the passage is refused instead
+(:meth:`Superposition._solved`). The zone steps ahead of the frames on a second thread,
+window by window (zone.Lookahead).
 
-It has the interface of the sequential :class:`~.solver.Simulation`: ``advance``, ``run``,
-``set_velocity``, ``done``, ``foundation``, ``events``, ``coefficient_log``.
+It is a :class:`~.solution.Solver`, as the sequential :class:`~.solver.Simulation`:
+``advance``, ``frames``, ``run``, ``set_velocity``, ``done``, ``foundation``, ``events``,
+``coefficient_log``. A batch run is the stream of its frames (:meth:`~.solution.Solver.run`).
 """
 from __future__ import annotations
 
@@ -45,12 +46,13 @@ from .energy import under_load_nodes
 from .green import FIELD_DTYPE, Green
 from .interval import Coefficients
 from .params import Params, with_overrides
-from .solver import FoundationView, Frames, Result, Simulation
+from .solution import Frames, Solver
+from .solver import Simulation
 from .track import Track
 from .zone import BLOCK, ElasticPart, Lookahead, Zone, one_blas_thread
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
-REGROWTH = 10               # re-solves of a batch run with a grown Y, at most
+REGROWTH = 10               # re-solves with a grown Y for one call of advance, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
@@ -61,7 +63,7 @@ AHEAD = 8                   # windows the zone may be stepped ahead of the frame
 class ZoneExceeded(RuntimeError):
     """A node outside the candidate set came close to yielding where Y cannot grow.
 
-    While streaming after a change of speed, or when Y kept growing (``REGROWTH``).
+    After a change of speed, or when Y kept growing (``REGROWTH``).
     """
 
 
@@ -122,7 +124,7 @@ def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, F
     return copy.deepcopy(sim, {id(a): a for a in shared}), envelope, samples, start
 
 
-class Superposition(FoundationView):
+class Superposition(Solver):
     """A passage of the load solved by superposition on the elastic track (module doc)."""
 
     def __init__(self, params: Params, track: Track | None = None,
@@ -288,14 +290,13 @@ class Superposition(FoundationView):
         if ahead is not None:
             ahead.join(raise_error)
 
-    def _corrected(self, frames: Frames, window: int, rates: str = 'all',
-                   stream: bool = False) -> Frames | np.ndarray:
+    def _corrected(self, frames: Frames, rates: str) -> Frames | np.ndarray:
         """Add the corrections' field to elastic frames; at Y take the zone's own values.
 
-        Frames are assembled by windows of ``window`` samples on the global grid, each with
+        Frames are assembled by windows of ``WINDOW`` on the global grid, each with
         the hats up to its own end (the field at nodes outside Y sees the next hats of its
         window through the band limit's precursor only). ``rates`` as :meth:`advance`. With
-        ``stream`` the zone steps ahead on a second thread, window by window up to
+        ``LOOK_AHEAD`` the zone steps ahead on a second thread, window by window up to
         ``AHEAD`` windows ahead of the frames, during the call and after it returns
         (:class:`~.zone.Lookahead`); what it steps there is not seen (events, foundation)
         until that window's frames are made.
@@ -304,13 +305,13 @@ class Superposition(FoundationView):
         if frames.t.size == 0:
             return frames
         with one_blas_thread():
-            return self._assemble(frames, window, rates, stream and LOOK_AHEAD)
+            return self._assemble(frames, rates)
 
-    def _stepped(self, end: int, window: int, stream: bool):
+    def _stepped(self, end: int):
         """Return the zone's checkpoint and hats (None before any correction) at step end."""
         zone = self.zone
-        if stream:
-            self._look_ahead(end, window)
+        if LOOK_AHEAD:
+            self._look_ahead(end)
             return self._ahead.take(end)
         self._join()
         self._back_to(end)
@@ -326,21 +327,21 @@ class Superposition(FoundationView):
         if self.zone.n > end:
             self.zone.restore(self._given)
 
-    def _look_ahead(self, end: int, window: int) -> None:
-        """Have the zone stepped ahead by windows of ``window`` samples from step end on."""
+    def _look_ahead(self, end: int) -> None:
+        """Have the zone stepped ahead window by window from step end on."""
         if self._ahead is None:
             zone = self.zone
             self._back_to(end)
-            step = window * self.substeps
+            step = self._window * self.substeps
             self._ahead = Lookahead(zone, range(end, zone.w.shape[0] - 1 + step, step), AHEAD)
 
-    def _assemble(self, frames: Frames, window: int, rates: str,
-                  stream: bool) -> Frames | np.ndarray:
+    def _assemble(self, frames: Frames, rates: str) -> Frames | np.ndarray:
         zone, tr, g = self.zone, self.track, self.track.grid
         k = np.rint(frames.t / g.dt).astype(int)
+        window = self._window
         for j in np.unique(k // window):
             rows = np.flatnonzero(k // window == j)
-            self._given, ghat = self._stepped((j + 1) * window * self.substeps, window, stream)
+            self._given, ghat = self._stepped((j + 1) * window * self.substeps)
             zone.write_back(self.foundation, self._given)
             keep = None                                 # w_dot at every node
             if rates == 'axles':
@@ -354,15 +355,10 @@ class Superposition(FoundationView):
             S = self._spectra
             for part in zone.exterior:
                 part.field(S, ghat)
-            if np.all(np.diff(k[rows]) == 1):
-                t0 = k[rows[0]] * g.dt
-                Wc = S[:g.n] + 1j * S[g.n:]
-                frames.w[rows] += g.inverse_uniform(Wc, t0, rows.size)
-                rate = g.inverse_uniform((Wc if keep is None else Wc[:, keep]) * g.s[:, None],
-                                         t0, rows.size)
-            else:                                   # every stride-th sample only
-                w, rate = g.inverse_at(S, k[rows] * g.dt, rate=True if keep is None else keep)
-                frames.w[rows] += w
+            # at the frames alone, by one single-precision product each for w and w_dot: at
+            # 20 ms of frames 2-5 times faster than an FFT of the whole period
+            w, rate = g.inverse_at(S, k[rows] * g.dt, rate=True if keep is None else keep)
+            frames.w[rows] += w
             if keep is None:
                 frames.w_dot[rows] += rate
             else:
@@ -405,7 +401,7 @@ class Superposition(FoundationView):
             frames = Frames(run.t[k], run.w[k], run.w_dot[k], run.x_load[k])
             if not k.size:                      # none yet: the zone goes ahead meanwhile
                 self.look_ahead()
-        return self._solved(frames, self._window, rates, stream=True)
+        return self._solved(frames, rates)
 
     def look_ahead(self) -> None:
         """Have the zone stepped ahead of the frames from now on, as :meth:`advance` does.
@@ -415,8 +411,7 @@ class Superposition(FoundationView):
         change of speed, which the run's own samples stop at: then it does nothing).
         """
         if LOOK_AHEAD and self._samples is not None:
-            self._look_ahead((self._next // self._window + 1) * self._window * self.substeps,
-                             self._window)
+            self._look_ahead((self._next // self._window + 1) * self._window * self.substeps)
 
     def foreseen(self) -> law.Foundation | None:
         """Return the foundation state the passage ends in, once its zone is stepped there.
@@ -433,8 +428,7 @@ class Superposition(FoundationView):
         self.zone.write_back(end, kept[0])
         return end
 
-    def _solved(self, elastic: Frames, window: int, rates: str = 'all',
-                stream: bool = False) -> Frames:
+    def _solved(self, elastic: Frames, rates: str) -> Frames:
         """Return the elastic frames corrected (:meth:`_corrected`), growing Y as needed.
 
         A node outside Y that came near yielding joins Y, and the zone is solved again from
@@ -444,7 +438,7 @@ class Superposition(FoundationView):
         """
         for _ in range(REGROWTH + 1):       # (w and w_dot are corrected in place)
             frames = self._corrected(Frames(elastic.t, elastic.w.copy(), elastic.w_dot.copy(),
-                                            elastic.x_load), window, rates, stream)
+                                            elastic.x_load), rates)
             if isinstance(frames, Frames):
                 return frames
             self._join(raise_error=False)           # what it stepped is solved again
@@ -460,20 +454,3 @@ class Superposition(FoundationView):
             self.zone = self._zone(grown)
         raise ZoneExceeded('the candidate set kept growing: the foundation yields '
                            'beyond what the elastic run predicts')
-
-    def run(self, t_end: float | None = None, restarts=()) -> Result:
-        """Advance to t_end (default: the case's duration); ``restarts`` are meaningless here.
-
-        The frames are one window (see :meth:`_corrected`): they differ from streamed ones
-        at nodes outside Y by the band limit's precursor of later hats (about 1e-4 of
-        max|w|). A node outside Y that comes close to yielding joins Y and the passage is
-        solved again.
-        """
-        t_end = self.track.duration if t_end is None else t_end
-        # the samples of Simulation.run (t < t_end + dt/2): advance() stops at the duration,
-        # one sample short where duration / dt is over half-way to the next step (the car's)
-        whole = self.elastic.run(t_end)
-        frames = self._solved(Frames(whole.t, whole.w, whole.w_dot, whole.x_load),
-                              whole.t.size + 1)
-        return Result(x=self.track.x, t=frames.t, w=frames.w, w_dot=frames.w_dot,
-                      x_load=frames.x_load, restarts=list(self.elastic.restarts))

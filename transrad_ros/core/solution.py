@@ -1,0 +1,182 @@
+"""A passage's solution as one stream of frames, on the pattern of scipy's ``solve_ivp``.
+
+Either ``numerics.method``'s solver is a :class:`Solver`. Its ``advance(t)`` solves up to
+time t and returns the new frames: the counterpart of an ``OdeSolver``'s ``step``, which the
+node calls slice by slice as odometry arrives (``transrad_ros.passage.Follower``).
+:meth:`Solver.frames` is the generator of the passage's frames in slices of ``SLICE`` s of
+simulated time, and :meth:`Solver.run` the batch solution made of those slices, with the
+passage's events and its end state. The batch command, the studies and the node so get
+the same frames from the same calls: a superposition solver makes its frames by windows on
+the global time grid whatever the slices (:data:`~.superposition.WINDOW`), the sequential
+one by its intervals.
+
+As ``solve_ivp`` takes events, :meth:`Solver.run` takes *crossings*: functions
+``f(t, w, w_dot)`` of a slice's frames, t (K,), w and w_dot (K, M), returning (K,) values,
+with the optional attributes ``direction`` (> 0: upward crossings of zero only, < 0:
+downward, 0: both; default 0) and ``terminal`` (stop the run at the first one; default
+False). (An *event* here is the paper's: nodes that switch branch.) A crossing is located
+between two frames by linear interpolation of f, and w there likewise. For
+example, the first time the settlement at node j exceeds 2 mm, ending the run::
+
+    def settled(t, w, w_dot):
+        return w[:, j] + 2e-3
+    settled.direction, settled.terminal = -1, True
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterator, Sequence
+
+import numpy as np
+
+SLICE = 0.02                # [s] of simulated time per call of advance in a batch run
+
+
+@dataclass
+class Frames:
+    """New output samples: t [s] (K,), w and w_dot [m, m/s] (K, M), load position [m] (K,)."""
+
+    t: np.ndarray
+    w: np.ndarray
+    w_dot: np.ndarray
+    x_load: np.ndarray
+
+
+@dataclass
+class Result:
+    """A passage's solution, sampled on the uniform grid t = k dt (``solve_ivp``'s result).
+
+    x [m] (M,); t [s] (K,); w, w_dot [m, m/s] (K, M); x_load [m] (K,); the restart times
+    [s]; the events (:class:`~.solver.Event`) and the foundation's plastic deformation w_pl
+    [m] and branches at the end; per crossing function, the times [s] of its crossings
+    ``t_crossings`` and w there ``w_crossings`` (n, M); ``status`` 0 when the passage ran to
+    its end, 1 when a terminal crossing ended it (the frames then stop at the last one
+    before it), and a ``message`` saying which.
+    """
+
+    x: np.ndarray
+    t: np.ndarray
+    w: np.ndarray
+    w_dot: np.ndarray
+    x_load: np.ndarray
+    restarts: list
+    events: list = field(default_factory=list)
+    w_pl: np.ndarray | None = None
+    branch: np.ndarray | None = None
+    t_crossings: list = field(default_factory=list)
+    w_crossings: list = field(default_factory=list)
+    status: int = 0
+    message: str = 'the passage ran to its end'
+
+
+class Solver:
+    """A passage's solver: the foundation state it holds, its stream of frames and its run.
+
+    Subclasses provide ``foundation`` (a :class:`~.law.Foundation`), ``track``, ``events``,
+    ``restarts``, ``done`` and ``advance(t, stride=1, rates='all') -> Frames``; the
+    sequential one ``restart(t)`` too.
+    """
+
+    @property
+    def w_pl(self) -> np.ndarray:
+        """Plastic deformation [m] (<= 0)."""
+        return self.foundation.w_pl
+
+    @property
+    def branch(self) -> np.ndarray:
+        """Foundation branch of each node, 0..4 = A, B, C, D, S."""
+        return self.foundation.branch
+
+    def frames(self, slice_s: float = SLICE, stride: int = 1, rates: str = 'all',
+               speeds: Sequence[tuple[float, float]] = (),
+               restarts: Sequence[float] = ()) -> Iterator[Frames]:
+        """Yield the frames of the passage from where it stands to its end, slice by slice.
+
+        Each item is ``advance``'s for the next ``slice_s`` of simulated time (``stride``
+        and ``rates`` as there; a slice may yield no frame). ``speeds``: (t [s], v [m/s])
+        changes of the load's velocity (``set_velocity``; one past x = L is not followed).
+        ``restarts``: times [s] of forced restarts (artificial events, Sect. 4.1), the
+        sequential solver's only.
+        """
+        changes = sorted([(t, v) for t, v in speeds]
+                         + [(t, None) for t in restarts if 0.0 < t < self.track.duration])
+        t = 0.0
+        while not self.done:
+            t += slice_s
+            while changes and changes[0][0] <= t:
+                at, v = changes.pop(0)
+                if v is None:
+                    self.restart(at)
+                else:
+                    self.set_velocity(at, v)
+            yield self.advance(t, stride, rates)
+
+    def run(self, speeds: Sequence[tuple[float, float]] = (), restarts: Sequence[float] = (),
+            crossings: Sequence[Callable] = ()) -> Result:
+        """Solve the passage to its end (:meth:`frames`) and return it: the frames it made.
+
+        A solver just built starts at the load's entry; one already advanced goes on from
+        there. ``crossings`` as the module says; ``speeds`` and ``restarts`` as
+        :meth:`frames`'s.
+        """
+        found = [_Found() for _ in crossings]
+        parts, status, message = [], 0, Result.message
+        for frames in self.frames(speeds=speeds, restarts=restarts):
+            parts.append(frames)
+            ends = [hit.scan(f, frames) for hit, f in zip(found, crossings)]
+            ends = [t for t in ends if t is not None]
+            if ends:
+                end = min(ends)
+                for hit in found:
+                    hit.drop_after(end)
+                keep = frames.t <= end
+                parts[-1] = Frames(frames.t[keep], frames.w[keep], frames.w_dot[keep],
+                                   frames.x_load[keep])
+                status, message = 1, f'a terminal crossing ended the run at t = {end:.6f} s'
+                break
+        M = self.track.M
+        return Result(x=self.track.x, t=np.concatenate([p.t for p in parts]),
+                      w=np.concatenate([p.w for p in parts]).reshape(-1, M),
+                      w_dot=np.concatenate([p.w_dot for p in parts]).reshape(-1, M),
+                      x_load=np.concatenate([p.x_load for p in parts]),
+                      restarts=list(self.restarts), events=list(self.events),
+                      w_pl=self.w_pl.copy(), branch=self.branch.copy(),
+                      t_crossings=[np.array(hit.t) for hit in found],
+                      w_crossings=[np.array(hit.w).reshape(-1, M) for hit in found],
+                      status=status, message=message)
+
+
+class _Found:
+    """The crossings of one function found so far, and its last frame's value."""
+
+    def __init__(self):
+        self.t, self.w = [], []
+        self._last = None               # (t, value, w) of the frame before the next slice
+
+    def scan(self, fn: Callable, frames: Frames) -> float | None:
+        """Record the function's crossings in these frames; return a terminal one's time."""
+        if frames.t.size == 0:
+            return None
+        value = np.asarray(fn(frames.t, frames.w, frames.w_dot), dtype=float)
+        t, w = frames.t, frames.w
+        if self._last is not None:
+            t = np.r_[self._last[0], t]
+            value = np.r_[self._last[1], value]
+            w = np.vstack([self._last[2], w])
+        self._last = (t[-1], value[-1], w[-1])
+        up = (value[:-1] < 0) & (value[1:] >= 0)
+        down = (value[:-1] > 0) & (value[1:] <= 0)
+        direction = getattr(fn, 'direction', 0)
+        hits = np.flatnonzero(up if direction > 0 else down if direction < 0 else up | down)
+        if getattr(fn, 'terminal', False):
+            hits = hits[:1]
+        for i in hits:
+            share = value[i] / (value[i] - value[i + 1])
+            self.t.append(t[i] + share * (t[i + 1] - t[i]))
+            self.w.append(w[i] + share * (w[i + 1] - w[i]))
+        return self.t[-1] if hits.size and getattr(fn, 'terminal', False) else None
+
+    def drop_after(self, end: float) -> None:
+        """Forget the crossings after time ``end``, where the run stopped."""
+        keep = [i for i, t in enumerate(self.t) if t <= end]
+        self.t, self.w = [self.t[i] for i in keep], [self.w[i] for i in keep]
