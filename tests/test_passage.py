@@ -62,7 +62,7 @@ def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
     first = [Sample(0.0, -1.0, V, 1, -1.0), Sample(1.0, V - 1.0, V, 1, -1.0)]
     second = [Sample(2.0, -1.0, V, 2, -1.0), Sample(2.0 + 6.0 / V, 5.0, V, 2, -1.0)]
     for sample in first + second:          # a whole passage, then the next train at x = 5 m
-        for _ in follower.follow(sample, 0.02):
+        for _ in follower.follow(sample):
             pass
     assert (follower.completed, follower.passages, follower.state) == (1, 2, 'in_domain')
     left = follower._foundation.w_pl.copy()
@@ -72,7 +72,7 @@ def test_a_reset_abandons_the_passage_and_keeps_or_forgets_the_foundation():
     np.testing.assert_array_equal(follower.w_pl, left)      # kept across a time jump
     assert any('train 2 abandoned' in text for _, text in follower.drain_events())
     for sample in (Sample(0.0, -1.0, V, 3, -1.0), Sample(2.0 / V, 1.0, V, 3, -1.0)):
-        for _ in follower.follow(sample, 0.02):              # a new run from t = 0
+        for _ in follower.follow(sample):              # a new run from t = 0
             pass
     assert (follower.passages, follower.state) == (3, 'in_domain')
     follower.reset(0.0, 'requested', undeform=True)
@@ -116,8 +116,8 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
     res = batch.run()
     samples = _passage(1, v, 0.0, case.domain.L)
-    assert list(follower.follow(samples[0], 0.02)) and follower.state == 'approaching'
-    frames = [b for s in samples[1:] for b in follower.follow(s, 0.02) if b.index is not None]
+    assert list(follower.follow(samples[0])) and follower.state == 'approaching'
+    frames = [b for s in samples[1:] for b in follower.follow(s) if b.index is not None]
     index = np.concatenate([b.index for b in frames])
     w = np.concatenate([b.w for b in frames])
     assert np.array_equal(index, np.arange(0, res.t.size, stride))
@@ -154,14 +154,14 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     first = _passage(1, v, 0.0, L)
     foreseen = []
     for sample in first:
-        list(follower.follow(sample, 0.02))
+        list(follower.follow(sample))
         if follower.state == 'approaching':     # the zone steps ahead meanwhile (all of it)
             _wait_for(lambda: follower.sim.foreseen() is not None)
         if follower._foreseen is not None and not foreseen:
             foreseen.append(follower._foreseen)
     assert foreseen and follower.state == 'done' and follower._spare is foreseen[0]
     frames = [b for s in _passage(2, v, first[-1].t + 0.1, L)
-              for b in follower.follow(s, 0.02) if b.index is not None]
+              for b in follower.follow(s) if b.index is not None]
     assert follower.sim is None and follower.completed == 2
     index = np.concatenate([b.index for b in frames])
     w = np.concatenate([b.w for b in frames])
@@ -187,19 +187,19 @@ def test_a_passage_that_ends_otherwise_than_foreseen_gets_its_next_solver_afresh
     follower = Follower(case, 0.02, 3)
     samples = iter(_passage(1, v, 0.0, L))
     for sample in samples:
-        list(follower.follow(sample, 0.02))
+        list(follower.follow(sample))
         if follower.state == 'in_domain':
             break
     _wait_for(lambda: follower.sim.foreseen() is not None)
     for sample in samples:
-        list(follower.follow(sample, 0.02))
+        list(follower.follow(sample))
         if follower._foreseen is not None:
             break
     foreseen, t0, x0 = follower._foreseen, sample.t, sample.x
     slower = [Sample(t0 + t, x0 + 0.97 * v * t, 0.97 * v, 1, -1.0)
               for t in np.arange(1e-3, (L + 10.5 - x0) / (0.97 * v), 1e-3)]
     for sample in slower:
-        list(follower.follow(sample, 0.02))
+        list(follower.follow(sample))
     assert follower.state == 'done' and foreseen is not None
     assert follower._spare is not foreseen
     assert not np.array_equal(foreseen.foundation.u_m, follower._spare.foundation.u_m)
@@ -222,7 +222,7 @@ def test_a_train_passage_ends_when_its_last_axle_is_tail_past_the_domain():
         follower = Follower(case, 0.02)
         states[name] = []
         for x in (-1.0, L + tail + 2.0, L + tail + 6.0):
-            for _ in follower.follow(Sample((x + 1.0) / V, x, V, 1, -1.0), 0.02):
+            for _ in follower.follow(Sample((x + 1.0) / V, x, V, 1, -1.0)):
                 pass
             states[name].append(follower.state)
     assert states == {'axle': ['approaching', 'done', 'done'],

@@ -396,7 +396,7 @@ def test_a_lagging_worker_still_runs_every_passage():
     batch = Simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'})).run()
     frames = [b for s in (Sample(0.0, -5.0, v, 1, -5.0), Sample(0.05, -5.0 + 0.05 * v, v, 1, -5.0),
                           Sample(1.0, 40.0, v, 2, -5.0))
-              for b in follower.follow(s, 0.02)]
+              for b in follower.follow(s)]
     assert (follower.passages, follower.completed, follower.state) == (2, 2, 'done')
     second = np.concatenate([b.w for b in frames if b.index is not None and b.t[0] > 0.5])
     np.testing.assert_allclose(second, batch.w[:len(second)], rtol=0, atol=1e-15)
@@ -409,12 +409,12 @@ def test_the_next_train_meets_the_deformed_foundation():
     v = case.velocity()
     follower = Follower(case, 0.02)
     for sample in (Sample(0.0, -1.0, v, 1, -1.0), Sample(1.0, 1.0 + v, v, 1, -1.0)):
-        for _ in follower.follow(sample, 0.02):
+        for _ in follower.follow(sample):
             pass
     left = follower.w_pl.copy()
     assert follower.completed == 1 and left.min() < -1e-5
     for sample in (Sample(2.0, -1.0, v, 2, -1.0), Sample(2.0 + 1.5 / v, 0.5, v, 2, -1.0)):
-        for _ in follower.follow(sample, 0.02):
+        for _ in follower.follow(sample):
             pass
     assert follower.passages == 2
     np.testing.assert_array_equal(follower.w_pl, left)   # no yielding yet at x = 0.5 m
@@ -526,7 +526,7 @@ def test_a_speed_change_restarts_the_solver_like_the_batch_one():
     samples = [Sample(0.0, -1.0, v1, 1, -1.0), Sample(3.0 / v1, 2.0, v1, 1, -1.0),
                Sample(t_change, 5.0, v2, 1, -1.0),
                Sample(t_change + 0.02, 5.0 + 0.02 * v2, v2, 1, -1.0)]
-    frames = [b for s in samples for b in follower.follow(s, 0.02) if b.index is not None]
+    frames = [b for s in samples for b in follower.follow(s) if b.index is not None]
     assert follower.velocity == pytest.approx(v2)
     events = [text for _, text in follower.drain_events()]
     assert any('solver restarted' in text for text in events), events

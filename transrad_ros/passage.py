@@ -4,15 +4,16 @@
 implausible messages and recognises time jumps (a stamp far ahead, or a new run from
 t = 0), after which the timeline starts again. :class:`Follower` runs the passages of one
 train after another from the accepted samples. Before the load reaches x = 0 the output is
-the steady state under it; from its entry the streaming solver advances to each stamp; when
-the last axle is ``numerics.tail`` past x = L the passage ends and the next train starts a
-new one. The odometry is the leading axle's; the axles behind it are the case's
-(``train.axle_offsets``). The next train meets the foundation the last one left (plastic
-deformation and branch state carry over). The solver moves the load at piecewise-constant
-velocity: a speed change beyond the velocity tolerance restarts it at that stamp (not
-followed once the load is past x = L, where the right boundary's reference could no longer
-follow, nor while a train's last axle is still left of x = 0, where the left one's could
-not).
+the steady state under it; from its entry the solver's stream of frames
+(:meth:`~transrad_ros.core.solution.Solver.frames`, the one a batch run is made of) is
+pulled slice by slice as the stamps pass each slice's end; when the last axle is
+``numerics.tail`` past x = L the passage ends and the next train starts a new one. The
+odometry is the leading axle's; the axles behind it are the case's (``train.axle_offsets``).
+The next train meets the foundation the last one left (plastic deformation and branch state
+carry over). The solver moves the load at piecewise-constant velocity: a speed change
+beyond the velocity tolerance restarts it at that stamp (not followed once the load is past
+x = L, where the right boundary's reference could no longer follow, nor while a train's
+last axle is still left of x = 0, where the left one's could not).
 
 The node (``transrad_ros.nodes.track_response``) wires these to topics, a worker thread and
 the recorder.
@@ -25,6 +26,7 @@ import numpy as np
 from transrad_ros.core.energy import train_power
 from transrad_ros.core.params import ParameterError, with_overrides
 from transrad_ros.core.method import simulation
+from transrad_ros.core.solution import SLICE
 
 
 @dataclass(frozen=True)
@@ -184,12 +186,15 @@ class Follower:
     stride : int
         Keep the frames of global grid index k with k % stride == 0 only (the node's
         decimation); the superposition solver does not assemble the others.
+    slice_s : float
+        Simulated time [s] per item of the solver's stream of frames.
     """
 
-    def __init__(self, params, velocity_tolerance, stride=1):
+    def __init__(self, params, velocity_tolerance, stride=1, slice_s=SLICE):
         self.params = params
         self.velocity_tolerance = velocity_tolerance
         self.stride = stride
+        self.slice_s = slice_s
         self.state = 'idle'
         self.train = 0
         self.passages = 0          # passages entered
@@ -205,6 +210,7 @@ class Follower:
         self._last_power = (np.nan, np.nan)   # (t, P) that the next batch integrates from
         self.reached = None        # stamp time up to which output exists
         self.sim = None
+        self._frames = None        # the running passage's stream of frames (sim.frames)
         self._foundation = None    # state the last completed passage left; None: undeformed
         self.w_pl = np.zeros(params.nodes())
         self.branch = np.zeros(params.nodes(), dtype=np.int8)
@@ -238,15 +244,17 @@ class Follower:
         events, self._events = self._events, []
         return events
 
-    def follow(self, sample, slice_s):
+    def follow(self, sample):
         """Bring the output up to a sample's stamp, yielding batches as they are computed.
+
+        The solver's stream gives a slice once the stamp has passed its end, so that the
+        output is at most ``slice_s`` behind the stamp (the superposition solver's frames
+        come by windows of the same length anyway).
 
         Parameters
         ----------
         sample : Sample
             An accepted sample, newer than any before on its timeline.
-        slice_s : float
-            Simulated time per solver call.
 
         Yields
         ------
@@ -260,7 +268,7 @@ class Follower:
         """
         if sample.train != self.train:
             if self.state == 'in_domain':   # the last train's samples stopped short
-                yield from self._advance(self.t_entry + self.sim.track.duration, slice_s)
+                yield from self._advance(math.inf)
             self.train, self.state = sample.train, 'idle'
         if self.state == 'refused':
             return
@@ -279,7 +287,7 @@ class Follower:
         if self.state == 'approaching':
             self._enter(sample)
         if self.state == 'in_domain':
-            yield from self._advance(sample.t, slice_s)
+            yield from self._advance(sample.t)
             if self.state == 'in_domain' and self.off_speed(sample.v):
                 self._change_speed(sample)
 
@@ -299,7 +307,7 @@ class Follower:
             reason += f', train {self.train} abandoned'
         self.resets += 1
         self.state = 'idle'
-        self.sim = self.velocity = self.reached = self._foreseen = None
+        self.sim = self.velocity = self.reached = self._foreseen = self._frames = None
         if undeform:
             self._foundation = None
         if self._foundation is None:
@@ -347,6 +355,7 @@ class Follower:
             self.failed += 1
             self.state = 'done'
             self.sim = self.velocity = self._spare = self._foreseen = None  # built afresh
+            self._frames = None
 
     def _enter(self, sample):
         self.t_entry = sample.t - sample.x / self.velocity
@@ -355,6 +364,7 @@ class Follower:
         self.energy = 0.0
         self._last_power = (np.nan, np.nan)
         self.reached = self.t_entry
+        self._frames = self.sim.frames(self.slice_s, self.stride, rates='axles')
         self.passages += 1
         self.state = 'in_domain'
         self._seen = 0
@@ -373,12 +383,13 @@ class Follower:
         index = np.rint(frames.t / sim.track.grid.dt).astype(np.int64)
         return Batch(t, frames.w, frames.w_dot, frames.x_load, index, power)
 
-    def _advance(self, t_stamp, slice_s):
+    def _advance(self, t_stamp):
+        """Pull the slices of the passage's stream of frames that end by stamp time t."""
         sim = self.sim
-        while self.reached < t_stamp and self.state == 'in_domain':
-            target = min(t_stamp, self.reached + slice_s)
-            frames = sim.advance(target - self.t_entry, self.stride, rates='axles')
-            self.reached = target
+        last = self.t_entry + sim.track.duration    # the last slice ends with the passage
+        while self.state == 'in_domain' and min(self.reached + self.slice_s, last) <= t_stamp:
+            frames = next(self._frames)
+            self.reached = min(self.reached + self.slice_s, last)
             self.w_pl, self.branch = sim.w_pl, sim.branch
             for event in sim.events[self._seen:]:
                 self._events.append((self.reached, str(event)))
@@ -392,7 +403,7 @@ class Follower:
                 self._events.append((self.reached, f'passage {self.passages} done'))
                 self._foundation = sim.foundation
                 self._spare = self._next_solver(sim)
-                self.sim = self.velocity = None
+                self.sim = self.velocity = self._frames = None
             elif self._foreseen is None and (end := sim.foreseen()) is not None:
                 self._foreseen = self._simulation(sim.v, track=sim.track, foundation=end)
 

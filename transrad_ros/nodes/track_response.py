@@ -76,8 +76,6 @@ SETTINGS = {
                                     "'best_effort' (any publisher) or 'reliable'",
                                     'best_effort'),
 }
-#: Simulated time per solver call: the worker publishes and checks for shutdown between.
-SLICE = 0.02
 #: A point of track/deflection: float32 x, y, z for viewers, float64 w [m] exact.
 POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
                   'offsets': [0, 4, 8, 16], 'itemsize': 24})
@@ -325,7 +323,7 @@ class TrackResponse(Node):
         self._mark = time.monotonic()
         published = None    # when the last frame for this sample went out
         try:
-            for batch in follower.follow(sample, SLICE):
+            for batch in follower.follow(sample):   # by slices: it publishes between
                 if self._publish_batch(batch):
                     published = time.monotonic()
                 self._report()
