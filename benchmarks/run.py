@@ -22,6 +22,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core.solver import Simulation
 from transrad_ros.core import superposition
 from transrad_ros.core.superposition import kept, Superposition, green_of
+from transrad_ros.core.solution import SLICE
 from transrad_ros.core.track import Track
 from node import main as node
 from trains import trains
@@ -79,7 +80,7 @@ NODE = ['domain.dx=0.1', 'numerics.f_max=1000.0', 'numerics.substeps=1']
 RESOLUTIONS = [('sequential, 2000 Hz', Simulation, COARSE),
                ('superposition, 2000 Hz, h = dt/2', Superposition, COARSE),
                ('superposition, 1000 Hz, h = dt', Superposition, NODE)]
-SLICE = 0.02                # [s] of simulated time per call while streaming
+AHEAD_S = 1.0               # [s] of wall time a solver built ahead is given before its train
 FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
 
 
@@ -143,15 +144,20 @@ def streaming():
 
     At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz, one step per
     sample) and at dx 0.1 m, the track's and the speed's set-up not timed; w in full, w_dot
-    where the power needs it (``rates='axles'``), as the node asks. Called back to back, as
-    fast as the solver goes, with the zone stepped ahead on the second core
-    (``superposition.LOOK_AHEAD``, the default) and without; and fed at real time, each
-    slice asked for when its 20 ms have passed (as the node is), with the zone ahead. The
-    second passage runs over the foundation that a batch run of the first left.
+    where the power needs it (``rates='axles'``), as the node asks; each slice is the next
+    item of the solver's stream (``frames``). Called back to back, as fast as the solver
+    goes, from a solver just built, with the zone stepped ahead on the second core
+    (``superposition.LOOK_AHEAD``, the default) and without; back to back from a solver
+    built ``AHEAD_S`` before, its zone stepped meanwhile (as the node builds its solvers
+    ahead, ``Follower._simulation``); and fed at real time, each slice asked for when its
+    20 ms have passed (as the node is), from a solver just built. The second passage runs
+    over the foundation that a batch run of the first left.
     """
     print('\n| case | dx [m] | lookahead | fed | slices | frames | whole passage real-time '
           'factor | worst slice real-time factor | events | Y | A_pl [m^2] |')
     print('| --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    modes = (('on', False, False), ('off', False, False), ('on, built ahead', False, True),
+             ('on', True, False))
     for dx in (0.04, 0.1):
         for name, sets in METHOD_CASES + [('Fig. 8, second passage', [])]:
             params = load_params(shipped_config('track_response.yaml'),
@@ -163,9 +169,13 @@ def streaming():
                 first = Superposition(params, track=track)
                 first.run()
                 foundation = first.foundation
-            for look, paced in ((True, False), (False, False), (True, True)):
-                superposition.LOOK_AHEAD = look
+            for look, paced, ahead in modes:
+                superposition.LOOK_AHEAD = look != 'off'
                 sim = Superposition(params, track=track, foundation=foundation)
+                if ahead:
+                    sim.look_ahead()
+                    time.sleep(AHEAD_S)
+                stream = sim.frames(SLICE, stride, rates='axles')
                 walls, frames, t = [], 0, 0.0
                 start = time.perf_counter()
                 while not sim.done:
@@ -173,10 +183,10 @@ def streaming():
                     if paced:
                         time.sleep(max(0.0, start + t - time.perf_counter()))
                     t0 = time.perf_counter()
-                    frames += sim.advance(t, stride, rates='axles').t.size
+                    frames += next(stream).t.size
                     walls.append(time.perf_counter() - t0)
                 simulated = min(t, track.duration)
-                print(f'| {name} | {dx:g} | {"on" if look else "off"} '
+                print(f'| {name} | {dx:g} | {look} '
                       f'| {"real time" if paced else "back to back"} | {len(walls)} | {frames} '
                       f'| {simulated / sum(walls):.2f} | {SLICE / max(walls):.2f} '
                       f'| {len(sim.events)} | {sim.zone_nodes.size} | {area(sim):.4e} |',
