@@ -116,7 +116,7 @@ def _zone_holds_its_passage():
 def _elastic_samples_a_step_late():
     """Give the frames and the zone the elastic run's samples one step late."""
     from transrad_ros.core import superposition
-    from transrad_ros.core.solver import Frames
+    from transrad_ros.core.solution import Frames
     run = superposition.elastic_run
 
     def late(params, track):

@@ -60,3 +60,20 @@ def test_a_terminal_crossing_ends_the_run_at_the_frame_before_it(homogeneous_cas
     assert res.t[-1] <= t_end < res.t[-1] + sim.track.grid.dt
     assert np.array_equal(res.w, whole.w[:res.t.size])
     assert res.t_crossings[1].size == 0
+
+
+def test_a_run_goes_on_from_where_the_solver_stands(passage):
+    """The solver that ran to its end has no frames left: the run says so, with its state."""
+    sim, _, _, _, whole = passage
+    again = sim.run()
+    assert again.t.size == 0 and again.w.shape == (0, sim.track.M) and again.status == 0
+    assert np.array_equal(again.w_pl, whole.w_pl) and again.events == whole.events
+
+
+def test_a_speed_change_the_solver_cannot_follow_is_reported(homogeneous_case):
+    """Past x = L the right end's reference cannot follow (Simulation.set_velocity)."""
+    sim = Simulation(homogeneous_case)
+    t = 0.99 * sim.track.duration
+    res = sim.run(speeds=[(t, 1.1 * sim.v)])
+    assert res.status == 0 and not res.restarts
+    assert f'not followed: {1.1 * sim.v:g} m/s at t = {t:g} s' in res.message

@@ -19,7 +19,9 @@ from transrad_ros.config import load_params
 from transrad_ros.core import law, newmark, superposition, zone
 from transrad_ros.core.green import FIELD_DTYPE, hat_transforms
 from transrad_ros.core.energy import train_power
-from transrad_ros.core.solver import Frames, Simulation
+from transrad_ros.core.params import ParameterError
+from transrad_ros.core.solution import Frames
+from transrad_ros.core.solver import Simulation
 from transrad_ros.core.superposition import WINDOW, Superposition, ZoneExceeded
 from transrad_ros.core.track import Track
 
@@ -191,6 +193,12 @@ def test_a_restart_at_the_same_speed_changes_nothing(coarse):
         other.advance(1.0)
         change = plastic_area(other) / plastic_area(sim) - 1
         assert low <= abs(change) < high
+
+
+def test_forced_restarts_are_refused_with_the_method_that_has_them(coarse):
+    sim, _ = coarse
+    with pytest.raises(ParameterError, match='numerics.method = sequential'):
+        Superposition(sim.track.params, track=sim.track).run(restarts=[0.05])
 
 
 def test_the_elastic_runs_share_their_first_interval_not_their_state(coarse):

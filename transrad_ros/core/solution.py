@@ -29,6 +29,8 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
+from .params import ParameterError
+
 SLICE = 0.02                # [s] of simulated time per call of advance in a batch run
 
 
@@ -73,8 +75,8 @@ class Solver:
     """A passage's solver: the foundation state it holds, its stream of frames and its run.
 
     Subclasses provide ``foundation`` (a :class:`~.law.Foundation`), ``track``, ``events``,
-    ``restarts``, ``done`` and ``advance(t, stride=1, rates='all') -> Frames``; the
-    sequential one ``restart(t)`` too.
+    ``restarts``, ``done``, ``set_velocity(t, v) -> bool`` and ``advance(t, stride=1,
+    rates='all') -> Frames``; the sequential one ``restart(t)`` too.
     """
 
     @property
@@ -94,12 +96,13 @@ class Solver:
 
         Each item is ``advance``'s for the next ``slice_s`` of simulated time (``stride``
         and ``rates`` as there; a slice may yield no frame). ``speeds``: (t [s], v [m/s])
-        changes of the load's velocity (``set_velocity``; one past x = L is not followed).
-        ``restarts``: times [s] of forced restarts (artificial events, Sect. 4.1), the
-        sequential solver's only.
+        changes of the load's velocity (``set_velocity``); the generator returns those it
+        could not follow (the load past x = L, say). ``restarts``: times [s] of forced
+        restarts (artificial events, Sect. 4.1), the sequential solver's only.
         """
         changes = sorted([(t, v) for t, v in speeds]
                          + [(t, None) for t in restarts if 0.0 < t < self.track.duration])
+        unfollowed = []
         t = 0.0
         while not self.done:
             t += slice_s
@@ -107,9 +110,15 @@ class Solver:
                 at, v = changes.pop(0)
                 if v is None:
                     self.restart(at)
-                else:
-                    self.set_velocity(at, v)
+                elif not self.set_velocity(at, v):
+                    unfollowed.append((at, v))
             yield self.advance(t, stride, rates)
+        return unfollowed + [change for change in changes if change[1] is not None]
+
+    def restart(self, t: float) -> None:
+        """Refuse a forced restart: only the sequential solver has them."""
+        raise ParameterError('forced restarts (artificial events) need numerics.method = '
+                             'sequential')
 
     def run(self, speeds: Sequence[tuple[float, float]] = (), restarts: Sequence[float] = (),
             crossings: Sequence[Callable] = ()) -> Result:
@@ -120,8 +129,18 @@ class Solver:
         :meth:`frames`'s.
         """
         found = [_Found() for _ in crossings]
-        parts, status, message = [], 0, Result.message
-        for frames in self.frames(speeds=speeds, restarts=restarts):
+        M = self.track.M
+        parts = [Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))]
+        status, message = 0, Result.message
+        stream = self.frames(speeds=speeds, restarts=restarts)
+        while True:
+            try:
+                frames = next(stream)
+            except StopIteration as stop:
+                if stop.value:
+                    message += '; not followed: ' + ', '.join(
+                        f'{v:g} m/s at t = {t:g} s' for t, v in stop.value)
+                break
             parts.append(frames)
             ends = [hit.scan(f, frames) for hit, f in zip(found, crossings)]
             ends = [t for t in ends if t is not None]
@@ -134,7 +153,6 @@ class Solver:
                                    frames.x_load[keep])
                 status, message = 1, f'a terminal crossing ended the run at t = {end:.6f} s'
                 break
-        M = self.track.M
         return Result(x=self.track.x, t=np.concatenate([p.t for p in parts]),
                       w=np.concatenate([p.w for p in parts]).reshape(-1, M),
                       w_dot=np.concatenate([p.w_dot for p in parts]).reshape(-1, M),
