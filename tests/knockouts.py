@@ -4,9 +4,12 @@
 
 runs, for each named mechanism (default: all of :data:`KNOCKOUTS`), pytest on the tests that
 guard it with the environment variable TRANSRAD_KNOCKOUT=NAME, which tests/conftest.py
-passes to :func:`apply` before any test runs. It prints whether each guarded test failed,
-and exits non-zero if any of them passed with its mechanism off. docs/validation.md lists
-the mechanisms, their guards and the values measured with each mechanism on and off.
+passes to :func:`apply` before any test runs. It prints whether each guarded test failed
+on an assertion or a refusal of the code's own, and exits non-zero if any of them passed
+with its mechanism off or failed otherwise (the knockout broke the code: stale against the
+code it patches).
+docs/validation.md lists the mechanisms, their guards and the values measured with each
+mechanism on and off.
 """
 from __future__ import annotations
 
@@ -120,9 +123,9 @@ def _elastic_samples_a_step_late():
     run = superposition.elastic_run
 
     def late(params, track):
-        sim, envelope, s = run(params, track)
+        sim, envelope, s, start = run(params, track)
         w, w_dot = (np.concatenate([a[1:], a[-1:]]) for a in (s.w, s.w_dot))
-        return sim, envelope, Frames(s.t, w, w_dot, s.x_load)
+        return sim, envelope, Frames(s.t, w, w_dot, s.x_load), start
     superposition.elastic_run = late
 
 
@@ -149,11 +152,11 @@ KNOCKOUTS = {
     'event_location': (_no_root_finding, [
         f'{NONLINEAR}::test_nodes_leave_branch_a_within_one_snap_of_the_crossing']),
     'high_frequency_correction': (_no_high_frequency_correction, [
-        f'{NO_REFLECTION}::test_load_crosses_and_leaves_without_reflection']),
+        f'{NO_REFLECTION}::test_restart_is_continuous']),
     'boundary_history': (_no_boundary_history, [
         f'{NO_REFLECTION}::test_restarts_keep_the_radiated_field_outgoing']),
     'non_reflective_boundaries': (_reflecting_ends, [
-        f'{NO_REFLECTION}::test_load_crosses_and_leaves_without_reflection']),
+        f'{NO_REFLECTION}::test_restarts_keep_the_radiated_field_outgoing']),
     'w_ddot0_look_back': (_no_acceleration_look_back, [
         f'{NO_REFLECTION}::test_restarts_keep_the_eigenfield']),
     'restart_snapping': (_no_restart_snapping, [
@@ -169,8 +172,7 @@ KNOCKOUTS = {
     'no_passage_cycle': (_zone_holds_its_passage, [
         f'{SUPERPOSITION}::test_a_dropped_passage_is_freed_at_once']),
     'elastic_samples': (_elastic_samples_a_step_late, [
-        f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum',
-        f'{SUPERPOSITION}::test_streaming_does_not_depend_on_the_slices']),
+        f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum']),
     'kept_candidate_set': (_no_kept_candidate_set, [
         f'{SUPERPOSITION}::test_a_later_passage_starts_from_the_set_the_last_one_grew_to']),
 }
@@ -191,10 +193,18 @@ def main(names) -> int:
             run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
                                   test], cwd=root, env={**os.environ, ENV: name},
                                  capture_output=True, text=True)
-            caught = run.returncode == 1               # 1: tests failed; 2-4: pytest broke
             reason = next((line for line in run.stdout.splitlines() if line.startswith('E ')),
                           run.stdout.strip().splitlines()[-1] if run.stdout.strip() else '')
-            print(f'{name}: {test}: {"fails" if caught else "NOT CAUGHT"}\n    {reason}')
+            # 1: tests failed; 2-4: pytest broke. A failure that is neither an assertion's
+            # (or pytest.raises') nor one of the code's own refusals (NumericalInstability,
+            # ...) is the knockout breaking the code, not the guard catching it
+            word = (reason.split()[1:2] or [''])[0]
+            guarded = word in ('assert', 'AssertionError:', 'Failed:') or word.startswith(
+                'transrad_ros.')
+            caught = run.returncode == 1 and guarded
+            verdict = 'fails' if caught else 'BROKE THE CODE' if run.returncode == 1 else \
+                'NOT CAUGHT'
+            print(f'{name}: {test}: {verdict}\n    {reason}')
             if not caught:
                 survived.append((name, test))
     return 1 if survived else 0

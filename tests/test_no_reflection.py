@@ -38,15 +38,19 @@ def run(case, restarts=()):
 
 
 def test_load_crosses_and_leaves_without_reflection(homogeneous_case):
-    """Measured: max |w - w^e| 3.8e-3 PEAK (the start-up), 1.65e-3 PEAK once the load is past
-    L. Without the high-frequency correction (tests/knockouts.py high_frequency_correction)
-    0.21 PEAK; with free ends for the semi-infinite domains (non_reflective_boundaries)
-    1.43e-2 PEAK."""
+    """The eigenfield throughout, also while the load passes into the right domain.
+
+    Measured: max |w - w^e| 1.8e-4 PEAK, 1.5e-4 PEAK once the load is past L. The load
+    starts in the left domain (Track.lead), on the steady state, so that there is no free
+    field here to reflect, and one interval, whose high-frequency correction has decayed by
+    t = 0: the ends and the correction are guarded where they act, by the restarts below
+    (tests/knockouts.py).
+    """
     sim, res, err = run(homogeneous_case)
     assert res.x_load[-1] > sim.track.L + 9.0          # the load has left the domain
-    assert err[1:].max() < 5e-3 * PEAK
+    assert err[1:].max() < 5e-4 * PEAK
     late = res.x_load > sim.track.L
-    assert err[late].max() < 3e-3 * PEAK               # nothing comes back from x = L
+    assert err[late].max() < 3e-4 * PEAK               # nothing comes back from x = L
 
 
 def test_restarts_keep_the_eigenfield(homogeneous_case):

@@ -141,6 +141,21 @@ def test_hat_load_a_pl_matches_newmark(converged_track):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize('sets', [['transition.p=2.0'], ['foundation.q=1.3'],
+                                  ['load.speed=1.1']], ids=['p2', 'q1.3', 'supercritical'])
+def test_a_pl_of_untuned_cases_matches_newmark(sets):
+    """Fig. 8 with one parameter changed, hat load, against Newmark on the same grid.
+
+    Measured (benchmarks/crosscheck.py, docs/validation.md): -0.02 %, -0.06 % and +0.09 %;
+    the sequential method -2.9 %, -6.2 % and -0.79 %.
+    """
+    params = load_params(CASE, MEASURED + ['numerics.load=hat'] + sets)
+    sim = Superposition(params)
+    sim.run()
+    assert abs(plastic_area(sim) / newmark.plastic_area(params, 1e-5) - 1) < 1e-3
+
+
+@pytest.mark.slow
 def test_a_pl_converges_as_the_step_falls(converged_track):
     """A_pl for h = dt / r, r = 1, 2, 4, 8: converged in the step from r = 1.
 
