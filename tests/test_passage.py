@@ -117,7 +117,14 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     res = batch.run()
     samples = _passage(1, v, 0.0, case.domain.L)
     assert list(follower.follow(samples[0])) and follower.state == 'approaching'
-    frames = [b for s in samples[1:] for b in follower.follow(s) if b.index is not None]
+    frames, behind = [], []
+    for s in samples[1:]:
+        frames += [b for b in follower.follow(s) if b.index is not None]
+        if follower.state == 'in_domain':     # the last slice end the stamp has passed
+            behind.append(s.t - follower.reached)
+    assert 0.0 <= min(behind) and max(behind) < follower.slice_s
+    assert follower.reached == follower.t_end == pytest.approx(
+        follower.t_entry + batch.track.duration, abs=1e-12)
     index = np.concatenate([b.index for b in frames])
     w = np.concatenate([b.w for b in frames])
     assert np.array_equal(index, np.arange(0, res.t.size, stride))

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from transrad_ros.core.params import ParameterError
+from transrad_ros.core.solution import Frames, _Found
 from transrad_ros.core.solver import Simulation
 
 
@@ -16,6 +18,18 @@ def _level_crossing(j, level, direction, terminal=False):
         return w[:, j] - level
     crossed.direction, crossed.terminal = direction, terminal
     return crossed
+
+
+def _time_crossing(t_cross, terminal=False):
+    def crossed(t, w, w_dot):
+        return t - t_cross
+    crossed.direction, crossed.terminal = 1, terminal
+    return crossed
+
+
+def _frames(values):
+    t = np.arange(len(values), dtype=float)
+    return Frames(t, np.array(values, dtype=float)[:, None], np.zeros((len(t), 1)), t)
 
 
 @pytest.fixture(scope='module')
@@ -77,3 +91,59 @@ def test_a_speed_change_the_solver_cannot_follow_is_reported(homogeneous_case):
     res = sim.run(speeds=[(t, 1.1 * sim.v)])
     assert res.status == 0 and not res.restarts
     assert f'not followed: {1.1 * sim.v:g} m/s at t = {t:g} s' in res.message
+
+
+@pytest.mark.parametrize('values, direction, times', [
+    ([-1, 0, 1], 1, [1.0]),           # a zero at a frame counts once
+    ([-1, 0, 1], -1, []),
+    ([-1, 0, -1], 1, [1.0]),          # a touch from below: upward, at the touch
+    ([-1, 0, -1], -1, []),
+    ([0, 1, 2], 0, []),               # a start at zero is no crossing
+    ([2, 1, -1, -3], 0, [1.5]),
+    ([1, -1, 1, -1], -1, [0.5, 2.5]),
+])
+def test_crossings_are_changes_of_sign_between_frames(values, direction, times):
+    """The rule of the module doc, on frames split into slices anywhere: the same times."""
+    def fn(t, w, w_dot):
+        return w[:, 0]
+    fn.direction = direction
+    for cut in range(len(values) + 1):
+        found, whole = _Found(), _frames(values)
+        for part in (slice(0, cut), slice(cut, None)):
+            found.scan(fn, Frames(*(a[part] for a in (whole.t, whole.w, whole.w_dot,
+                                                      whole.x_load))))
+        assert found.t == pytest.approx(times, abs=1e-12), cut
+
+
+def test_a_crossing_between_two_slices_is_found(homogeneous_case, passage):
+    """The frame before a slice is carried into the next: 20 ms falls between two frames."""
+    dt = passage[0].track.grid.dt
+    t_cross = (np.floor(0.02 / dt) + 0.5) * dt
+    res = Simulation(homogeneous_case).run(crossings=[_time_crossing(t_cross)])
+    assert res.t_crossings[0] == pytest.approx([t_cross], abs=1e-12)
+
+
+def test_a_terminal_crossing_drops_the_later_ones_of_its_slice(homogeneous_case):
+    res = Simulation(homogeneous_case).run(
+        crossings=[_time_crossing(0.055), _time_crossing(0.05, terminal=True)])
+    assert res.status == 1 and res.t[-1] <= 0.05
+    assert res.t_crossings[0].size == 0 and res.t_crossings[1] == pytest.approx([0.05])
+
+
+def test_a_run_after_an_advance_gives_the_frames_from_there_on(homogeneous_case, passage):
+    """The whole run's frames, to the rounding of sampling the interval in other chunks
+    (measured 8.7e-15 of max|w|); a change dated before them is refused."""
+    whole = passage[-1]
+    sim = Simulation(homogeneous_case)
+    first = sim.advance(0.03)
+    with pytest.raises(ParameterError, match='before the frames given out'):
+        sim.run(speeds=[(0.01, sim.v)])
+    rest = sim.run()
+    assert np.array_equal(np.r_[first.t, rest.t], whole.t)
+    assert np.abs(np.vstack([first.w, rest.w]) - whole.w).max() < 3e-14 * np.abs(whole.w).max()
+
+
+def test_a_speed_change_and_a_restart_at_the_same_time(homogeneous_case):
+    sim = Simulation(homogeneous_case)
+    res = sim.run(speeds=[(0.03, 1.02 * sim.v)], restarts=[0.03])
+    assert len(res.restarts) == 2 and sim.v == pytest.approx(1.02 * sim.track.v)

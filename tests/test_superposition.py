@@ -146,13 +146,15 @@ def test_hat_load_a_pl_matches_newmark(converged_track):
 def test_a_pl_of_untuned_cases_matches_newmark(sets):
     """Fig. 8 with one parameter changed, hat load, against Newmark on the same grid.
 
-    Measured (benchmarks/crosscheck.py, docs/validation.md): -0.02 %, -0.06 % and +0.09 %;
+    Measured, Newmark at dt 5e-6 s: +0.001 %, +0.036 % and +0.054 % (at 1e-5 s, as in
+    benchmarks/crosscheck.py and docs/validation.md: -0.02 %, -0.06 %, +0.09 %; Newmark's
+    own step error, first order, falls from 0.17 % to 0.034 % at 1.1 c_min as dt halves);
     the sequential method -2.9 %, -6.2 % and -0.79 %.
     """
     params = load_params(CASE, MEASURED + ['numerics.load=hat'] + sets)
     sim = Superposition(params)
     sim.run()
-    assert abs(plastic_area(sim) / newmark.plastic_area(params, 1e-5) - 1) < 1e-3
+    assert abs(plastic_area(sim) / newmark.plastic_area(params, 5e-6) - 1) < 1e-3
 
 
 @pytest.mark.slow

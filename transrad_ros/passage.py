@@ -245,11 +245,13 @@ class Follower:
         return events
 
     def follow(self, sample):
-        """Bring the output up to a sample's stamp, yielding batches as they are computed.
+        """Bring the output up to a sample's stamp by slices, yielding batches as computed.
 
-        The solver's stream gives a slice once the stamp has passed its end, so that the
-        output is at most ``slice_s`` behind the stamp (the superposition solver's frames
-        come by windows of the same length anyway).
+        The solver's stream gives a slice once the stamp has passed its end (``reached``,
+        the last such end, the passage's end at most), so that ``reached`` is at most
+        ``slice_s`` behind the stamp. The superposition solver's frames come by windows of
+        ``WINDOW`` on the global grid (a whole number of samples, 20 ms to a sample): those
+        of a window that ends after ``reached`` come with the next slice.
 
         Parameters
         ----------

@@ -14,9 +14,13 @@ As ``solve_ivp`` takes events, :meth:`Solver.run` takes *crossings*: functions
 ``f(t, w, w_dot)`` of a slice's frames, t (K,), w and w_dot (K, M), returning (K,) values,
 with the optional attributes ``direction`` (> 0: upward crossings of zero only, < 0:
 downward, 0: both; default 0) and ``terminal`` (stop the run at the first one; default
-False). (An *event* here is the paper's: nodes that switch branch.) A crossing is located
-between two frames by linear interpolation of f, and w there likewise. For
-example, the first time the settlement at node j exceeds 2 mm, ending the run::
+False). (An *event* here is the paper's: nodes that switch branch.) A crossing is a change
+of sign from one frame to the next, a zero at a frame counting once, in the direction it
+was approached from (scipy counts it in both steps beside it, and a touch of zero as a
+crossing both ways; here a touch from below is one upward crossing, at the touch, and a
+start at zero none). It is located between the two frames by linear interpolation of f, and
+w there likewise. For example, the first time the settlement at node j exceeds 2 mm,
+ending the run::
 
     def settled(t, w, w_dot):
         return w[:, j] + 2e-3
@@ -75,8 +79,9 @@ class Solver:
     """A passage's solver: the foundation state it holds, its stream of frames and its run.
 
     Subclasses provide ``foundation`` (a :class:`~.law.Foundation`), ``track``, ``events``,
-    ``restarts``, ``done``, ``set_velocity(t, v) -> bool`` and ``advance(t, stride=1,
-    rates='all') -> Frames``; the sequential one ``restart(t)`` too.
+    ``restarts``, ``done``, ``t_next`` (the time [s] of the next frame to give out),
+    ``set_velocity(t, v) -> bool`` and ``advance(t, stride=1, rates='all') -> Frames``; the
+    sequential one ``restart(t)`` too, with ``restartable`` True.
     """
 
     @property
@@ -89,36 +94,45 @@ class Solver:
         """Foundation branch of each node, 0..4 = A, B, C, D, S."""
         return self.foundation.branch
 
+    restartable = False     # forced restarts (artificial events): the sequential solver's
+
     def frames(self, slice_s: float = SLICE, stride: int = 1, rates: str = 'all',
-               speeds: Sequence[tuple[float, float]] = (),
-               restarts: Sequence[float] = ()) -> Iterator[Frames]:
+               speeds: Sequence[tuple[float, float]] = (), restarts: Sequence[float] = (),
+               unfollowed: list | None = None) -> Iterator[Frames]:
         """Yield the frames of the passage from where it stands to its end, slice by slice.
 
-        Each item is ``advance``'s for the next ``slice_s`` of simulated time (``stride``
-        and ``rates`` as there; a slice may yield no frame). ``speeds``: (t [s], v [m/s])
-        changes of the load's velocity (``set_velocity``); the generator returns those it
-        could not follow (the load past x = L, say). ``restarts``: times [s] of forced
-        restarts (artificial events, Sect. 4.1), the sequential solver's only.
+        Each item is ``advance``'s to the next multiple of ``slice_s`` [s] of simulated time
+        (``stride`` and ``rates`` as there; a slice may yield no frame). ``speeds``: (t [s],
+        v [m/s]) changes of the load's velocity (``set_velocity``), each applied once a slice
+        reaches it; those the solver cannot follow (the load past x = L, say) are appended
+        to ``unfollowed``. ``restarts``: times [s] of forced restarts (artificial events,
+        Sect. 4.1), the sequential solver's only. A change before the frames given out
+        (:attr:`t_next`) is refused.
         """
+        if not slice_s > 0.0:
+            raise ParameterError(f'slice_s must be > 0 s, got {slice_s}')
+        if len(restarts) and not self.restartable:
+            raise ParameterError('forced restarts (artificial events) need '
+                                 'numerics.method = sequential')
+        start = self.t_next
         changes = sorted([(t, v) for t, v in speeds]
-                         + [(t, None) for t in restarts if 0.0 < t < self.track.duration])
-        unfollowed = []
-        t = 0.0
+                         + [(t, None) for t in restarts if 0.0 < t < self.track.duration],
+                         key=lambda change: change[0])
+        if changes and changes[0][0] < start:
+            raise ParameterError(f'a change at t = {changes[0][0]:g} s is before the frames '
+                                 f'given out, up to t = {start:g} s')
+        t = np.floor(start / slice_s + 1e-9) * slice_s
         while not self.done:
             t += slice_s
             while changes and changes[0][0] <= t:
                 at, v = changes.pop(0)
                 if v is None:
                     self.restart(at)
-                elif not self.set_velocity(at, v):
+                elif not self.set_velocity(at, v) and unfollowed is not None:
                     unfollowed.append((at, v))
             yield self.advance(t, stride, rates)
-        return unfollowed + [change for change in changes if change[1] is not None]
-
-    def restart(self, t: float) -> None:
-        """Refuse a forced restart: only the sequential solver has them."""
-        raise ParameterError('forced restarts (artificial events) need numerics.method = '
-                             'sequential')
+        if unfollowed is not None:
+            unfollowed.extend(change for change in changes if change[1] is not None)
 
     def run(self, speeds: Sequence[tuple[float, float]] = (), restarts: Sequence[float] = (),
             crossings: Sequence[Callable] = ()) -> Result:
@@ -126,21 +140,15 @@ class Solver:
 
         A solver just built starts at the load's entry; one already advanced goes on from
         there. ``crossings`` as the module says; ``speeds`` and ``restarts`` as
-        :meth:`frames`'s.
+        :meth:`frames`'s. A terminal crossing cuts the frames, events and restarts at its
+        time; the foundation state is that at the end of the slice it came in.
         """
         found = [_Found() for _ in crossings]
         M = self.track.M
         parts = [Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))]
-        status, message = 0, Result.message
-        stream = self.frames(speeds=speeds, restarts=restarts)
-        while True:
-            try:
-                frames = next(stream)
-            except StopIteration as stop:
-                if stop.value:
-                    message += '; not followed: ' + ', '.join(
-                        f'{v:g} m/s at t = {t:g} s' for t, v in stop.value)
-                break
+        unfollowed = []
+        status, message, end = 0, Result.message, np.inf
+        for frames in self.frames(speeds=speeds, restarts=restarts, unfollowed=unfollowed):
             parts.append(frames)
             ends = [hit.scan(f, frames) for hit, f in zip(found, crossings)]
             ends = [t for t in ends if t is not None]
@@ -153,11 +161,15 @@ class Solver:
                                    frames.x_load[keep])
                 status, message = 1, f'a terminal crossing ended the run at t = {end:.6f} s'
                 break
+        if unfollowed:
+            message += '; not followed: ' + ', '.join(f'{v:g} m/s at t = {t:g} s'
+                                                      for t, v in unfollowed)
         return Result(x=self.track.x, t=np.concatenate([p.t for p in parts]),
-                      w=np.concatenate([p.w for p in parts]).reshape(-1, M),
-                      w_dot=np.concatenate([p.w_dot for p in parts]).reshape(-1, M),
+                      w=np.concatenate([p.w for p in parts]),
+                      w_dot=np.concatenate([p.w_dot for p in parts]),
                       x_load=np.concatenate([p.x_load for p in parts]),
-                      restarts=list(self.restarts), events=list(self.events),
+                      restarts=[t for t in self.restarts if t <= end],
+                      events=[e for e in self.events if e.t <= end],
                       w_pl=self.w_pl.copy(), branch=self.branch.copy(),
                       t_crossings=[np.array(hit.t) for hit in found],
                       w_crossings=[np.array(hit.w).reshape(-1, M) for hit in found],

@@ -57,6 +57,8 @@ class Event:
 class Simulation(Solver):
     """A run of one case, advanced in time interval by interval."""
 
+    restartable = True
+
     def __init__(self, params: Params, track: Track | None = None,
                  foundation: law.Foundation | None = None):
         """Set up a passage of the load; ``foundation`` is the state a previous passage left.
@@ -389,6 +391,11 @@ class Simulation(Solver):
     def done(self) -> bool:
         """The passage is over: the load is numerics.tail metres past x = L."""
         return self.k_next * self.track.grid.dt > self.track.duration
+
+    @property
+    def t_next(self) -> float:
+        """The time [s] of the next frame to solve (0 before any: t < 0 is the lead-in)."""
+        return max(self.k_next, 0) * self.track.grid.dt
 
     def _index(self, stop: float) -> int:
         """Return the first global sample index at or past time ``stop``."""

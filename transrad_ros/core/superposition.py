@@ -248,6 +248,13 @@ class Superposition(Solver):
         return self._next * self.track.grid.dt > self.track.duration
 
     @property
+    def t_next(self) -> float:
+        """The time [s] of the next frame to give out."""
+        if self._samples is None:
+            return self.elastic.t_next
+        return self._next * self.track.grid.dt
+
+    @property
     def coefficient_log(self) -> list[tuple[float, Coefficients]]:
         """(from time, foundation law) pairs: the start and every event."""
         fnd = copy.deepcopy(self._initial)
