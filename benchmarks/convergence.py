@@ -27,9 +27,9 @@ from concurrent.futures.process import BrokenProcessPool
 import numpy as np
 
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core import newmark
-from transrad_ros.core.params import ParameterError
-from transrad_ros.core.method import simulation
+from transrad_ros.core.reference import newmark
+from transrad_ros.core.model.params import ParameterError
+from transrad_ros.core.solvers.factory import make_solver
 
 CASES = {'fig8': [], 'zeta0.2': ['foundation.zeta=0.2'], 'supercritical': ['load.speed=1.05']}
 RUNS = [(0.1, 500.0), (0.1, 1000.0), (0.1, 2000.0), (0.1, 4000.0),
@@ -46,7 +46,7 @@ def yielded(x, w_pl):
 
 def passage(sets):
     """Run a passage with ``sets``: A_pl [m^2], the events and the yielded extent."""
-    sim = simulation(load_params(shipped_config('soft_to_stiff.yaml'), sets))
+    sim = make_solver(load_params(shipped_config('soft_to_stiff.yaml'), sets))
     sim.run()
     return np.trapezoid(sim.w_pl, sim.track.x), len(sim.events), yielded(sim.track.x, sim.w_pl)
 

@@ -13,11 +13,11 @@ import numpy as np
 
 from convergence import yielded
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core import newmark
-from transrad_ros.core.params import ParameterError
-from transrad_ros.core.solver import Simulation
-from transrad_ros.core.superposition import Superposition
-from transrad_ros.core.track import Track
+from transrad_ros.core.reference import newmark
+from transrad_ros.core.model.params import ParameterError
+from transrad_ros.core.solvers.sequential import Simulation
+from transrad_ros.core.solvers.superposition import Superposition
+from transrad_ros.core.linear.track import Track
 
 GRID = ['domain.dx=0.1', 'numerics.f_max=2000.0', 'numerics.load=hat']
 CASES = [('Fig. 8', []), ('0.9 c_min', ['load.speed=0.9']), ('1.0 c_min', ['load.speed=1.0']),

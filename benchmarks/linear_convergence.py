@@ -15,11 +15,11 @@ Resolutions the track refuses (core/track.py) are marked as such.
 import numpy as np
 
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core.benchmark import benchmark_for
-from transrad_ros.core.eigenfield import Eigenfield
-from transrad_ros.core.error import relative_error
-from transrad_ros.core.params import ParameterError, scaled
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.reference.benchmark import benchmark_for
+from transrad_ros.core.model.eigenfield import Eigenfield
+from transrad_ros.core.analysis.error import relative_error
+from transrad_ros.core.model.params import ParameterError, scaled
+from transrad_ros.core.solvers.sequential import Simulation
 
 CASE = shipped_config('fig7.yaml')
 DX = (0.2, 0.1, 0.05, 0.025)

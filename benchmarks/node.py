@@ -29,7 +29,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
 from transrad_ros.config import load_params, load_tree
-from transrad_ros.core.params import to_flat
+from transrad_ros.core.model.params import to_flat
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -19,11 +19,11 @@ import numpy as np
 
 from transrad_ros.config import shipped_config
 from transrad_ros.config import load_params
-from transrad_ros.core.solver import Simulation
-from transrad_ros.core import superposition
-from transrad_ros.core.superposition import kept, Superposition, green_of
-from transrad_ros.core.solution import SLICE
-from transrad_ros.core.track import Track
+from transrad_ros.core.solvers.sequential import Simulation
+from transrad_ros.core.solvers import superposition
+from transrad_ros.core.solvers.superposition import kept, Superposition, green_of
+from transrad_ros.core.solvers.contract import SLICE
+from transrad_ros.core.linear.track import Track
 from node import main as node
 from trains import trains
 
@@ -199,7 +199,7 @@ COMPILE = """
 import time
 t0 = time.perf_counter()
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core.superposition import Superposition
+from transrad_ros.core.solvers.superposition import Superposition
 t1 = time.perf_counter()
 Superposition(load_params(shipped_config('soft_to_stiff.yaml'), ['numerics.f_max=500.0']))
 print(t1 - t0, time.perf_counter() - t1)

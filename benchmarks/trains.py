@@ -12,8 +12,8 @@ import time
 import numpy as np
 
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core.method import simulation
-from transrad_ros.core.track import Track
+from transrad_ros.core.solvers.factory import make_solver
+from transrad_ros.core.linear.track import Track
 
 PASSAGES = 3
 # the Fig. 8 car at l_t 2 m and 500 Hz: at the study's 2000 Hz a passage takes 1-2 min and
@@ -32,13 +32,13 @@ def trains():
         params = load_params(shipped_config('train_car.yaml'), sets)
         t0 = time.perf_counter()
         track = Track(params)
-        sim = simulation(params, track=track)
+        sim = make_solver(params, track=track)
         setup = time.perf_counter() - t0
         walls, areas, zones = [], [], []
         for n in range(PASSAGES):
             t0 = time.perf_counter()
             if n:
-                sim = simulation(params, track=track, foundation=sim.foundation)
+                sim = make_solver(params, track=track, foundation=sim.foundation)
             sim.run()
             walls.append(time.perf_counter() - t0)
             areas.append(np.trapezoid(sim.w_pl, track.x))

@@ -3,7 +3,7 @@ import os
 
 import pytest
 
-from transrad_ros.core.params import Params, with_overrides
+from transrad_ros.core.model.params import Params, with_overrides
 
 
 def pytest_configure(config):

@@ -25,7 +25,7 @@ ENV = 'TRANSRAD_KNOCKOUT'
 
 def _no_root_finding():
     """Events at the first sample past the crossing: brentq always reports no sign change."""
-    from transrad_ros.core import solver
+    from transrad_ros.core.solvers import sequential as solver
 
     def no_bracket(*args, **kwargs):
         raise ValueError('knocked out')
@@ -34,7 +34,7 @@ def _no_root_finding():
 
 def _no_high_frequency_correction():
     """No analytic tail of w0/s + w0_dot/s^2 beyond omega_max (Eqs. 30-33)."""
-    from transrad_ros.core.laplace import FrequencyGrid
+    from transrad_ros.core.linear.laplace import FrequencyGrid
 
     def zero(self, t):
         n = np.atleast_1d(t).size
@@ -44,20 +44,20 @@ def _no_high_frequency_correction():
 
 def _no_boundary_history():
     """Restarts forget the free field that left through the ends before them."""
-    from transrad_ros.core.solver import Simulation
+    from transrad_ros.core.solvers.sequential import Simulation
     Simulation._history_forcing = lambda self, i, end: 0.0
 
 
 def _reflecting_ends():
     """Free ends (w'' = w''' = 0 up to the forcing) instead of the semi-infinite domains."""
-    from transrad_ros.core import operator
+    from transrad_ros.core.linear import operator
     exact = operator.dynamic_stiffness
     operator.dynamic_stiffness = lambda k, side: 0.0 * exact(k, side)
 
 
 def _no_acceleration_look_back():
     """Every interval starts with w_ddot0 = 0 in Eq. (29)."""
-    from transrad_ros.core.solver import Simulation
+    from transrad_ros.core.solvers.sequential import Simulation
     solve = Simulation._solve
 
     def solve_at_rest(self):
@@ -68,20 +68,20 @@ def _no_acceleration_look_back():
 
 def _no_restart_snapping():
     """Restarts at the requested time, wherever the load is between the nodes."""
-    from transrad_ros.core.solver import Simulation
+    from transrad_ros.core.solvers.sequential import Simulation
     Simulation.restart_time = lambda self, t, after=False: t
 
 
 def _impulses_for_every_load():
     """numerics.load = hat or cubic falls back to the nodal impulses of Eq. (25)."""
-    from transrad_ros.core import interval
+    from transrad_ros.core.linear import interval
     interval.KERNELS = {}
 
 
 def _analytic_eigenfield():
     """Take the radiated energy's w^e from the analytic eigenfield, not the grid's run."""
-    from transrad_ros.core import study
-    from transrad_ros.core.track import Track
+    from transrad_ros.core.analysis import study
+    from transrad_ros.core.linear.track import Track
 
     def analytic(params, t):
         track = Track(params)
@@ -93,7 +93,7 @@ def _analytic_eigenfield():
 
 def _radiation_from_the_start():
     """Integrate the radiated energy from the run's start (load at x = 0)."""
-    from transrad_ros.core import study
+    from transrad_ros.core.analysis import study
     study.radiation_start = lambda track: -np.inf
 
 
@@ -105,21 +105,21 @@ def _short_radiation_window():
 
 def _no_lookahead_restore():
     """Keep what the lookahead stepped at a speed change inside its window."""
-    from transrad_ros.core.zone import Zone
+    from transrad_ros.core.solvers.zone import Zone
     Zone.restore = lambda self, checkpoint: None
 
 
 def _zone_holds_its_passage():
     """Give the zone the passage's own bound method: a reference cycle."""
     from types import SimpleNamespace
-    from transrad_ros.core import superposition
+    from transrad_ros.core.solvers import superposition
     superposition.weakref = SimpleNamespace(WeakMethod=lambda method: lambda: method)
 
 
 def _elastic_samples_a_step_late():
     """Give the frames and the zone the elastic run's samples one step late."""
-    from transrad_ros.core import superposition
-    from transrad_ros.core.solution import Frames
+    from transrad_ros.core.solvers import superposition
+    from transrad_ros.core.solvers.contract import Frames
     run = superposition.elastic_run
 
     def late(params, track):
@@ -131,7 +131,7 @@ def _elastic_samples_a_step_late():
 
 def _no_kept_candidate_set():
     """Forget, for a later passage's Y, the set the last passage on the track grew to."""
-    from transrad_ros.core import superposition
+    from transrad_ros.core.solvers import superposition
     candidates = superposition.Superposition._candidates
 
     def forgetful(self, extra=()):

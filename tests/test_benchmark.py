@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_banded
 
-from transrad_ros.core.benchmark import (benchmark_for, frequency_response,
-                                         homogeneous_steady_state,
-                                         piecewise_homogeneous_response)
-from transrad_ros.core.params import Params, with_overrides
+from transrad_ros.core.reference.benchmark import (benchmark_for, frequency_response,
+                                                   homogeneous_steady_state,
+                                                   piecewise_homogeneous_response)
+from transrad_ros.core.model.params import Params, with_overrides
 
 # Table 1, scaled by EI (physics.md).
 EI = 6.42e6

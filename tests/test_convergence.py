@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core.benchmark import benchmark_for
-from transrad_ros.core.error import relative_error
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.reference.benchmark import benchmark_for
+from transrad_ros.core.analysis.error import relative_error
+from transrad_ros.core.solvers.sequential import Simulation
 
 FIG7 = shipped_config('fig7.yaml')
 HOMOGENEOUS = ['transition.p=1.0', 'numerics.f_max=2000', 'numerics.load=cubic',
@@ -95,10 +95,10 @@ def interface_residual(dx: float, corrected: bool) -> float:
     w is the benchmark's Fourier-domain field at 300 Hz (s = i omega); rows within 8 nodes of
     x_j = 25 m.
     """
-    from transrad_ros.core.benchmark import frequency_response
-    from transrad_ros.core.boundary import wavenumber
-    from transrad_ros.core.operator import BAND, BeamOperator
-    from transrad_ros.core.params import scaled
+    from transrad_ros.core.reference.benchmark import frequency_response
+    from transrad_ros.core.linear.boundary import wavenumber
+    from transrad_ros.core.linear.operator import BAND, BeamOperator
+    from transrad_ros.core.model.params import scaled
     params = load_params(FIG7, [f'domain.dx={dx}'])
     sc = scaled(params)
     k_l, k_r = sc.k_soft['A'], params.transition.p * sc.k_soft['A']

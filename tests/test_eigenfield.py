@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from transrad_ros.core.eigenfield import Eigenfield, c_min
-from transrad_ros.core.params import Params, scaled
+from transrad_ros.core.model.eigenfield import Eigenfield, c_min
+from transrad_ros.core.model.params import Params, scaled
 
 P = Params()
 S = scaled(P)

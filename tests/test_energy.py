@@ -5,15 +5,15 @@ import pytest
 from tools import CONFIG, MEASURED
 from transrad_ros.cli.study import RADIATION, RADIATION_DEFAULTS
 from transrad_ros.config import load_params
-from transrad_ros.core import newmark
-from transrad_ros.core.benchmark import free_field_energy_for
-from transrad_ros.core.energy import (free_field_flux, spectral_energy_density,
-                                      spectral_integral)
-from transrad_ros.core.method import simulation
-from transrad_ros.core.solver import Simulation
-from transrad_ros.core.study import (SECTION, _radiated, case, homogeneous,
-                                     radiation_start)
-from transrad_ros.core.track import Track
+from transrad_ros.core.reference import newmark
+from transrad_ros.core.reference.benchmark import free_field_energy_for
+from transrad_ros.core.analysis.energy import (free_field_flux, spectral_energy_density,
+                                               spectral_integral)
+from transrad_ros.core.solvers.factory import make_solver
+from transrad_ros.core.solvers.sequential import Simulation
+from transrad_ros.core.analysis.study import (SECTION, _radiated, case, homogeneous,
+                                              radiation_start)
+from transrad_ros.core.linear.track import Track
 
 SETS = ['domain.dx=0.1', 'numerics.f_max=500.0', 'foundation.damping=constant',
         'foundation.plastic=false']
@@ -116,6 +116,6 @@ def test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid():
     """
     params = case({**RADIATION_DEFAULTS, **RADIATION, 'transition.l_t': 0.1,
                    'numerics.load': 'hat'})
-    sim = simulation(params)
+    sim = make_solver(params)
     radiated = _radiated(params, sim, sim.run(), False)
     assert radiated['E_right'] == pytest.approx(newmark_radiated_right(params, 1e-5), rel=7e-3)

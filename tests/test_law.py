@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from transrad_ros.core import law
+from transrad_ros.core.model import law
 
 K = {'A': np.array([10.0]), 'B': np.array([19.0]), 'C': np.array([28.0]),
      'D': np.array([10.0])}

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from transrad_ros.core.load import CUBIC, HAT
+from transrad_ros.core.model.load import CUBIC, HAT
 
 
 def phi(kernel, r):

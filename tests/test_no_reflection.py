@@ -9,10 +9,10 @@ import pytest
 
 from tools import CONFIG
 from transrad_ros.config import load_params
-from transrad_ros.core.benchmark import benchmark_for
-from transrad_ros.core.error import relative_error
-from transrad_ros.core.params import Params, with_overrides
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.reference.benchmark import benchmark_for
+from transrad_ros.core.analysis.error import relative_error
+from transrad_ros.core.model.params import Params, with_overrides
+from transrad_ros.core.solvers.sequential import Simulation
 
 PEAK = 1.8586e-3                     # |w^e_max| at 0.95 c_min, zeta = 0.05 (physics.md)
 
@@ -89,7 +89,8 @@ def test_load_kernels_remove_the_node_passing_ripple(load, power_rel):
     v/dx does not. Measured over 5-15 m, (max - min) / mean of P: 3.6 % (hat), 3.0 % (cubic);
     mean P 32.40 kW (hat: its second moment lowers the peak), 33.03 kW (cubic). With the
     kernels replaced by impulses (tests/knockouts.py load_kernels) 38.6 %."""
-    from transrad_ros.core.energy import power_input, under_load
+    from transrad_ros.core.analysis.energy import power_input
+    from transrad_ros.core.linear.under_load import under_load
     case = with_overrides(Params(), transition={'p': 1.0, 'x_tc': 10.0},
                           domain={'L': 20.0, 'dx': 0.2},
                           numerics={'tail': 2.0, 'f_max': 2000.0, 'load': load})
@@ -116,7 +117,8 @@ def test_restart_is_continuous(homogeneous_case):
 
 def test_steady_power_input(homogeneous_case):
     """33.0 kW at 0.95 c_min, zeta = 0.05 (physics.md), from the computed field."""
-    from transrad_ros.core.energy import power_input, under_load
+    from transrad_ros.core.analysis.energy import power_input
+    from transrad_ros.core.linear.under_load import under_load
     sim, res, _ = run(homogeneous_case)
     mid = (res.x_load > 5.0) & (res.x_load < 15.0)
     P = power_input(homogeneous_case.load.F0, under_load(res.x, res.w_dot, res.x_load))
@@ -126,8 +128,8 @@ def test_steady_power_input(homogeneous_case):
 def test_velocity_change_is_a_restart_towards_the_new_steady_state():
     """After the load slows from 0.95 to 0.8 c_min the field around it relaxes to the
     eigenfield of the new speed (the transient decays), and energy still balances."""
-    from transrad_ros.core.eigenfield import Eigenfield
-    from transrad_ros.core.energy import energy_balance
+    from transrad_ros.core.model.eigenfield import Eigenfield
+    from transrad_ros.core.analysis.energy import energy_balance
     case = with_overrides(Params(), transition={'p': 1.0, 'x_tc': 10.0},
                           domain={'L': 40.0, 'dx': 0.1}, numerics={'tail': 5.0, 'f_max': 500.0})
     sim = Simulation(case)

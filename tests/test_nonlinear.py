@@ -9,8 +9,9 @@ import pytest
 
 from tools import CONFIG, MEASURED
 from transrad_ros.config import load_params
-from transrad_ros.core import law
-from transrad_ros.core.solver import NumericalInstability, PlasticAtBoundary, Simulation
+from transrad_ros.core.model import law
+from transrad_ros.core.solvers.events import NumericalInstability, PlasticAtBoundary
+from transrad_ros.core.solvers.sequential import Simulation
 
 COARSE = ['domain.dx=0.1', 'numerics.f_max=500.0']
 
@@ -205,7 +206,7 @@ def test_second_passage_meets_the_deformed_track(soft_to_stiff):
 
 
 def balance(sim, res):
-    from transrad_ros.core.energy import energy_balance
+    from transrad_ros.core.analysis.energy import energy_balance
     terms = energy_balance(res.x, res.t, res.w, res.w_dot, res.x_load, sim.track.F0,
                            sim.track.rho, sim.coefficient_log, 5.0, 45.0)
     residual = (terms['load_work'] - terms['energy_change'] - terms['viscous']
@@ -237,7 +238,7 @@ def test_energy_balance_of_a_nonlinear_run_closes(run, tolerance, request):
 def newmark():
     """A_pl of an independent integrator of the same beam and law (core/newmark.py: no
     frequency band, no restarts, the load shared linearly between nodes) at dx 0.1, 0.05 m."""
-    from transrad_ros.core.newmark import plastic_area
+    from transrad_ros.core.reference.newmark import plastic_area
     return [plastic_area(load_params(CONFIG / 'soft_to_stiff.yaml',
                                      MEASURED + [f'domain.dx={dx}']), dt=1e-5)
             for dx in (0.1, 0.05)]

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_banded
 
-from transrad_ros.core.operator import BAND, Factorised
-from transrad_ros.core.params import from_flat
-from transrad_ros.core.track import Track
+from transrad_ros.core.linear.operator import BAND, Factorised
+from transrad_ros.core.model.params import from_flat
+from transrad_ros.core.linear.track import Track
 
 
 def lapack_solve(R, f):
@@ -57,7 +57,7 @@ def test_solve_matches_pivoted_lapack(track, where):
 
 def test_a_zero_pivot_is_refused_with_its_place():
     """No pivoting: a vanishing pivot must stop the factorisation, not divide by it."""
-    from transrad_ros.core.operator import _Sweep
+    from transrad_ros.core.linear.operator import _Sweep
     rng = np.random.default_rng(2)
     R = rng.standard_normal((20, 2 * BAND + 1, 3)) + 0j
     R[:, BAND] += 50.0                            # diagonally dominant ...

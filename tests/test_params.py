@@ -1,8 +1,8 @@
 """Parameters: Table 1 defaults, derived speeds, refusals that name the field."""
 import pytest
 
-from transrad_ros.core.params import ParameterError, Params, from_flat, from_nested, to_flat
-from transrad_ros.core.track import Track
+from transrad_ros.core.model.params import ParameterError, Params, from_flat, from_nested, to_flat
+from transrad_ros.core.linear.track import Track
 
 
 def test_defaults_are_table_1_and_c_min():
@@ -62,7 +62,7 @@ def test_the_hat_load_may_pass_the_nodes_within_the_band():
 
 
 def test_every_parameter_is_described():
-    from transrad_ros.core.describe import PARAMETERS
+    from transrad_ros.core.model.describe import PARAMETERS
 
     assert list(PARAMETERS) == list(to_flat(Params()))
     assert all(spec.description and spec.constraint for spec in PARAMETERS.values())
@@ -70,7 +70,7 @@ def test_every_parameter_is_described():
 
 def test_the_commands_help_lists_every_parameter_with_its_unit(capsys):
     from transrad_ros.cli import simulate
-    from transrad_ros.core.describe import PARAMETERS
+    from transrad_ros.core.model.describe import PARAMETERS
 
     with pytest.raises(SystemExit):
         simulate.parse(['--help'])
@@ -96,8 +96,8 @@ def test_the_default_resolution_is_the_one_for_half_a_percent():
     impulses' passing check then admits speeds down to 1000 Hz * 0.04 m / 0.6 = 0.16 c_min.
     """
     from transrad_ros.config import load_params, shipped_config
-    from transrad_ros.core.study import STUDY_DEFAULTS, case
-    from transrad_ros.core.track import check_resolution
+    from transrad_ros.core.analysis.study import STUDY_DEFAULTS, case
+    from transrad_ros.core.linear.track import check_resolution
     p = Params()
     assert (p.domain.dx, p.numerics.f_max) == (0.04, 1000.0)
     assert STUDY_DEFAULTS == {'domain.dx': 0.04, 'numerics.f_max': 1000.0}

@@ -6,8 +6,8 @@ import pytest
 from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
-from transrad_ros.core.method import simulation
-from transrad_ros.core.params import Params, with_overrides
+from transrad_ros.core.solvers.factory import make_solver
+from transrad_ros.core.model.params import Params, with_overrides
 from transrad_ros.passage import Follower, Gate, Sample
 
 CASE = with_overrides(Params(), transition={'x_tc': 10.0}, domain={'L': 20.0, 'dx': 0.1},
@@ -113,7 +113,7 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     v, stride = case.velocity(), 3
     follower = Follower(case, 0.02, stride)
     assert follower._spare._ahead is not None
-    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    batch = make_solver(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
     res = batch.run()
     samples = _passage(1, v, 0.0, case.domain.L)
     assert list(follower.follow(samples[0])) and follower.state == 'approaching'
@@ -153,9 +153,9 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     """
     case = _fig8_by_superposition()
     v, stride, L = case.velocity(), 3, case.domain.L
-    batch = simulation(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
+    batch = make_solver(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
     batch.run()
-    second = simulation(batch.track.params, track=batch.track, foundation=batch.foundation)
+    second = make_solver(batch.track.params, track=batch.track, foundation=batch.foundation)
     res = second.run()
     follower = Follower(case, 0.02, stride)
     first = _passage(1, v, 0.0, L)

@@ -10,9 +10,9 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String  # noqa:
 
 from test_io_rerun import verify  # noqa: E402
 from transrad_ros.cli import replay  # noqa: E402
-from transrad_ros.core.energy import under_load  # noqa: E402
-from transrad_ros.core.params import Params, to_flat, with_overrides  # noqa: E402
-from transrad_ros.core.solver import Simulation  # noqa: E402
+from transrad_ros.core.linear.under_load import under_load  # noqa: E402
+from transrad_ros.core.model.params import Params, to_flat, with_overrides  # noqa: E402
+from transrad_ros.core.solvers.sequential import Simulation  # noqa: E402
 from transrad_ros.io.mcap_sink import McapRecorder  # noqa: E402
 from transrad_ros.nodes import LATCHED_QOS, set_stamp  # noqa: E402
 

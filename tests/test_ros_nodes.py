@@ -32,9 +32,10 @@ from test_io_rerun import verify  # noqa: E402
 from tools import CONFIG  # noqa: E402
 from transrad_ros.cli import replay  # noqa: E402
 from transrad_ros.config import load_params  # noqa: E402
-from transrad_ros.core.energy import power_input, under_load  # noqa: E402
-from transrad_ros.core.params import from_flat, with_overrides  # noqa: E402
-from transrad_ros.core.solver import Simulation  # noqa: E402
+from transrad_ros.core.analysis.energy import power_input  # noqa: E402
+from transrad_ros.core.linear.under_load import under_load  # noqa: E402
+from transrad_ros.core.model.params import from_flat, with_overrides  # noqa: E402
+from transrad_ros.core.solvers.sequential import Simulation  # noqa: E402
 from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
 from transrad_ros.passage import Follower, Sample  # noqa: E402
 from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
@@ -677,7 +678,7 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    from transrad_ros.core.describe import PARAMETERS
+    from transrad_ros.core.model.describe import PARAMETERS
     from transrad_ros.nodes.track_response import SETTINGS
 
     config = params_file(tmp_path / 'case.yaml', {'max_lag': 1})

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from transrad_ros.core.params import ParameterError
-from transrad_ros.core.solution import Frames, _Found
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.model.params import ParameterError
+from transrad_ros.core.solvers.contract import Frames, _Found
+from transrad_ros.core.solvers.sequential import Simulation
 
 
 def _level_crossing(j, level, direction, terminal=False):

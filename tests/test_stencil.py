@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from transrad_ros.core.stencil import (CENTRAL_D4, END_DERIVS, END_OFFSETS, HYBRID_D4_NODE1,
-                                       HYBRID_D4_NODE2, fornberg)
+from transrad_ros.core.linear.stencil import (CENTRAL_D4, END_DERIVS, END_OFFSETS, HYBRID_D4_NODE1,
+                                              HYBRID_D4_NODE2, fornberg)
 
 
 def order(weights, offsets, deriv, f, df, x0=0.3, hs=(0.2, 0.1, 0.05)):

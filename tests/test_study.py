@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from transrad_ros.core import study
-from transrad_ros.core.params import ParameterError, to_flat
-from transrad_ros.core.study import (Cache, cache_key, case, code_version, run_sweep,
-                                     shortest_transition)
+from transrad_ros.core.analysis import study
+from transrad_ros.core.model.params import ParameterError, to_flat
+from transrad_ros.core.analysis.study import (Cache, cache_key, case, code_version, run_sweep,
+                                              shortest_transition)
 
 FAST = {'domain.L': 50.0, 'domain.dx': 0.2, 'numerics.f_max': 500.0,
         'foundation.plastic': True}
@@ -148,7 +148,7 @@ def test_settlement_axis_takes_trains_in_brackets():
 
 
 def test_settlement_passage_two_is_fig17s_second_passage():
-    """The N-passage curve's second row is run_one's second passage (Fig. 17), exactly.
+    """The N-passage curve's second row is run_one's second passage (Fig. 17), to rounding.
 
     Every passage deforms further: increments -7.25e-5, -1.18e-5, -1.27e-5 m^2 on this
     coarse case (dx 0.2 m, 500 Hz) since the runs start in the left domain (-7.26e-5,
@@ -159,7 +159,10 @@ def test_settlement_passage_two_is_fig17s_second_passage():
     rows = curve['rows']
     assert curve['status'] == 'ok' and [r['passage'] for r in rows] == [1, 2, 3]
     for name in ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in'):
-        assert rows[0][name] == first[name] and rows[1][name] == first[f'{name}_2'], name
+        # to rounding, not bit for bit: a cold numba cache compiles the law anew, and the
+        # second passage's sums may round differently (1 ulp seen)
+        assert rows[0][name] == pytest.approx(first[name], rel=1e-12, abs=0), name
+        assert rows[1][name] == pytest.approx(first[f'{name}_2'], rel=1e-12, abs=0), name
     increments = np.diff([0.0] + [r['A_pl'] for r in rows])
     assert np.all(increments < 0) and np.all(np.abs(increments[1:]) < 0.25 * abs(increments[0]))
     assert rows[2]['zone_from'] <= rows[2]['zone_to'] < FAST['domain.L']

@@ -16,14 +16,18 @@ from scipy.integrate import quad
 from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
-from transrad_ros.core import law, newmark, superposition, zone
-from transrad_ros.core.green import FIELD_DTYPE, hat_transforms
-from transrad_ros.core.energy import train_power
-from transrad_ros.core.params import ParameterError
-from transrad_ros.core.solution import Frames
-from transrad_ros.core.solver import Simulation
-from transrad_ros.core.superposition import WINDOW, Superposition, ZoneExceeded
-from transrad_ros.core.track import Track
+from transrad_ros.core.model import law
+from transrad_ros.core.reference import newmark
+from transrad_ros.core.solvers import superposition
+from transrad_ros.core.solvers import zone
+from transrad_ros.core.solvers.green import FIELD_DTYPE, hat_transforms
+from transrad_ros.core.analysis.energy import train_power
+from transrad_ros.core.model.params import ParameterError
+from transrad_ros.core.solvers.contract import Frames
+from transrad_ros.core.solvers.sequential import Simulation
+from transrad_ros.core.solvers.events import ZoneExceeded
+from transrad_ros.core.solvers.superposition import WINDOW, Superposition
+from transrad_ros.core.linear.track import Track
 
 CASE = CONFIG / 'soft_to_stiff.yaml'            # Fig. 8 (at MEASURED: dx 0.1 m, 2000 Hz)
 COARSE = ['numerics.f_max=500.0']
@@ -593,7 +597,7 @@ def test_exterior_factors_reproduce_the_green_columns(coarse):
 def test_a_zone_too_large_for_the_memory_is_refused(monkeypatch, coarse):
     """A candidate set whose Green's functions would not fit is refused with its size."""
     sim, _ = coarse
-    monkeypatch.setattr('transrad_ros.core.superposition.MEMORY_SHARE', 1e-6)
+    monkeypatch.setattr('transrad_ros.core.solvers.superposition.MEMORY_SHARE', 1e-6)
     with pytest.raises(MemoryError, match=r'candidate set holds 42 nodes .* GB'):
         Superposition(sim.track.params, track=sim.track)
 
@@ -695,7 +699,7 @@ def test_the_green_columns_go_once_the_zone_is_made(monkeypatch, coarse):
     """
     params = coarse[0].track.params
     kept = Superposition(params, track=Track(params))
-    monkeypatch.setattr('transrad_ros.core.green.COLUMNS_KEPT', 0)
+    monkeypatch.setattr('transrad_ros.core.solvers.green.COLUMNS_KEPT', 0)
     lean = Superposition(params, track=Track(params))
     assert len(kept.green._columns) == kept.zone.nodes.size == 42
     assert lean.green._columns == {}

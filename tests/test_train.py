@@ -11,10 +11,10 @@ import pytest
 from tools import MEASURED
 
 from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core.energy import train_power
-from transrad_ros.core.params import (ParameterError, Params, from_flat, to_flat,
-                                      with_overrides)
-from transrad_ros.core.solver import Simulation
+from transrad_ros.core.analysis.energy import train_power
+from transrad_ros.core.model.params import (ParameterError, Params, from_flat, to_flat,
+                                            with_overrides)
+from transrad_ros.core.solvers.sequential import Simulation
 
 CASE = 'config/soft_to_stiff.yaml'              # Fig. 8 (at MEASURED: dx 0.1 m, 2000 Hz)
 # one frequency grid and end time for every run compared (the duration grows with a train)
@@ -71,7 +71,7 @@ def test_presets_hold_the_geometry_their_comments_state(name, offsets):
 
 def test_the_elastic_limit_is_a_single_axle_of_f0():
     """u_el is the foundation's (Sect. 3): the same for a heavier, longer train."""
-    from transrad_ros.core.track import Track
+    from transrad_ros.core.linear.track import Track
 
     single = Track(load_params(CASE, MEASURED))
     train = Track(load_params(CASE, MEASURED + ['train.axle_offsets=[0.0, 2.5]',
@@ -146,8 +146,8 @@ def test_a_bogie_on_fig8_matches_newmark():
     changes against 246. Without its second axle the solver's A_pl is the single axle's,
     -7.36e-5 m^2: 60 % short.
     """
-    from transrad_ros.core import newmark
-    from transrad_ros.core.superposition import Superposition
+    from transrad_ros.core.reference import newmark
+    from transrad_ros.core.solvers.superposition import Superposition
 
     params = load_params(shipped_config('train_bogie.yaml'), MEASURED + ['numerics.load=hat'])
     dt = 1e-5
@@ -176,7 +176,7 @@ def test_a_bogies_steady_power_is_its_axles_on_the_steady_state(homogeneous_case
     would put in 33.0 kW), 7.5e-4 of the total at most; in all 62493 against soft_power's
     62470 W (3.7e-4).
     """
-    from transrad_ros.core.study import soft_power
+    from transrad_ros.core.analysis.study import soft_power
 
     params = with_overrides(homogeneous_case, train={'axle_offsets': (0.0, 2.5)})
     sim = Simulation(params)

@@ -6,8 +6,8 @@ import sys
 
 import yaml
 
-from .core.describe import PARAMETERS
-from .core.params import ParameterError, Params, from_flat, from_nested, to_flat
+from .core.model.describe import PARAMETERS
+from .core.model.params import ParameterError, Params, from_flat, from_nested, to_flat
 
 PACKAGE = 'transrad_ros'
 

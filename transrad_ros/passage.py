@@ -5,7 +5,7 @@ implausible messages and recognises time jumps (a stamp far ahead, or a new run 
 t = 0), after which the timeline starts again. :class:`Follower` runs the passages of one
 train after another from the accepted samples. Before the load reaches x = 0 the output is
 the steady state under it; from its entry the solver's stream of frames
-(:meth:`~transrad_ros.core.solution.Solver.frames`, the one a batch run is made of) is
+(:meth:`~.contract.Solver.frames`, the one a batch run is made of) is
 pulled slice by slice as the stamps pass each slice's end; when the last axle is
 ``numerics.tail`` past x = L the passage ends and the next train starts a new one. The
 odometry is the leading axle's; the axles behind it are the case's (``train.axle_offsets``).
@@ -23,10 +23,10 @@ import math
 
 import numpy as np
 
-from transrad_ros.core.energy import train_power
-from transrad_ros.core.params import ParameterError, with_overrides
-from transrad_ros.core.method import simulation
-from transrad_ros.core.solution import SLICE
+from transrad_ros.core.analysis.energy import train_power
+from transrad_ros.core.model.params import ParameterError, with_overrides
+from transrad_ros.core.solvers.factory import make_solver
+from transrad_ros.core.solvers.contract import SLICE
 
 
 @dataclass(frozen=True)
@@ -222,15 +222,15 @@ class Follower:
     def _simulation(self, v, track=None, foundation=None):
         """Build a solver for speed v [m/s] from ``foundation`` (default: the last passage's).
 
-        The method is the case's ``numerics.method`` (:func:`transrad_ros.core.method.simulation`).
+        The method is the case's ``numerics.method`` (:func:`~.factory.make_solver`).
         Its passage starts at once where it can without a train (``look_ahead``: the
         superposition solver's zone, on a thread of its own), so that a train at that
         speed finds it solved. ``track`` is reused, its speed with it.
         """
         params = track.params if track is not None else with_overrides(
             self.params, load={'speed': float(v), 'speed_unit': 'm/s'})
-        sim = simulation(params, track=track,
-                         foundation=self._foundation if foundation is None else foundation)
+        sim = make_solver(params, track=track,
+                          foundation=self._foundation if foundation is None else foundation)
         sim.look_ahead()
         return sim
 

@@ -6,8 +6,8 @@ from typing import Callable
 
 import yaml
 
-from ..core.params import ParameterError
-from ..core.method import NumericalInstability, PlasticAtBoundary, ZoneExceeded
+from ..core.model.params import ParameterError
+from ..core.solvers.factory import NumericalInstability, PlasticAtBoundary, ZoneExceeded
 
 # what a command refuses, and its exit code: a parameter, a file or YAML (2); yield at an end,
 # outside the superposition's zone, or a run that grows with no source (3)

@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 
 from ..config import load_params, parameter_help, shipped_config
-from ..core.benchmark import benchmark_for
-from ..core.error import relative_error
-from ..core.params import with_overrides
+from ..core.reference.benchmark import benchmark_for
+from ..core.analysis.error import relative_error
+from ..core.model.params import with_overrides
 from . import refusing
 from .simulate import run_case
 

@@ -10,7 +10,7 @@ not MCAP or not a track run; also for a truncated file (a node killed with SIGKI
 complete chunks are summarised all the same.
 
 The energy input of a passage is the node's: the integral of P = -F0 w_t(x_load, t) with
-the solver's own w_t (core.energy), which the recorded displacement cannot give back: w_t
+the solver's own w_t (core.analysis.energy), which the recorded displacement cannot give back: w_t
 carries the solver's high-frequency correction, and differencing the frames in time missed
 40 % of the energy in a test case. (Differencing w followed along the load would not be the
 work of the load at all: it adds -F0 v w_x.)
@@ -25,7 +25,7 @@ import sys
 
 import numpy as np
 
-from transrad_ros.core.energy import under_load
+from transrad_ros.core.linear.under_load import under_load
 from transrad_ros.io.mcap_replay import mcap_file, read_run, TruncatedRecording
 
 

@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config import load_params, parameter_help
-from ..core import law
-from ..core.energy import train_power, under_load
-from ..core import method
+from ..core.model import law
+from ..core.analysis.energy import train_power
+from ..core.linear.under_load import under_load
+from ..core.solvers import factory as method
 from . import refusing
 
 
@@ -33,7 +34,7 @@ def parse(argv=None):
 def run_case(params, artificial_events: int = 0):
     """Run a case; returns (Result, seconds of set-up and run, the solver)."""
     t0 = time.perf_counter()
-    sim = method.simulation(params, restarts=artificial_events > 0)
+    sim = method.make_solver(params, restarts=artificial_events > 0)
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
     return res, time.perf_counter() - t0, sim

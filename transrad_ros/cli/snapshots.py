@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import load_params, parameter_help
-from ..core.params import with_overrides
+from ..core.model.params import with_overrides
 from . import refusing
 from .simulate import outputs, run_case
 

@@ -31,9 +31,9 @@ from pathlib import Path
 import yaml
 
 from ..config import load_params, parameter_help
-from ..core.params import ParameterError, to_flat
-from ..core.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, case, grid,
-                          run_sweep, shortest_transition)
+from ..core.model.params import ParameterError, to_flat
+from ..core.analysis.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, case, grid,
+                                   run_sweep, shortest_transition)
 from . import refusing
 
 LT, V, ZETA, P = 'transition.l_t', 'load.speed', 'foundation.zeta', 'transition.p'
@@ -162,7 +162,7 @@ def dask_compute(client):
     from dask.distributed import as_completed
     from tqdm import tqdm
 
-    from ..core.study import run
+    from ..core.analysis.study import run
 
     def compute(points, **options):
         if not points:
@@ -395,7 +395,7 @@ def settlement(axes: dict, passages: int, base: dict, cache: Cache, compute,
 
 
 def verdict(curve: dict) -> str:
-    """Say in words what a settlement curve (core.study.run_settlement's) shows."""
+    """Say in words what a settlement curve (core.analysis.study.run_settlement's) shows."""
     said = ('shaken down' if curve['shakedown'] else 'still growing'
             if curve['shakedown'] is False else 'undecided')
     if math.isfinite(curve['growth_last']):               # two passages or more

@@ -19,8 +19,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 import yaml
 
-from transrad_ros.core.describe import PARAMETERS
-from transrad_ros.core.params import ParameterError, Params, from_flat, to_flat
+from transrad_ros.core.model.describe import PARAMETERS
+from transrad_ros.core.model.params import ParameterError, Params, from_flat, to_flat
 
 #: Odometry out of the train simulator: reliable and deep, so that a 1 kHz burst arrives whole.
 ODOMETRY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -95,7 +95,7 @@ def read_parameters(node, settings):
     node : rclpy.node.Node
         The node, straight after construction.
     settings : dict
-        The node's own parameters: name -> :class:`transrad_ros.core.describe.Setting` (the
+        The node's own parameters: name -> :class:`transrad_ros.core.model.describe.Setting` (the
         default's type is enforced).
 
     Returns
@@ -138,7 +138,7 @@ def describe(node, specs):
     node : rclpy.node.Node
         The node, its parameters declared.
     specs : dict
-        Name -> :class:`transrad_ros.core.describe.Spec`.
+        Name -> :class:`transrad_ros.core.model.describe.Spec`.
     """
     for name, spec in specs.items():
         unit = f' [{spec.unit}]' if spec.unit else ''

@@ -40,17 +40,17 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
-from transrad_ros.core.energy import under_load
-from transrad_ros.core.describe import Setting
-from transrad_ros.core.params import ParameterError, to_flat
-from transrad_ros.core.zone import one_blas_thread
+from transrad_ros.core.linear.under_load import under_load
+from transrad_ros.core.model.describe import Setting
+from transrad_ros.core.model.params import ParameterError, to_flat
+from transrad_ros.core.solvers.zone import one_blas_thread
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
     command_line_parameters, LATCHED_QOS, odometry_fields, odometry_qos, read_parameters,
     run_node, SequenceGaps, StampedCloud)
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
-#: The node's own parameters (the case's are the core's fields, core.describe.PARAMETERS).
+#: The node's own parameters (the case's are the core's fields, core.model.describe.PARAMETERS).
 SETTINGS = {
     'mcap_path': Setting('', 'MCAP file of all inputs and outputs', "'' records none", ''),
     'rrd_path': Setting('', 'Rerun recording', "'' writes none", ''),

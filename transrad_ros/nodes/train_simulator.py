@@ -19,8 +19,8 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from transrad_ros.core.describe import Setting
-from transrad_ros.core.params import ParameterError
+from transrad_ros.core.model.describe import Setting
+from transrad_ros.core.model.params import ParameterError
 from transrad_ros.nodes import (
     command_line_parameters, ODOMETRY_QOS, read_parameters, run_node, set_stamp)
 

@@ -5,7 +5,7 @@ For a piecewise-linear foundation the displacement is exactly
     w = w_A + sum_j G_j * g_j,
 
 with w_A the all-elastic track's response to the load (one linear Laplace interval per
-speed, semi-infinite ends included: a linear :class:`~.solver.Simulation`), G_j the elastic
+speed, semi-infinite ends included: a linear :class:`~.sequential.Simulation`), G_j the elastic
 track's Green's functions (green.py, independent of the speed) and g_j the reaction
 corrections of the nodes that leave branch A (zone.py). Only the candidate nodes Y are
 stepped in time; the full field is assembled for the frames that are asked for.
@@ -29,9 +29,9 @@ stand); after a change of speed the passage is refused instead
 (:meth:`Superposition._solved`). The zone steps ahead of the frames on a second thread,
 window by window (zone.Lookahead).
 
-It is a :class:`~.solution.Solver`, as the sequential :class:`~.solver.Simulation`:
+It is a :class:`~.contract.Solver`, as the sequential :class:`~.sequential.Simulation`:
 ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``, ``foundation``, ``events``,
-``coefficient_log``. A batch run is the stream of its frames (:meth:`~.solution.Solver.run`).
+``coefficient_log``. A batch run is the stream of its frames (:meth:`~.contract.Solver.run`).
 """
 from __future__ import annotations
 
@@ -41,14 +41,15 @@ import weakref
 
 import numpy as np
 
-from . import law
-from .energy import under_load_nodes
+from ..model import law
+from ..linear.under_load import under_load_nodes
 from .green import FIELD_DTYPE, Green
-from .interval import Coefficients
-from .params import Params, with_overrides
-from .solution import Frames, Solver
-from .solver import Simulation
-from .track import Track
+from ..linear.interval import Coefficients
+from ..model.params import Params, with_overrides
+from .contract import Frames, Solver
+from .events import ZoneExceeded, ZoneTooLarge
+from .sequential import Simulation
+from ..linear.track import Track
 from .zone import BLOCK, ElasticPart, Lookahead, Zone, one_blas_thread
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
@@ -58,17 +59,6 @@ MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's func
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
 LOOK_AHEAD = True           # while streaming, step the zone ahead on a second thread
 AHEAD = 8                   # windows the zone may be stepped ahead of the frames, at most
-
-
-class ZoneExceeded(RuntimeError):
-    """A node outside the candidate set came close to yielding where Y cannot grow.
-
-    After a change of speed, or when Y kept growing (``REGROWTH``).
-    """
-
-
-class ZoneTooLarge(MemoryError):
-    """The candidate set's Green's functions would not fit in this machine's memory."""
 
 
 def kept(track: Track) -> dict:
@@ -389,7 +379,7 @@ class Superposition(Solver):
         them once t reaches the passage's end; with ``stride`` only those of the global
         grid index k with k % stride == 0, the others are not assembled. ``rates``
         ``'axles'``: w_dot only at the nodes that give the axles' power
-        (:func:`~.energy.under_load_nodes`) and at Y, NaN elsewhere; ``'all'``: everywhere.
+        (:func:`~.under_load.under_load_nodes`) and at Y, NaN elsewhere; ``'all'``: everywhere.
         Meanwhile, and after it returns, the zone steps ahead on a second thread
         (``LOOK_AHEAD``, :meth:`_corrected`), which changes nothing in what comes out.
         """

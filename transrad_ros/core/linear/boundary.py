@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .eigenfield import Eigenfield
+from ..model.eigenfield import Eigenfield
 from .laplace import FrequencyGrid
 from .operator import dynamic_stiffness
 

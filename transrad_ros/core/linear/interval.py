@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .load import KERNELS
+from ..model.load import KERNELS
 from .track import Track
 
 

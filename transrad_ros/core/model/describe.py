@@ -15,7 +15,7 @@ class Spec:
     constraint: str
 
 
-#: Flat name (``group.field``, as in :func:`transrad_ros.core.params.to_flat`) -> Spec.
+#: Flat name (``group.field``, as in :func:`transrad_ros.core.model.params.to_flat`) -> Spec.
 PARAMETERS = {
     'beam.EI': Spec('N m^2', 'bending stiffness of the rail', 'finite, > 0'),
     'beam.rho': Spec('kg/m', 'mass per length of the rail', 'finite, > 0'),

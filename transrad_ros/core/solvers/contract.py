@@ -28,12 +28,16 @@ ending the run::
 """
 from __future__ import annotations
 
+import abc
+
 from dataclasses import dataclass, field
 from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-from .params import ParameterError
+from ..linear.track import Track
+from ..model.law import Foundation
+from ..model.params import ParameterError
 
 SLICE = 0.02                # [s] of simulated time per call of advance in a batch run
 
@@ -53,7 +57,7 @@ class Result:
     """A passage's solution, sampled on the uniform grid t = k dt (``solve_ivp``'s result).
 
     x [m] (M,); t [s] (K,); w, w_dot [m, m/s] (K, M); x_load [m] (K,); the restart times
-    [s]; the events (:class:`~.solver.Event`) and the foundation's plastic deformation w_pl
+    [s]; the events (:class:`~.events.Event`) and the foundation's plastic deformation w_pl
     [m] and branches at the end; per crossing function, the times [s] of its crossings
     ``t_crossings`` and w there ``w_crossings`` (n, M); ``status`` 0 when the passage ran to
     its end, 1 when a terminal crossing ended it (the frames then stop at the last one
@@ -75,14 +79,76 @@ class Result:
     message: str = 'the passage ran to its end'
 
 
-class Solver:
+class Solver(abc.ABC):
     """A passage's solver: the foundation state it holds, its stream of frames and its run.
 
-    Subclasses provide ``foundation`` (a :class:`~.law.Foundation`), ``track``, ``events``,
-    ``restarts``, ``done``, ``t_next`` (the time [s] of the next frame to give out),
-    ``set_velocity(t, v) -> bool`` and ``advance(t, stride=1, rates='all') -> Frames``; the
-    sequential one ``restart(t)`` too, with ``restartable`` True.
+    The contract, as scipy's ``OdeSolver``: a subclass sets the attributes below in its
+    constructor and implements the abstract members; :meth:`frames` and :meth:`run` are
+    built on them alone, and so is the node's passage machine
+    (``transrad_ros.passage.Follower``).
+
+    Attributes
+    ----------
+    track : Track
+        The discretised case (grid, operator, the train's eigenfield, ``duration``).
+    foundation : Foundation
+        The foundation state (:class:`~.law.Foundation`), updated as the passage runs; the
+        next passage may start from it.
+    v : float
+        The load's velocity [m/s] now.
+    events : list of Event
+        The nonlinear events so far (:class:`~.events.Event`), in time order.
+    restarts : list of float
+        The times [s] the linear part was restarted at (speed changes, forced restarts).
     """
+
+    track: Track
+    foundation: Foundation
+    v: float
+    events: list
+    restarts: list
+    restartable = False     # forced restarts (artificial events): the sequential solver's
+
+    @abc.abstractmethod
+    def advance(self, t: float, stride: int = 1, rates: str = 'all') -> Frames:
+        """Solve up to time ``t`` [s] and return the frames from :attr:`t_next` to ``t``.
+
+        ``stride``: every stride-th frame of the grid t = k dt; ``rates``: where ``w_dot``
+        is wanted (``'all'``, or a subset a solver documents; NaN elsewhere).
+        """
+
+    @abc.abstractmethod
+    def set_velocity(self, t: float, v: float) -> bool:
+        """Change the load's velocity to ``v`` [m/s] at about time ``t`` [s].
+
+        Return False, changing nothing, when the solver cannot follow it (the load past
+        the domain, say).
+        """
+
+    @property
+    @abc.abstractmethod
+    def done(self) -> bool:
+        """True once the load has left and the free field has decayed: the passage ended."""
+
+    @property
+    @abc.abstractmethod
+    def t_next(self) -> float:
+        """The time [s] of the next frame to give out."""
+
+    def restart(self, t: float) -> None:
+        """Force a restart at time ``t`` [s] (an artificial event, Sect. 4.1).
+
+        Only where :attr:`restartable` is True; the others refuse it.
+        """
+        raise ParameterError('forced restarts (artificial events) need '
+                             'numerics.method = sequential')
+
+    def look_ahead(self) -> None:
+        """Start solving ahead of the frames, where the solver can (a hint; no output)."""
+
+    def foreseen(self) -> Foundation | None:
+        """Return the foundation state the passage will end in once known ahead, else None."""
+        return None
 
     @property
     def w_pl(self) -> np.ndarray:
@@ -93,8 +159,6 @@ class Solver:
     def branch(self) -> np.ndarray:
         """Foundation branch of each node, 0..4 = A, B, C, D, S."""
         return self.foundation.branch
-
-    restartable = False     # forced restarts (artificial events): the sequential solver's
 
     def frames(self, slice_s: float = SLICE, stride: int = 1, rates: str = 'all',
                speeds: Sequence[tuple[float, float]] = (), restarts: Sequence[float] = (),

@@ -37,10 +37,10 @@ import numpy as np
 
 from threadpoolctl import ThreadpoolController
 
-from . import law
+from ..model import law
 from .green import Green, hat_transforms
-from .solver import EDGE_NODES, Event, PlasticAtBoundary
-from .track import Track
+from .events import EDGE_NODES, Event, PlasticAtBoundary
+from ..linear.track import Track
 
 BLOCK = 128                 # steps per block of the far history
 SUB = 16                    # steps per sub-block of the near sums (:func:`_push`)

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import profile
+from ..model import profile
 from .boundary import SemiInfinite
-from .eigenfield import Eigenfield, TrainField
+from ..model.eigenfield import Eigenfield, TrainField
 from .laplace import FrequencyGrid
 from .operator import BeamOperator, Factorised
-from .params import ParameterError, Params, scaled
+from ..model.params import ParameterError, Params, scaled
 from .stencil import fornberg
 
 SLOPE_STENCIL = fornberg(np.arange(7), 1)            # one-sided w' at an end node, O(dx^6)

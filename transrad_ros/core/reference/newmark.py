@@ -19,10 +19,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .law import Foundation
-from .params import Params, scaled
-from .stencil import CENTRAL_D4
-from .track import Track
+from ..model.law import Foundation
+from ..model.params import Params, scaled
+from ..linear.stencil import CENTRAL_D4
+from ..linear.track import Track
 
 EXTENSION, SPONGE = 40.0, 25.0      # [m] added at each end; the absorbing part of it
 BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable, no damping

@@ -27,10 +27,10 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 from .energy import free_field_flux, spectral_energy_density, spectral_integral, train_power
-from .params import Params, from_flat, to_flat, with_overrides
-from .method import NumericalInstability, PlasticAtBoundary, simulation
-from .solver import Simulation
-from .track import check_resolution
+from ..model.params import Params, from_flat, to_flat, with_overrides
+from ..solvers.factory import NumericalInstability, PlasticAtBoundary, make_solver
+from ..solvers.sequential import Simulation
+from ..linear.track import check_resolution
 
 # A_pl by superposition with the impulses within 0.5 % of its converged value at Fig. 8,
 # zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; docs/convergence.md): dx 0.1 m is 3.5 % off
@@ -192,7 +192,7 @@ def _reference(overrides: Mapping[str, Any], spectra: bool):
     """Return the case, its linear run, P_soft and the linear run's :func:`_power`."""
     params = case(overrides)
     linear = case({**overrides, 'foundation.plastic': False})
-    lin = simulation(linear)
+    lin = make_solver(linear)
     return params, lin, soft_power(lin), _power(linear, lin, spectra)
 
 
@@ -234,10 +234,10 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
            **{f'{k}_lin': v for k, v in radiated_lin.items()}}
     names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in', 'E_left', 'E_right')
     try:
-        first = simulation(params, track=lin.track)      # the same case: reuse its operators
+        first = make_solver(params, track=lin.track)      # the same case: reuse its operators
         out.update(_passage(params, first, t, P_lin, P_soft, spectra))
         if passages == 2:
-            second = simulation(params, track=first.track, foundation=first.foundation)
+            second = make_solver(params, track=first.track, foundation=first.foundation)
             out.update({f'{k}_2': v for k, v in
                         _passage(params, second, t, P_lin, P_soft, spectra).items()})
         out['status'] = 'ok'
@@ -297,7 +297,7 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
     rows, foundation, status = [], None, 'ok'
     try:
         for n in range(passages):
-            sim = simulation(params, track=lin.track, foundation=foundation)
+            sim = make_solver(params, track=lin.track, foundation=foundation)
             row = _passage(params, sim, t, P_lin, P_soft, False)
             yielded = sim.track.x[sim.w_pl < 0]
             rows.append({'passage': n + 1, **row,

@@ -314,7 +314,7 @@ def piecewise_homogeneous_response(x, t, *, rho, F0, v, k_left, c_left, k_right,
 
 def _halves(params) -> dict:
     """Return the scaled track of a case's abrupt linear limit (:func:`benchmark_for`)."""
-    from .params import scaled
+    from ..model.params import scaled
 
     s = scaled(params)
     fnd = params.foundation

@@ -1,26 +1,27 @@
 """The solver of a passage, as ``numerics.method`` names it.
 
 Both methods solve the same discrete model and share one interface
-(:class:`~.solution.Solver`: ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``,
+(:class:`~.contract.Solver`: ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``,
 ``foundation``, ``events``): 'sequential' restarts a Laplace
-interval of the whole domain at every event (:class:`~.solver.Simulation`, the paper's);
+interval of the whole domain at every event (:class:`~.sequential.Simulation`, the paper's);
 'superposition' steps the yielding nodes' corrections on the elastic track's Green's
 functions (:class:`~.superposition.Superposition`). A linear track needs neither: both are
 then the one elastic interval, and the sequential object is returned.
 """
 from __future__ import annotations
 
-from . import law
-from .params import ParameterError, Params
-from .solver import NumericalInstability, PlasticAtBoundary, Simulation
-from .superposition import Superposition, ZoneExceeded
-from .track import Track
+from ..model import law
+from ..model.params import ParameterError, Params
+from .events import NumericalInstability, PlasticAtBoundary, ZoneExceeded
+from .sequential import Simulation
+from .superposition import Superposition
+from ..linear.track import Track
 
-__all__ = ['NumericalInstability', 'PlasticAtBoundary', 'ZoneExceeded', 'simulation']
+__all__ = ['NumericalInstability', 'PlasticAtBoundary', 'ZoneExceeded', 'make_solver']
 
 
-def simulation(params: Params, track: Track | None = None,
-               foundation: law.Foundation | None = None, restarts: bool = False):
+def make_solver(params: Params, track: Track | None = None,
+                foundation: law.Foundation | None = None, restarts: bool = False):
     """Return a passage of the load over ``track`` (from params if None) and ``foundation``.
 
     ``restarts=True`` asks for forced restarts (artificial events, Sect. 4.1), which only

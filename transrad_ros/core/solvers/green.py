@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .track import Track
+from ..linear.track import Track
 
 SERIES_BELOW = 0.5          # |s h| below which the half hats' transforms use their series
 BATCH = 16                  # sources at a time while making the step weights

@@ -12,46 +12,24 @@ history at both ends.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
 
 import numpy as np
 
 from scipy.optimize import brentq
 
-from . import law
-from .boundary import TraceTransform
-from .eigenfield import Eigenfield
-from .interval import Coefficients, Interval, solve_interval
-from .params import Params
-from .solution import Frames, Solver
-from .track import Track
+from ..model import law
+from ..linear.boundary import TraceTransform
+from ..model.eigenfield import Eigenfield
+from ..linear.interval import Coefficients, Interval, solve_interval
+from ..model.params import Params
+from .contract import Frames, Solver
+from .events import EDGE_NODES, Event, NumericalInstability, PlasticAtBoundary
+from ..linear.track import Track
 
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
-EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
 END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the largest |w_dot|
 LOAD_NEAR = 1.0         # [m] and 2 bending wavelengths at f_max: the load's cut impulses' reach
-
-
-class PlasticAtBoundary(RuntimeError):
-    """The foundation yielded next to a boundary, where it is assumed linear."""
-
-
-class NumericalInstability(RuntimeError):
-    """A restart made the solution jump at an end: the run feeds energy in with no source."""
-
-
-@dataclass
-class Event:
-    """A nonlinear event: at time t [s] the nodes switched branch (from -> to, 'A'..'S')."""
-
-    t: float
-    nodes: list
-    changes: list
-
-    def __str__(self):
-        moves = ', '.join(f'{n}:{law.NAMES[a]}->{law.NAMES[b]}' for n, a, b in self.changes)
-        return f't={self.t:.6f} s {moves}'
 
 
 class Simulation(Solver):
@@ -343,12 +321,6 @@ class Simulation(Solver):
         self._emit(t)
         if t > self.T:                       # an event may have restarted past t already
             self._restart_here(t)
-
-    def look_ahead(self) -> None:
-        """Do nothing: each interval is solved when advanced to (Superposition steps ahead)."""
-
-    def foreseen(self) -> None:
-        """Return None: the end state is known at the end only (Superposition foresees it)."""
 
     def set_velocity(self, t: float, v: float) -> bool:
         """Change the load's velocity at (about) time t: a restart point (Sect. 2.2).

@@ -1,0 +1,1 @@
+"""The discretised linear track: stencils, operator, boundaries, Laplace inversion, intervals."""

@@ -1,0 +1,40 @@
+"""What every solver reports: nonlinear events and the refusals a passage can end in."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..model import law
+
+EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
+
+
+class PlasticAtBoundary(RuntimeError):
+    """The foundation yielded next to a boundary, where it is assumed linear."""
+
+
+class NumericalInstability(RuntimeError):
+    """A restart made the solution jump at an end: the run feeds energy in with no source."""
+
+
+@dataclass
+class Event:
+    """A nonlinear event: at time t [s] the nodes switched branch (from -> to, 'A'..'S')."""
+
+    t: float
+    nodes: list
+    changes: list
+
+    def __str__(self):
+        moves = ', '.join(f'{n}:{law.NAMES[a]}->{law.NAMES[b]}' for n, a, b in self.changes)
+        return f't={self.t:.6f} s {moves}'
+
+
+class ZoneExceeded(RuntimeError):
+    """A node outside the candidate set came close to yielding where Y cannot grow.
+
+    After a change of speed, or when Y kept growing (``REGROWTH``).
+    """
+
+
+class ZoneTooLarge(MemoryError):
+    """The candidate set's Green's functions would not fit in this machine's memory."""
