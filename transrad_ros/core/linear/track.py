@@ -74,10 +74,11 @@ class Track:
                 f'numerics.df = {df} Hz cannot resolve a run of {span:.3f} s (its '
                 f'{-self.t_start:.4f} s of lead-in included): need df <= {0.5 / span:.4g} Hz')
         soft = 0 if tr.direction == 'soft_to_stiff' else 1
-        # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
-        self.u_el = fnd.q * abs(self.eigen[soft].peak()[1])
-        # the train's peak steady-state settlement there: u_el / q for a single axle of F0
+        # the train's peak steady-state settlement on the soft side, and one axle's of F0
         self.u_steady = abs(self.train_field(self.eigen[soft]).peak()[1])
+        u_axle = abs(self.eigen[soft].peak()[1])
+        # elastic limit: q times the soft side's peak steady-state settlement (Sect. 3)
+        self.u_el = fnd.q * (self.u_steady if fnd.q_reference == 'train' else u_axle)
         rate = 0.05 * self.grid.omega[-1]
         self.ends = [SemiInfinite(side, x_end, sc.rho, c_ends[i], kA_ends[i], self.grid,
                                   self.eigen[i], rate)

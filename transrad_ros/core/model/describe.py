@@ -27,6 +27,8 @@ PARAMETERS = {
     'foundation.k_D': Spec('N/m^2', 'branch D (reloading) stiffness, soft side', 'finite, > 0'),
     'foundation.q': Spec('', 'elastic limit over the soft side\'s peak steady settlement',
                          'finite, > 1'),
+    'foundation.q_reference': Spec('', 'whose peak steady settlement foundation.q scales',
+                                   "'train' or 'axle'"),
     'foundation.zeta': Spec('', 'damping ratio of branch A (damping = ratio)', 'in (0, 1)'),
     'foundation.damping': Spec('', 'damping model', "'ratio' or 'constant'"),
     'foundation.c_S': Spec('N s/m^2', 'damping left in separation', 'finite, >= 0'),
@@ -63,8 +65,8 @@ PARAMETERS = {
     'numerics.load': Spec('', 'how the point load reaches the nodes',
                           "'impulse', 'hat' or 'cubic'"),
     'numerics.method': Spec('', 'solver of the nonlinear track',
-                            "'sequential' or 'superposition'"),
-    'numerics.substeps': Spec('', 'superposition steps per output step dt',
+                            "'sequential', 'superposition' or 'stepping'"),
+    'numerics.substeps': Spec('', 'superposition or stepping steps per output step dt',
                               'an integer in [1, 64]'),
 }
 

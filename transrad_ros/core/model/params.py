@@ -13,7 +13,8 @@ from typing import Any, Mapping
 DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
 DAMPING_MODELS = ('ratio', 'constant')
 LOAD_MODELS = ('impulse', 'hat', 'cubic')
-METHODS = ('sequential', 'superposition')
+METHODS = ('sequential', 'superposition', 'stepping')
+Q_REFERENCES = ('train', 'axle')
 SPEED_UNITS = ('c_min', 'm/s')
 # A passage is one frequency grid over its duration, which the train lengthens: its Green's
 # functions (Y x M x n, 0.4 GB for one axle at 2000 Hz, dx 0.1 m) grow with it.
@@ -56,7 +57,10 @@ class Foundation:
     """Piecewise-linear Winkler foundation of the soft side (Table 1, Sect. 3).
 
     k_A..k_D are the branch stiffnesses [N/m^2] of the soft side; the stiff side has p times
-    these. q = w_el / w^e_max sets the elastic limit. Damping is either a ratio zeta of
+    these. q = w_el / w^e_max sets the elastic limit, w^e_max the peak steady-state
+    settlement on the soft side (Sect. 3) of the whole train (``q_reference='train'``: the
+    paper's "steady-state eigenfield in the linear regime", for a train its eigenfield) or of
+    one axle of load.F0 (``'axle'``: the limit of a single axle, whatever the train). Damping is either a ratio zeta of
     branch A (Eq. 74) or, with ``damping='constant'``, the soft side's c everywhere
     (Sect. 4.4). c_S [N s/m^2] is the damping left in separation (Eq. 72); the paper gives
     no value. ``plastic=False`` keeps every node on branch A (the linear limit of Sect. 4.1).
@@ -69,6 +73,7 @@ class Foundation:
     k_C: float = 233.33e6
     k_D: float = 83.33e6
     q: float = 1.1
+    q_reference: str = 'train'
     zeta: float = 0.05
     damping: str = 'ratio'
     c_S: float = 0.0
@@ -80,6 +85,7 @@ class Foundation:
             _positive(f'foundation.{name}', getattr(self, name))
         if not (math.isfinite(self.q) and self.q > 1.0):
             raise ParameterError(f'foundation.q must be a finite number > 1, got {self.q!r}')
+        _choice('foundation.q_reference', self.q_reference, Q_REFERENCES)
         if not (math.isfinite(self.zeta) and 0.0 < self.zeta < 1.0):
             raise ParameterError(f'foundation.zeta must lie in (0, 1), got {self.zeta!r}')
         _choice('foundation.damping', self.damping, DAMPING_MODELS)

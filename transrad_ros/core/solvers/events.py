@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..model import law
 
 EDGE_NODES = 10         # plastic behaviour this close to an end invalidates the boundaries
@@ -38,3 +40,12 @@ class ZoneExceeded(RuntimeError):
 
 class ZoneTooLarge(MemoryError):
     """The candidate set's Green's functions would not fit in this machine's memory."""
+
+
+def yielded_at_boundary(x, L: float) -> PlasticAtBoundary:
+    """The refusal of a foundation yielded at ``x`` [m], within EDGE_NODES of an end."""
+    x = np.asarray(x, dtype=float)
+    return PlasticAtBoundary(
+        f'the foundation yielded at x = {x.min():.2f}..{x.max():.2f} m, within {EDGE_NODES} '
+        f'nodes of a boundary of [0, {L:g}] m, where the non-reflective boundaries assume a '
+        'linear foundation: lengthen domain.L or move transition.x_tc')

@@ -14,6 +14,7 @@ from ..model import law
 from ..model.params import ParameterError, Params
 from .events import NumericalInstability, PlasticAtBoundary, ZoneExceeded
 from .sequential import Simulation
+from .stepping import Stepping
 from .superposition import Superposition
 from ..linear.track import Track
 
@@ -33,4 +34,6 @@ def make_solver(params: Params, track: Track | None = None,
     if restarts:
         raise ParameterError('artificial events on a plastic foundation need '
                              f'numerics.method = sequential, got {method!r}')
+    if method == 'stepping':
+        return Stepping(params, track=track, foundation=foundation)
     return Superposition(params, track=track, foundation=foundation)

@@ -23,7 +23,7 @@ from ..model.eigenfield import Eigenfield
 from ..linear.interval import Coefficients, Interval, solve_interval
 from ..model.params import Params
 from .contract import Frames, Solver
-from .events import EDGE_NODES, Event, NumericalInstability, PlasticAtBoundary
+from .events import EDGE_NODES, Event, NumericalInstability, yielded_at_boundary
 from ..linear.track import Track
 
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
@@ -291,11 +291,7 @@ class Simulation(Solver):
         edge = np.r_[b[:EDGE_NODES], b[-EDGE_NODES:]]
         if np.any(edge != law.A):
             bad = np.flatnonzero(b != law.A)
-            raise PlasticAtBoundary(
-                f'the foundation yielded at x = {self.track.x[bad].min():.2f}..'
-                f'{self.track.x[bad].max():.2f} m, within {EDGE_NODES} nodes of a boundary '
-                f'of [0, {self.track.L:g}] m, where the non-reflective boundaries assume a '
-                'linear foundation: lengthen domain.L or move transition.x_tc')
+            raise yielded_at_boundary(self.track.x[bad], self.track.L)
 
     def restart_time(self, t: float, after: bool = False) -> float:
         """Return the restart time nearest t at which the load is on a node or mid-cell.

@@ -39,7 +39,7 @@ from threadpoolctl import ThreadpoolController
 
 from ..model import law
 from .green import Green, hat_transforms
-from .events import EDGE_NODES, Event, PlasticAtBoundary
+from .events import EDGE_NODES, Event, yielded_at_boundary
 from ..linear.track import Track
 
 BLOCK = 128                 # steps per block of the far history
@@ -754,12 +754,7 @@ class Zone:
         branch, u_m, R_m = (part[e].copy() for part in self._after)
         self.states.append((n * self.h, branch, u_m, R_m))
         if np.any(self.edge & (branch != law.A)):
-            bad = self.track.x[self.nodes[branch != law.A]]
-            raise PlasticAtBoundary(
-                f'the foundation yielded at x = {bad.min():.2f}..{bad.max():.2f} m, '
-                f'within {EDGE_NODES} nodes of a boundary of [0, {self.track.L:g}] m, '
-                'where the non-reflective boundaries assume a linear foundation: '
-                'lengthen domain.L or move transition.x_tc')
+            raise yielded_at_boundary(self.track.x[self.nodes[branch != law.A]], self.track.L)
 
     def checkpoint(self) -> Checkpoint:
         """Return the state that stepping on changes, to go back to with :meth:`restore`."""

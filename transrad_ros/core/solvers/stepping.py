@@ -1,0 +1,247 @@
+"""The stepping solver: the elastic track's response plus a correction field stepped in time.
+
+For a piecewise-linear foundation write the displacement as w = w_A + w_c, with w_A the
+all-elastic track's response to the train (one linear Laplace interval per speed, ends
+included: the samples that the superposition solver also uses) and w_c the correction of
+the nodes off branch A. On branch h a node's reaction is R = k_h u + R_h with damping c_h,
+so that, subtracting w_A's equation from the whole one (Eqs. 22-23, scaled by EI),
+
+    w_c'''' + rho w_c_tt + c_h w_c_t + k_h w_c = -(k_h - k_A) w_A + R_h - (c_h - c_A) w_A_t,
+
+with the right-hand side non-zero only at the nodes off A. w_c starts at rest and is stepped
+on the same 9-point stencil (Eq. 79) by the average-acceleration Newmark rule at
+h = dt / ``numerics.substeps``, with w_A between its samples by cubic Hermite interpolation of
+(w_A, w_A_t). Every node of [0, L] follows the law after each step (law.Foundation), a peak
+on B located on the cubic Hermite interpolant of the step; no candidate set is chosen, none
+can be missed. Outside [0, L] the grid goes on ``EXTENSION`` metres with the end nodes'
+foundation, the outer ``SPONGE`` metres of it damped up to ``SPONGE_GAIN`` times the track's
+so that w_c leaves without reflection. The cost of a step is a banded solve of the extended
+grid (its Cholesky factor redone at each event), whatever the train: memory and time per
+simulated second are linear in the domain's length and independent of the axles.
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from scipy.linalg import cho_solve_banded, cholesky_banded
+
+from ..linear.stencil import CENTRAL_D4
+from ..linear.track import Track
+from ..model import law
+from ..model.params import Params
+from .contract import Frames, Solver
+from .events import EDGE_NODES, Event, yielded_at_boundary
+from .superposition import elastic_run
+from .zone import hermite_peak
+
+EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
+SPONGE_GAIN = 200.0                 # damping at the outer end over the track's
+BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable
+
+
+class Stepping(Solver):
+    """A passage of the train solved as w_A plus a time-stepped correction (module doc)."""
+
+    def __init__(self, params: Params, track: Track | None = None,
+                 foundation: law.Foundation | None = None):
+        """Set up a passage; ``foundation`` is the state a previous passage left."""
+        self.track = track or Track(params)
+        tr = self.track
+        self.params = params
+        self.elastic, _, self._samples, _ = elastic_run(params, tr)
+        fnd = params.foundation
+        self.foundation = (copy.deepcopy(foundation) if foundation is not None else
+                           law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
+                                          switch_ratio=fnd.switch_ratio))
+        self.plastic = fnd.plastic
+        self.substeps = params.numerics.substeps
+        self.h = tr.grid.dt / self.substeps
+        self.events: list[Event] = []
+        self._next = 0                  # the next frame's index on the grid t = k dt
+        self._feed = {}                 # elastic samples by index, from the run or advanced
+        n = int(round(EXTENSION / tr.dx))
+        self._inside = slice(n, n + tr.M)
+        x = np.arange(-n, tr.M + n) * tr.dx
+        outer = np.clip(np.maximum(x[0] + SPONGE - x, x - x[-1] + SPONGE) / SPONGE, 0.0, None)
+
+        def extended(a):
+            return np.r_[np.full(n, a[0]), a, np.full(n, a[-1])]
+        self._k_A = extended(tr.k['A'])
+        self._c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 2)
+        self._band = np.zeros((5, x.size))             # D4 in upper banded storage
+        for d in range(5):
+            self._band[4 - d, d:] = CENTRAL_D4[4 + d] / tr.dx ** 4
+        self._w, self._v, self._a = (np.zeros(x.size) for _ in range(3))   # w_c
+        self._active = False            # w_c and its forcing are zero until a node leaves A
+        self._factor()
+
+    # -- the law's coefficients on the extended grid ------------------------------------------
+    def _factor(self) -> None:
+        """Take the branches' (k, c, R_h) and factor the step's matrix."""
+        k, c, R_h = self.foundation.coefficients()
+        inside = self._inside
+        self._k, self._c = self._k_A.copy(), self._c_A.copy()
+        self._k[inside], self._c[inside] = k, c
+        self._R_h = R_h
+        off = (k != self._k_A[inside]) | (c != self._c_A[inside]) | (R_h != 0.0)
+        self._off = np.flatnonzero(off)
+        self._active = self._active or off.any()
+        sc = self.track.sc
+        band = self._band.copy()
+        band[4] += self._k + GAMMA / (BETA * self.h) * self._c + sc.rho / (BETA * self.h ** 2)
+        self._cholesky = cholesky_banded(band)
+
+    def _forcing(self, w_A: np.ndarray, v_A: np.ndarray) -> np.ndarray:
+        """The right-hand side of w_c's equation on the extended grid (module doc)."""
+        f = np.zeros(self._w.size)
+        j, inside = self._off, self._inside.start + self._off
+        f[inside] = (-(self._k[inside] - self._k_A[inside]) * w_A[j] + self._R_h[j]
+                     - (self._c[inside] - self._c_A[inside]) * v_A[j])
+        return f
+
+    def _stiffness(self, w: np.ndarray) -> np.ndarray:
+        """w'''' of the extended grid (the 9-point stencil, zero past its ends)."""
+        out = self._band[4] * w
+        for d in range(1, 5):
+            out[d:] += self._band[4 - d, d:] * w[:-d]
+            out[:-d] += self._band[4 - d, d:] * w[d:]
+        return out
+
+    def _acceleration(self, f: np.ndarray) -> np.ndarray:
+        """w_c_tt from the equation of motion at the current state and forcing."""
+        w, v = self._w, self._v
+        return (f - self._stiffness(w) - self._k * w - self._c * v) / self.track.sc.rho
+
+    # -- the elastic part -----------------------------------------------------------------------
+    def _elastic(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """(w_A, w_A_t, load position) at frame k: the run's samples, or advanced to."""
+        run, g = self._samples, self.track.grid
+        if run is not None:
+            if k >= run.t.size:
+                raise IndexError(k)
+            return run.w[k], run.w_dot[k], run.x_load[k]
+        if k not in self._feed:
+            frames = self.elastic.advance(k * g.dt)
+            for t, w, v, x in zip(frames.t, frames.w, frames.w_dot, frames.x_load):
+                self._feed[int(round(t / g.dt))] = (w, v, x)
+            for old in [i for i in self._feed if i < k - 1]:
+                del self._feed[old]
+        return self._feed[k]
+
+    # -- stepping ---------------------------------------------------------------------------
+    def _step_frame(self, k: int) -> None:
+        """Step w_c from frame k to k + 1 in ``substeps`` Newmark steps, the law after each."""
+        w0, v0, _ = self._elastic(k)
+        w1, v1, _ = self._elastic(k + 1)
+        dt, h, s = self.track.grid.dt, self.h, self.substeps
+        inside, rho = self._inside, self.track.sc.rho
+        u_prev = -(w0 + self._w[inside])
+        ud_prev = -(v0 + self._v[inside])
+        for i in range(1, s + 1):
+            th = i / s
+            h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
+            h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
+            d00, d10 = 6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1
+            d01, d11 = -6 * th ** 2 + 6 * th, 3 * th ** 2 - 2 * th
+            w_A = h00 * w0 + h10 * dt * v0 + h01 * w1 + h11 * dt * v1
+            v_A = (d00 * w0 + d01 * w1) / dt + d10 * v0 + d11 * v1
+            if self._active:
+                w, v, a = self._w, self._v, self._a
+                rhs = (self._forcing(w_A, v_A)
+                       + rho * (w / (BETA * h ** 2) + v / (BETA * h) + (0.5 / BETA - 1) * a)
+                       + self._c * (GAMMA / (BETA * h) * w + (GAMMA / BETA - 1) * v
+                                    + h * (GAMMA / (2 * BETA) - 1) * a))
+                w_new = cho_solve_banded((self._cholesky, False), rhs, check_finite=False)
+                a_new = (w_new - w) / (BETA * h ** 2) - v / (BETA * h) - (0.5 / BETA - 1) * a
+                self._v = v + h * ((1 - GAMMA) * a + GAMMA * a_new)
+                self._w, self._a = w_new, a_new
+            u = -(w_A + self._w[inside])
+            u_dot = -(v_A + self._v[inside])
+            if self.plastic:
+                self._switch(k * dt + i * h, u_prev, ud_prev, u, u_dot, w_A, v_A)
+            u_prev, ud_prev = u, u_dot
+
+    def _switch(self, t, u0, ud0, u1, ud1, w_A, v_A) -> None:
+        """Apply the law after a step; at an event refactor and take the new forces."""
+        fnd = self.foundation
+        peak = u1.copy()
+        turning = (fnd.branch == law.B) & (ud1 <= 0.0)
+        if turning.any():
+            peak[turning] = hermite_peak(u0[turning], u1[turning], ud0[turning], ud1[turning],
+                                         self.h)
+        changes = fnd.switch_branches(u1, ud1, peak)
+        if not changes:
+            return
+        nodes = sorted({n for n, _, _ in changes})
+        self.events.append(Event(t, nodes, changes))
+        M = self.track.M
+        edge = [n for n in nodes if n < EDGE_NODES or n >= M - EDGE_NODES]
+        if edge and np.any(fnd.branch[edge] != law.A):
+            raise yielded_at_boundary(self.track.x[np.flatnonzero(fnd.branch != law.A)],
+                                      self.track.L)
+        self._factor()
+        self._a = self._acceleration(self._forcing(w_A, v_A))
+
+    # -- the contract -------------------------------------------------------------------------
+    @property
+    def v(self) -> float:
+        """The load's current velocity [m/s]."""
+        return self.elastic.v
+
+    @property
+    def restarts(self) -> list[float]:
+        return self.elastic.restarts
+
+    @property
+    def done(self) -> bool:
+        """The passage is over: the load is numerics.tail metres past x = L."""
+        return self._next * self.track.grid.dt > self.track.duration
+
+    @property
+    def t_next(self) -> float:
+        """The time [s] of the next frame to give out."""
+        return self._next * self.track.grid.dt
+
+    def load_position(self, t):
+        """The leading axle's position [m] at time(s) t [s]."""
+        return self.elastic.load_position(t)
+
+    def set_velocity(self, t: float, v: float) -> bool:
+        """Change the load's velocity at (about) time t: w_A restarts, w_c steps on.
+
+        w_c's equation does not hold the speed, so only the elastic part restarts; its
+        samples come from the elastic run advanced from then on. Returns False where the
+        change is not followed (as :meth:`~.sequential.Simulation.set_velocity`).
+        """
+        self.track.check_speed(v)
+        g = self.track.grid
+        if self._samples is not None:           # the elastic run from its samples on
+            self.elastic.advance((self._next - 1) * g.dt)
+            self._feed = {self._next - 1: tuple(a[self._next - 1] for a in (
+                self._samples.w, self._samples.w_dot, self._samples.x_load))}
+            self._samples = None
+        return self.elastic.set_velocity(t, v)
+
+    def advance(self, t: float, stride: int = 1, rates: str = 'all') -> Frames:
+        """Solve up to time t [s] and return the frames k dt <= t not given out yet.
+
+        With ``stride`` only the frames of index k % stride == 0; ``rates`` is accepted for
+        the contract, w_dot comes at every node.
+        """
+        g, tr = self.track.grid, self.track
+        last = int(np.floor(min(t, tr.duration) / g.dt + 1e-9))
+        t_out, w_out, v_out, x_out = [], [], [], []
+        for k in range(self._next, last + 1):
+            if k > 0:
+                self._step_frame(k - 1)
+            if k % stride == 0:
+                w_A, v_A, x = self._elastic(k)
+                t_out.append(k * g.dt)
+                w_out.append(w_A + self._w[self._inside])
+                v_out.append(v_A + self._v[self._inside])
+                x_out.append(x)
+        self._next = max(self._next, last + 1)
+        M = tr.M
+        return Frames(np.array(t_out), np.array(w_out).reshape(-1, M),
+                      np.array(v_out).reshape(-1, M), np.array(x_out))
