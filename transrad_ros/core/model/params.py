@@ -57,15 +57,15 @@ class Foundation:
     """Piecewise-linear Winkler foundation of the soft side (Table 1, Sect. 3).
 
     k_A..k_D are the branch stiffnesses [N/m^2] of the soft side; the stiff side has p times
-    these. q = w_el / w^e_max sets the elastic limit, w^e_max the peak steady-state
-    settlement on the soft side (Sect. 3) of the whole train (``q_reference='train'``: the
-    paper's "steady-state eigenfield in the linear regime", for a train its eigenfield) or of
-    one axle of load.F0 (``'axle'``: the limit of a single axle, whatever the train). Damping is either a ratio zeta of
-    branch A (Eq. 74) or, with ``damping='constant'``, the soft side's c everywhere
-    (Sect. 4.4). c_S [N s/m^2] is the damping left in separation (Eq. 72); the paper gives
-    no value. ``plastic=False`` keeps every node on branch A (the linear limit of Sect. 4.1).
-    ``switch_ratio`` sets the C->D switch force R_CD = switch_ratio k_A u_el (default 1: the
-    force at which loading left branch A, an inference from the text, not a quote).
+    these. q = w_el / w^e_max sets the elastic limit, w^e_max the peak steady-state settlement
+    on the soft side (Sect. 3) of the whole train (``q_reference='train'``: the paper's
+    "steady-state eigenfield in the linear regime", for a train its eigenfield) or of one axle
+    of load.F0 (``'axle'``: the limit of a single axle, whatever the train). Damping is either
+    a ratio zeta of branch A (Eq. 74) or, with ``damping='constant'``, the soft side's c
+    everywhere (Sect. 4.4). c_S [N s/m^2] is the damping left in separation (Eq. 72); the paper
+    gives no value. ``plastic=False`` keeps every node on branch A (the linear limit of Sect.
+    4.1). ``switch_ratio`` sets the C->D switch force R_CD = switch_ratio k_A u_el (default 1:
+    the force at which loading left branch A, an inference from the text, not a quote).
     """
 
     k_A: float = 83.33e6
@@ -207,9 +207,11 @@ class Numerics:
     as it passes (Eq. 25); 'hat', shared linearly between the two nodes around it, or
     'cubic', among four nodes by Keys' kernel (the same impulse spread; see core/load.py).
     ``method`` is how the nonlinear track is solved: 'sequential', a new Laplace interval of
-    the whole domain at every event (the paper's), or 'superposition', the elastic track's
-    response plus its Green's functions driven by the yielding nodes' reaction corrections,
-    stepped at h = dt / ``substeps`` with dt the output step of the frequency grid.
+    the whole domain at every event (the paper's); 'superposition', the elastic track's
+    response plus its Green's functions driven by the yielding nodes' reaction corrections;
+    or 'stepping', the elastic track's response plus a correction field stepped in time on
+    the same grid (for trains: its cost does not grow with the axles). Both of the last two
+    step at h = dt / ``substeps`` with dt the output step of the frequency grid.
     """
 
     f_max: float = 1000.0

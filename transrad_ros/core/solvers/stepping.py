@@ -24,8 +24,8 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from scipy.linalg import cho_solve_banded, cholesky_banded
 
+from ..linear import banded
 from ..linear.stencil import CENTRAL_D4
 from ..linear.track import Track
 from ..model import law
@@ -38,6 +38,19 @@ from .zone import hermite_peak
 EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
 SPONGE_GAIN = 200.0                 # damping at the outer end over the track's
 BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable
+SPLITS = 4                          # re-steps of one step to its events, at most
+
+
+def _crossing(branch, lower, upper, u0, u1, ud0, ud1) -> np.ndarray:
+    """The fraction of a step at which each node left its branch, linear in the step.
+
+    Thresholds of u (``lower``, ``upper``: law.Foundation.bounds) or, on B, the zero of u_dot.
+    """
+    with np.errstate(divide='ignore', invalid='ignore'):
+        share = np.where(branch == law.B, ud0 / (ud0 - ud1),
+                         np.where(u1 > upper, (upper - u0) / (u1 - u0),
+                                  (u0 - lower) / (u0 - u1)))
+    return np.clip(np.nan_to_num(share, nan=1.0), 0.0, 1.0)
 
 
 class Stepping(Solver):
@@ -69,16 +82,14 @@ class Stepping(Solver):
             return np.r_[np.full(n, a[0]), a, np.full(n, a[-1])]
         self._k_A = extended(tr.k['A'])
         self._c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 2)
-        self._band = np.zeros((5, x.size))             # D4 in upper banded storage
-        for d in range(5):
-            self._band[4 - d, d:] = CENTRAL_D4[4 + d] / tr.dx ** 4
+        self._d4 = CENTRAL_D4[4:] / tr.dx ** 4         # D4's diagonal and off-diagonals
         self._w, self._v, self._a = (np.zeros(x.size) for _ in range(3))   # w_c
         self._active = False            # w_c and its forcing are zero until a node leaves A
-        self._factor()
+        self._factor(self.h)
 
     # -- the law's coefficients on the extended grid ------------------------------------------
-    def _factor(self) -> None:
-        """Take the branches' (k, c, R_h) and factor the step's matrix."""
+    def _factor(self, h: float) -> None:
+        """Take the branches' (k, c, R_h) and factor the matrix of a step of length h."""
         k, c, R_h = self.foundation.coefficients()
         inside = self._inside
         self._k, self._c = self._k_A.copy(), self._c_A.copy()
@@ -88,9 +99,8 @@ class Stepping(Solver):
         self._off = np.flatnonzero(off)
         self._active = self._active or off.any()
         sc = self.track.sc
-        band = self._band.copy()
-        band[4] += self._k + GAMMA / (BETA * self.h) * self._c + sc.rho / (BETA * self.h ** 2)
-        self._cholesky = cholesky_banded(band)
+        diagonal = self._d4[0] + self._k + GAMMA / (BETA * h) * self._c + sc.rho / (BETA * h ** 2)
+        self._cholesky, self._h = banded.cholesky(diagonal, self._d4), h
 
     def _forcing(self, w_A: np.ndarray, v_A: np.ndarray) -> np.ndarray:
         """The right-hand side of w_c's equation on the extended grid (module doc)."""
@@ -102,10 +112,10 @@ class Stepping(Solver):
 
     def _stiffness(self, w: np.ndarray) -> np.ndarray:
         """w'''' of the extended grid (the 9-point stencil, zero past its ends)."""
-        out = self._band[4] * w
-        for d in range(1, 5):
-            out[d:] += self._band[4 - d, d:] * w[:-d]
-            out[:-d] += self._band[4 - d, d:] * w[d:]
+        out = self._d4[0] * w
+        for d in range(1, banded.BAND + 1):
+            out[d:] += self._d4[d] * w[:-d]
+            out[:-d] += self._d4[d] * w[d:]
         return out
 
     def _acceleration(self, f: np.ndarray) -> np.ndarray:
@@ -130,57 +140,102 @@ class Stepping(Solver):
         return self._feed[k]
 
     # -- stepping ---------------------------------------------------------------------------
-    def _step_frame(self, k: int) -> None:
-        """Step w_c from frame k to k + 1 in ``substeps`` Newmark steps, the law after each."""
+    def _hermite(self, k: int, th: float) -> tuple[np.ndarray, np.ndarray]:
+        """(w_A, w_A_t) at t = (k + th) dt: the cubic Hermite interpolant of the samples."""
         w0, v0, _ = self._elastic(k)
         w1, v1, _ = self._elastic(k + 1)
-        dt, h, s = self.track.grid.dt, self.h, self.substeps
-        inside, rho = self._inside, self.track.sc.rho
-        u_prev = -(w0 + self._w[inside])
-        ud_prev = -(v0 + self._v[inside])
-        for i in range(1, s + 1):
-            th = i / s
-            h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
-            h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
-            d00, d10 = 6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1
-            d01, d11 = -6 * th ** 2 + 6 * th, 3 * th ** 2 - 2 * th
-            w_A = h00 * w0 + h10 * dt * v0 + h01 * w1 + h11 * dt * v1
-            v_A = (d00 * w0 + d01 * w1) / dt + d10 * v0 + d11 * v1
-            if self._active:
-                w, v, a = self._w, self._v, self._a
-                rhs = (self._forcing(w_A, v_A)
-                       + rho * (w / (BETA * h ** 2) + v / (BETA * h) + (0.5 / BETA - 1) * a)
-                       + self._c * (GAMMA / (BETA * h) * w + (GAMMA / BETA - 1) * v
-                                    + h * (GAMMA / (2 * BETA) - 1) * a))
-                w_new = cho_solve_banded((self._cholesky, False), rhs, check_finite=False)
-                a_new = (w_new - w) / (BETA * h ** 2) - v / (BETA * h) - (0.5 / BETA - 1) * a
-                self._v = v + h * ((1 - GAMMA) * a + GAMMA * a_new)
-                self._w, self._a = w_new, a_new
-            u = -(w_A + self._w[inside])
-            u_dot = -(v_A + self._v[inside])
-            if self.plastic:
-                self._switch(k * dt + i * h, u_prev, ud_prev, u, u_dot, w_A, v_A)
-            u_prev, ud_prev = u, u_dot
+        dt = self.track.grid.dt
+        h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
+        h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
+        d00, d10 = 6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1
+        d11 = 3 * th ** 2 - 2 * th
+        return (h00 * w0 + h10 * dt * v0 + h01 * w1 + h11 * dt * v1,
+                d00 * (w0 - w1) / dt + d10 * v0 + d11 * v1)
 
-    def _switch(self, t, u0, ud0, u1, ud1, w_A, v_A) -> None:
-        """Apply the law after a step; at an event refactor and take the new forces."""
+    def _newmark(self, h: float, w_A: np.ndarray, v_A: np.ndarray) -> None:
+        """One Newmark step of w_c of length h, forced by w_A's state at its end."""
+        if self._h != h:
+            self._factor(h)
+        w, v, a, rho = self._w, self._v, self._a, self.track.sc.rho
+        rhs = (self._forcing(w_A, v_A)
+               + rho * (w / (BETA * h ** 2) + v / (BETA * h) + (0.5 / BETA - 1) * a)
+               + self._c * (GAMMA / (BETA * h) * w + (GAMMA / BETA - 1) * v
+                            + h * (GAMMA / (2 * BETA) - 1) * a))
+        w_new = banded.solve(self._cholesky, rhs)
+        a_new = (w_new - w) / (BETA * h ** 2) - v / (BETA * h) - (0.5 / BETA - 1) * a
+        self._v = v + h * ((1 - GAMMA) * a + GAMMA * a_new)
+        self._w, self._a = w_new, a_new
+
+    def _settlement(self, w_A, v_A) -> tuple[np.ndarray, np.ndarray]:
+        inside = self._inside
+        return -(w_A + self._w[inside]), -(v_A + self._v[inside])
+
+    def _step_frame(self, k: int) -> None:
+        """Step w_c from frame k to k + 1 in ``substeps`` steps (:meth:`_step`)."""
+        s = self.substeps
+        for i in range(s):
+            self._step(k, i / s, (i + 1) / s)
+
+    def _step(self, k: int, th0: float, th1: float) -> None:
+        """Step w_c over (k + th0) dt .. (k + th1) dt, the law's events located inside.
+
+        A step whose end finds nodes off their branch is taken again up to the earliest
+        crossing (linear in the step's settlement, or its rate for a peak on B), where those
+        nodes switch, and then on to its end (up to ``SPLITS`` times; later crossings
+        switch at the end of the step).
+        """
+        dt = self.track.grid.dt
         fnd = self.foundation
-        peak = u1.copy()
-        turning = (fnd.branch == law.B) & (ud1 <= 0.0)
-        if turning.any():
-            peak[turning] = hermite_peak(u0[turning], u1[turning], ud0[turning], ud1[turning],
-                                         self.h)
-        changes = fnd.switch_branches(u1, ud1, peak)
-        if not changes:
-            return
-        nodes = sorted({n for n, _, _ in changes})
-        self.events.append(Event(t, nodes, changes))
-        M = self.track.M
+        for split in range(SPLITS + 1):
+            w_A0, v_A0 = self._hermite(k, th0)
+            u0, ud0 = self._settlement(w_A0, v_A0)
+            start = (self._w, self._v, self._a)
+            w_A, v_A = self._hermite(k, th1)
+            if self._active:
+                self._newmark((th1 - th0) * dt, w_A, v_A)
+            if not self.plastic:
+                return
+            u1, ud1 = self._settlement(w_A, v_A)
+            before = (fnd.branch.copy(), fnd.u_m.copy(), fnd.R_m.copy())
+            lower, upper = fnd.bounds()
+            peak = u1.copy()
+            turning = (fnd.branch == law.B) & (ud1 <= 0.0)
+            if turning.any():
+                peak[turning] = hermite_peak(u0[turning], u1[turning], ud0[turning],
+                                             ud1[turning], (th1 - th0) * dt)
+            changes = fnd.switch_branches(u1, ud1, peak)
+            if not changes:
+                return
+            nodes = np.array(sorted({n for n, _, _ in changes}))
+            share = _crossing(before[0][nodes], lower[nodes], upper[nodes], u0[nodes],
+                              u1[nodes], ud0[nodes], ud1[nodes])
+            first = share.min()
+            if split == SPLITS or first > 1.0 - 1e-6:
+                self._event(k, th1, nodes, changes, w_A, v_A)
+                return
+            after = (fnd.branch.copy(), fnd.u_m.copy(), fnd.R_m.copy())
+            fnd.branch[:], fnd.u_m[:], fnd.R_m[:] = before
+            self._w, self._v, self._a = start
+            th = th0 + max(first, 1e-6) * (th1 - th0)
+            w_A, v_A = self._hermite(k, th)
+            if self._active:
+                self._newmark((th - th0) * dt, w_A, v_A)
+            now = nodes[share <= first + 1e-9]
+            fnd.branch[now], fnd.u_m[now], fnd.R_m[now] = (x[now] for x in after)
+            self._event(k, th, now, [c for c in changes if c[0] in set(now.tolist())],
+                        w_A, v_A)
+            th0 = th
+
+    def _event(self, k, th, nodes, changes, w_A, v_A) -> None:
+        """Record the switch of ``nodes``, refactor and take the new forces."""
+        fnd, M = self.foundation, self.track.M
+        self.events.append(Event((k + th) * self.track.grid.dt, [int(n) for n in nodes],
+                                 changes))
         edge = [n for n in nodes if n < EDGE_NODES or n >= M - EDGE_NODES]
         if edge and np.any(fnd.branch[edge] != law.A):
             raise yielded_at_boundary(self.track.x[np.flatnonzero(fnd.branch != law.A)],
                                       self.track.L)
-        self._factor()
+        self._factor(self._h)
         self._a = self._acceleration(self._forcing(w_A, v_A))
 
     # -- the contract -------------------------------------------------------------------------

@@ -1,0 +1,58 @@
+"""Symmetric positive definite banded systems with constant off-diagonals, compiled.
+
+The matrix of a time step of the 9-point stencil (Eq. 79): a diagonal that varies from node
+to node (the foundation's branch, damping and the step's mass term) and four off-diagonals
+that do not (the stencil over dx^4). :func:`cholesky` factors it as L L^T, L lower banded
+and stored by diagonals (``L[d, i]`` = L[i, i - d], d >= 1); :func:`solve` solves with the factor.
+Both cost O(N) and take none of LAPACK's call overhead, which at a few thousand nodes is
+most of the time of a step.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+BAND = 4                    # off-diagonals on each side
+
+
+@numba.njit(cache=True, nogil=True)
+def cholesky(diagonal: np.ndarray, off: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """Factor the matrix with ``diagonal`` (N,) and off-diagonals ``off`` (BAND + 1,).
+
+    ``off[d]`` is the value on the d-th off-diagonal, d = 1..BAND (``off[0]`` unused).
+    Returns L (BAND + 1, N), its diagonal stored as 1 / L[i, i] (a multiplication in the
+    solve's dependent chain instead of a division). The matrix must be positive definite.
+    """
+    n = diagonal.size
+    L = np.zeros((BAND + 1, n))
+    for i in range(n):
+        # row i of L: L[i, j] for j = i - d, from the farthest diagonal in
+        for d in range(min(BAND, i), 0, -1):
+            j = i - d
+            total = off[d]
+            for e in range(d + 1, min(BAND, i) + 1):       # m = i - e < j
+                total -= L[e, i] * L[e - d, j]
+            L[d, i] = total * L[0, j]
+        total = diagonal[i]
+        for d in range(1, min(BAND, i) + 1):
+            total -= L[d, i] * L[d, i]
+        L[0, i] = 1.0 / np.sqrt(total)
+    return L
+
+
+@numba.njit(cache=True, nogil=True)
+def solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover (compiled)
+    """Solve L L^T x = b with the factor from :func:`cholesky`."""
+    n = b.size
+    x = b.copy()
+    for i in range(n):
+        total = x[i]
+        for d in range(1, min(BAND, i) + 1):
+            total -= L[d, i] * x[i - d]
+        x[i] = total * L[0, i]
+    for i in range(n - 1, -1, -1):
+        total = x[i]
+        for d in range(1, min(BAND, n - 1 - i) + 1):
+            total -= L[d, i + d] * x[i + d]
+        x[i] = total * L[0, i]
+    return x
