@@ -1,53 +1,91 @@
-"""Timing of the four-axle car over many passages (issue 11): passages per second.
+"""The train table: cost and A_pl against the number of axles, the stepping solver.
 
-``trains()`` runs the car of ``config/train_car.yaml`` over ``PASSAGES`` passages, each
-over the foundation the last one left (as ``study.run_settlement`` does), by the
-superposition solver, and prints a Markdown table: the set-up (the track, its Green's
-function columns and the first candidate set's factors, the first passage's constructor)
-apart from the passages' own time (constructor and run), per passage and extrapolated to
-the issue's 100 passages. Called at the end of ``benchmarks/run.py`` (``make bench``).
+Each row runs in a process of its own, so that its peak memory is its own: Fig. 8's track
+(config/soft_to_stiff.yaml, dx 0.04 m, 1000 Hz) under 1, 2, 4, 16 and 32 axles (a single
+axle, a bogie, a car, 4 and 8 cars of config/train_car.yaml's axles, 24.5 m a car), u_el
+from each train's own steady state (foundation.q_reference: train), solved by
+``numerics.method=stepping`` at 8 steps per output step; the single axle and the car also by
+superposition where it runs, for the ratio. Then ``PASSAGES`` passages of the car over one
+track, each over the foundation the last one left. Called by ``benchmarks/run.py``
+(``make bench``); ``python benchmarks/trains.py`` prints it alone.
 """
+import json
+import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
 
-from transrad_ros.config import load_params, shipped_config
-from transrad_ros.core.solvers.factory import make_solver
-from transrad_ros.core.linear.track import Track
+CAR = [0.0, 2.5, 17.5, 20.0]
+AXLES = {1: [0.0], 2: [0.0, 2.5], 4: CAR,
+         16: [24.5 * c + d for c in range(4) for d in CAR],
+         32: [24.5 * c + d for c in range(8) for d in CAR]}
+STEPPING = ['numerics.method=stepping', 'numerics.substeps=8']
+ROWS = [(n, STEPPING) for n in AXLES] + [(1, ['numerics.method=superposition'])]
+PASSAGES = 5
 
-PASSAGES = 3
-# the Fig. 8 car at l_t 2 m and 500 Hz: at the study's 2000 Hz a passage takes 1-2 min and
-# the zone outgrows the memory by the second (docs/trains.md); at zeta 0.20 the car yields
-# at x = 0 (PlasticAtBoundary)
-CASES = [('four-axle car, Fig. 8, l_t 2 m, dx 0.1 m, 500 Hz',
-          ['transition.l_t=2.0', 'numerics.f_max=500.0'])]
+
+def one(axles: int, sets: list) -> dict:
+    """Set up and run one passage in this process; return its figures."""
+    from transrad_ros.config import load_params, shipped_config
+    from transrad_ros.core.linear.track import Track
+    from transrad_ros.core.solvers.factory import make_solver
+    params = load_params(shipped_config('soft_to_stiff.yaml'),
+                         [f'train.axle_offsets={AXLES[axles]}', *sets])
+    t0 = time.perf_counter()
+    track = Track(params)
+    sim = make_solver(params, track=track)
+    t1 = time.perf_counter()
+    result = sim.run()
+    t2 = time.perf_counter()
+    zone = getattr(sim, 'zone_nodes', None)
+    return {'setup': t1 - t0, 'run': t2 - t1, 'duration': float(result.t[-1]),
+            'events': len(result.events), 'A_pl': float(sim.w_pl.sum() * track.dx),
+            'yielded': int(np.count_nonzero(sim.w_pl)), 'Y': None if zone is None else len(zone),
+            'memory': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6}
+
+
+def passages() -> list:
+    """PASSAGES passages of the car over one track (stepping): seconds and A_pl each."""
+    from transrad_ros.config import load_params, shipped_config
+    from transrad_ros.core.linear.track import Track
+    from transrad_ros.core.solvers.factory import make_solver
+    params = load_params(shipped_config('train_car.yaml'))
+    track, out, sim = Track(params), [], None
+    for _ in range(PASSAGES):
+        t0 = time.perf_counter()
+        sim = make_solver(params, track=track, foundation=None if sim is None else sim.foundation)
+        sim.run()
+        out.append((time.perf_counter() - t0, float(sim.w_pl.sum() * track.dx)))
+    return out
 
 
 def trains():
-    """Time the car over PASSAGES passages; print set-up, per passage, passages per second."""
-    print('\n| case | passages | set-up [s] | per passage [s] | passages per second '
-          '| 100 passages [min] | Y (first, last) | A_pl after 1, last [m^2] |')
-    print('| --- | ---: | ---: | ---: | ---: | ---: | --- | --- |')
-    for name, sets in CASES:
-        params = load_params(shipped_config('train_car.yaml'), sets)
-        t0 = time.perf_counter()
-        track = Track(params)
-        sim = make_solver(params, track=track)
-        setup = time.perf_counter() - t0
-        walls, areas, zones = [], [], []
-        for n in range(PASSAGES):
-            t0 = time.perf_counter()
-            if n:
-                sim = make_solver(params, track=track, foundation=sim.foundation)
-            sim.run()
-            walls.append(time.perf_counter() - t0)
-            areas.append(np.trapezoid(sim.w_pl, track.x))
-            zones.append(sim.zone.nodes.size)
-        per = sum(walls) / PASSAGES
-        print(f'| {name} | {PASSAGES} | {setup:.1f} | {per:.2f} | {1.0 / per:.3f} '
-              f'| {100 * per / 60:.1f} | {zones[0]}, {zones[-1]} '
-              f'| {areas[0]:.4e}, {areas[-1]:.4e} |', flush=True)
+    """Print the train table, each row from a process of its own, and the car's passages."""
+    print('\n| axles | method | set-up [s] | run [s] | real-time factor | events '
+          '| peak memory [GB] | yielded nodes | A_pl [m^2] |')
+    print('| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    for axles, sets in ROWS:
+        done = subprocess.run([sys.executable, __file__, str(axles), json.dumps(sets)],
+                              capture_output=True, text=True)
+        method = sets[0].split('=')[1]
+        if done.returncode:
+            reason = (done.stderr.strip().splitlines() or ['failed'])[-1]
+            print(f'| {axles} | {method} | {reason} |||||||', flush=True)
+            continue
+        r = json.loads(done.stdout.strip().splitlines()[-1])
+        print(f"| {axles} | {method} | {r['setup']:.1f} | {r['run']:.1f} "
+              f"| {r['duration'] / r['run']:.3f} | {r['events']} | {r['memory']:.2f} "
+              f"| {r['yielded']} | {r['A_pl']:.4e} |", flush=True)
+    walls = passages()
+    print(f'\nThe car (config/train_car.yaml), {PASSAGES} passages over one track: '
+          + ', '.join(f'{t:.1f} s' for t, _ in walls) + '; A_pl '
+          + ', '.join(f'{a:.4e}' for _, a in walls) + ' m^2', flush=True)
 
 
 if __name__ == '__main__':
-    trains()
+    if len(sys.argv) == 3:
+        print(json.dumps(one(int(sys.argv[1]), json.loads(sys.argv[2]))))
+    else:
+        trains()

@@ -7,11 +7,9 @@ foundation: {k_A: 83.33e6, k_B: 158.33e6, k_C: 233.33e6, k_D: 83.33e6, q: 1.1, z
 transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 train: {axle_offsets: [0.0, 2.5, 17.5, 20.0]}
-# dx 0.1 m, not config/soft_to_stiff.yaml's 0.04 m (memory): the car's yielded zone spreads
-# back along the soft side and the superposition method's candidate set Y with it (148, 235,
-# 362 nodes in its first three passages at dx 0.1 m, 2000 Hz: 14 GB; the fourth yields at
-# x = 0, docs/trains.md); dx 0.04 m makes Y 2.5 times larger (an estimate, not run). A_pl
-# at dx 0.1 m for a single axle: -0.36 % from the converged value at Fig. 8's case, -3.5 %
-# at zeta 0.20 (docs/convergence.md)
-domain: {L: 50.0, dx: 0.1}
-numerics: {f_max: 2000.0}
+# Solved by numerics.method stepping (w_A plus a time-stepped correction: its cost does
+# not grow with the train; docs/trains.md), 8 steps per output step: A_pl within 0.1 %
+# of Newmark on this grid. u_el is q times the train's own peak steady-state settlement
+# (foundation.q_reference: train); q_reference: axle gives the single axle's.
+domain: {L: 50.0, dx: 0.04}
+numerics: {f_max: 1000.0, method: stepping, substeps: 8}

@@ -11,12 +11,9 @@ load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 train:
   axle_offsets: [0.0, 2.5, 17.5, 20.0, 24.5, 27.0, 42.0, 44.5,
                  49.0, 51.5, 66.5, 69.0, 73.5, 76.0, 91.0, 93.5]
-# dx 0.1 m, not config/soft_to_stiff.yaml's 0.04 m (memory): a car's yielded zone spreads
-# back along the soft side and the superposition method's candidate set Y with it (148, 237
-# nodes in its first two passages at dx 0.1 m, the whole soft side at zeta 0.20), and at
-# dx 0.1 m, 2000 Hz its (n_f, Y, Y) arrays already exhaust 23 GB in the third passage
-# (docs/trains.md); dx 0.04 m, 1000 Hz makes them about 3 times larger (Y x 2.5, n_f / 2;
-# an estimate, not run). A_pl at dx 0.1 m for a single axle: -0.36 % from the converged
-# value at Fig. 8's case, -3.5 % at zeta 0.20 (docs/convergence.md)
-domain: {L: 50.0, dx: 0.1}
-numerics: {f_max: 2000.0}
+# Solved by numerics.method stepping (w_A plus a time-stepped correction: its cost does
+# not grow with the train; docs/trains.md), 8 steps per output step: A_pl within 0.1 %
+# of Newmark on this grid. u_el is q times the train's own peak steady-state settlement
+# (foundation.q_reference: train); q_reference: axle gives the single axle's.
+domain: {L: 50.0, dx: 0.04}
+numerics: {f_max: 1000.0, method: stepping, substeps: 8}

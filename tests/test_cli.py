@@ -44,3 +44,16 @@ def test_a_grid_the_track_refuses_is_refused_in_one_line(capsys, tmp_path, prog,
                         + (COARSE[2:] if prog != 'transrad-fig7' else []))
     assert code == 2
     assert len(err) == 1 and err[0].startswith(f'{prog}: ') and 'numerics.f_max' in err[0]
+
+
+def test_a_zone_too_large_is_refused_in_one_line(capsys, tmp_path, monkeypatch):
+    """The superposition's memory refusal (ZoneTooLarge) is one line and exit code 3, naming
+    the method to use instead; it was a traceback."""
+    from transrad_ros.core.solvers import superposition
+    monkeypatch.setattr(superposition, 'MEMORY_SHARE', 1e-6)
+    code, err = refusal(capsys, simulate.main,
+                        [str(shipped_config('soft_to_stiff.yaml')), '--set', 'domain.dx=0.1',
+                         '--set', 'numerics.f_max=500', '-o', str(tmp_path)])
+    assert code == 3 and len(err) == 1
+    assert err[0].startswith('transrad-simulate: the candidate set holds')
+    assert 'numerics.method=stepping' in err[0]

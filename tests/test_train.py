@@ -69,13 +69,15 @@ def test_presets_hold_the_geometry_their_comments_state(name, offsets):
         (params.domain.L + params.numerics.tail + offsets[-1]) / params.velocity())
 
 
-def test_the_elastic_limit_is_a_single_axle_of_f0():
-    """u_el is the foundation's (Sect. 3): the same for a heavier, longer train."""
+def test_the_axles_elastic_limit_is_a_single_axle_of_f0():
+    """With foundation.q_reference = axle, u_el is the single axle's: the same for a heavier,
+    longer train (the limit before trains had their own, kept for earlier results)."""
     from transrad_ros.core.linear.track import Track
 
     single = Track(load_params(CASE, MEASURED))
     train = Track(load_params(CASE, MEASURED + ['train.axle_offsets=[0.0, 2.5]',
-                                                'train.axle_loads=[1.2e5, 1.2e5]']))
+                                                'train.axle_loads=[1.2e5, 1.2e5]',
+                                                'foundation.q_reference=axle']))
     assert train.u_el == single.u_el
 
 
@@ -188,3 +190,26 @@ def test_a_bogies_steady_power_is_its_axles_on_the_steady_state(homogeneous_case
     assert soft_power(sim) == pytest.approx(steady.sum(), rel=1e-12)
     assert np.abs(np.nanmean(axles[inside], axis=0) - steady).max() < 2e-3 * steady.sum()
     assert np.nanmean(total[inside]) == pytest.approx(soft_power(sim), rel=1e-3)
+
+
+@pytest.mark.parametrize('reference', ['train', 'axle'])
+def test_the_elastic_limit_is_q_times_the_chosen_steady_settlement(reference):
+    """foundation.q_reference: u_el = q times the peak steady settlement on the soft side of
+    the whole train ('train', the default) or of one axle ('axle').
+
+    One axle of 80 kN at 0.95 c_min, zeta 0.05: w^e_max = -1.8586 mm (the eigenfield's closed
+    form, docs/validation.md). The car's peak is taken here from the axles' fields summed
+    on a 1 mm grid, not from the code's own peak search: 1.0608 times the axle's.
+    """
+    from transrad_ros.core.linear.track import Track
+
+    params = load_params(shipped_config('train_car.yaml'),
+                         [f'foundation.q_reference={reference}', 'domain.dx=0.1',
+                          'numerics.f_max=500.0'])
+    track = Track(params)
+    one = track.eigen[0]
+    xi = np.arange(-40.0, 10.0, 1e-3)
+    car = -min(sum(one(xi + d) for d in params.train.axle_offsets))
+    assert abs(-one(np.linspace(-1.0, 1.0, 20001)).min() - 1.8586e-3) < 5e-8
+    expected = params.foundation.q * (car if reference == 'train' else 1.8586e-3)
+    assert track.u_el == pytest.approx(expected, rel=2e-5)

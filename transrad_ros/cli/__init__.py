@@ -7,12 +7,14 @@ from typing import Callable
 import yaml
 
 from ..core.model.params import ParameterError
-from ..core.solvers.factory import NumericalInstability, PlasticAtBoundary, ZoneExceeded
+from ..core.solvers.events import (NumericalInstability, PlasticAtBoundary, ZoneExceeded,
+                                   ZoneTooLarge)
 
 # what a command refuses, and its exit code: a parameter, a file or YAML (2); yield at an end,
-# outside the superposition's zone, or a run that grows with no source (3)
+# outside the superposition's zone or too large for the memory, or a run that grows with no
+# source (3)
 REFUSALS = ((ParameterError, 2), (OSError, 2), (yaml.YAMLError, 2), (PlasticAtBoundary, 3),
-            (ZoneExceeded, 3), (NumericalInstability, 3))
+            (ZoneExceeded, 3), (ZoneTooLarge, 3), (NumericalInstability, 3))
 
 
 def refusing(prog: str, body: Callable[[], int]) -> int:

@@ -199,7 +199,7 @@ class Superposition(Solver):
                 f'the candidate set holds {len(nodes)} nodes ({x.min():.1f}..{x.max():.1f} m): '
                 f'its Green\'s functions at {tr.grid.n} frequencies need {need / 1e9:.1f} GB, '
                 f'over {MEMORY_SHARE:.0%} of this machine\'s {have / 1e9:.0f} GB; use '
-                'numerics.method=sequential, or a lower numerics.f_max')
+                'numerics.method=stepping (its memory does not grow with the zone)')
         self._nodes = np.asarray(nodes)
         kept(tr)['nodes'] = self._nodes
         # the corrections' field off Y at each frequency, Re over Im, rewritten by each

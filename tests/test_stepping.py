@@ -1,0 +1,96 @@
+"""The stepping solver (w_A plus a time-stepped correction) against Newmark, superposition
+and its own limits: the step, the sponge that ends its grid, a train."""
+import numpy as np
+import pytest
+from tools import CONFIG, MEASURED
+
+from transrad_ros.config import load_params
+from transrad_ros.core.linear.track import Track
+from transrad_ros.core.reference import newmark
+from transrad_ros.core.solvers import stepping
+from transrad_ros.core.solvers.stepping import Stepping
+from transrad_ros.core.solvers.superposition import Superposition
+
+CASE = CONFIG / 'soft_to_stiff.yaml'            # Fig. 8 (at MEASURED: dx 0.1 m, 2000 Hz)
+CAR = CONFIG / 'train_car.yaml'
+
+
+def plastic_area(sim):
+    return float(sim.w_pl.sum() * sim.track.dx)
+
+
+@pytest.fixture(scope='module')
+def fig8():
+    return Track(load_params(CASE, MEASURED + ['numerics.load=hat']))
+
+
+def stepped(track, substeps=2, foundation=None):
+    params = load_params(CASE, MEASURED + ['numerics.load=hat', f'numerics.substeps={substeps}',
+                                           'numerics.method=stepping'])
+    sim = Stepping(params, track=track, foundation=foundation)
+    return sim, sim.run()
+
+
+def test_hat_load_a_pl_matches_newmark(fig8):
+    """Fig. 8, hat load: A_pl against Newmark's on the same grid (an independent scheme:
+    loads on the nodes, sponges, no Laplace part). Measured -7.35807e-5 against -7.35970e-5
+    m^2 (dt 1e-5 s): 2.2e-4 apart."""
+    sim, _ = stepped(fig8)
+    reference = newmark.plastic_area(fig8.params, 1e-5)
+    assert abs(plastic_area(sim) / reference - 1) < 4e-4
+
+
+def test_agrees_with_the_superposition_solver(fig8):
+    """The same discrete model by the Green's functions: A_pl and the frames.
+
+    Measured: A_pl 5e-5 apart; the frames 2.6e-3 of max|w| (the step's error in w_c)."""
+    sim, result = stepped(fig8)
+    other = Superposition(fig8.params, track=fig8)
+    reference = other.run()
+    assert abs(plastic_area(sim) / plastic_area(other) - 1) < 1e-4
+    assert np.abs(result.w - reference.w).max() < 4e-3 * np.abs(reference.w).max()
+
+
+def test_a_pl_converges_as_the_step_falls(fig8):
+    """h = dt / r, r = 1, 2, 4: A_pl -7.358606, -7.358065, -7.357870e-5 m^2 (changes 7.3e-5
+    and 2.6e-5 relative). Without the events located inside the step (SPLITS = 0) the
+    changes are first order and 20 times larger."""
+    values = [plastic_area(stepped(fig8, r)[0]) for r in (1, 2, 4)]
+    changes = np.abs(np.diff(values)) / abs(values[-1])
+    assert changes[0] < 1.2e-4 and changes[1] < 4e-5 and changes[1] < 0.5 * changes[0]
+
+
+def test_the_sponge_leaves_no_reflection(fig8, monkeypatch):
+    """The grid's extension, 30 m or 50 m past each end: the same frames to 1e-6 of max|w|.
+
+    With the sponge off (SPONGE_GAIN = 0) the ends of the grid reflect w_c back."""
+    _, short = stepped(fig8)
+    monkeypatch.setattr(stepping, 'EXTENSION', 50.0)
+    monkeypatch.setattr(stepping, 'SPONGE', 40.0)
+    _, long = stepped(fig8)
+    assert np.abs(short.w - long.w).max() < 1e-6 * np.abs(long.w).max()
+
+
+def test_second_passage_agrees_with_the_superposition_solver(fig8):
+    """A second load over the deformed foundation (corrections from t = 0), both methods."""
+    first, _ = stepped(fig8)
+    second, _ = stepped(fig8, foundation=first.foundation)
+    sup1 = Superposition(fig8.params, track=fig8)
+    sup1.run()
+    sup2 = Superposition(fig8.params, track=fig8, foundation=sup1.foundation)
+    sup2.run()
+    assert plastic_area(second) < 1.1 * plastic_area(first) < 0
+    assert abs(plastic_area(second) / plastic_area(sup2) - 1) < 2e-3
+
+
+@pytest.mark.slow
+def test_a_car_a_pl_matches_newmark():
+    """The four-axle car (u_el from its own steady state), hat load, at the shipped dx 0.04 m,
+    1000 Hz, against Newmark on the same grid at dt 5e-6 s: measured -6.99058e-4 against
+    -6.99527e-4 m^2, 6.7e-4 apart (at dx 0.1 m, 2000 Hz: 1.15e-3)."""
+    params = load_params(CAR, ['domain.dx=0.04', 'numerics.f_max=1000.0', 'numerics.load=hat',
+                               'numerics.method=stepping', 'numerics.substeps=8'])
+    sim = Stepping(params)
+    sim.run()
+    reference = newmark.plastic_area(params, 5e-6, x_end=params.domain.L + 30.0)
+    assert abs(plastic_area(sim) / reference - 1) < 1e-3
