@@ -4,7 +4,7 @@ Run with ``make bench``. Real-time factor = simulated seconds per wall second. T
 table puts the two methods (numerics.method) side by side on each case in one run; the
 second streams the superposition solver in 20 ms slices as the node does; the third times
 numba's compilation; then the sequential method on more cases, profiled by the parts of the
-cost model (docs: ../shared/notes/performance.md); the four-axle car over several passages
+cost model (docs/performance.md); the train table and the car over several passages
 (benchmarks/trains.py); last the node fed in real time (benchmarks/node.py).
 """
 import cProfile

@@ -2,7 +2,7 @@
 
 Reference values come from closed forms written out here (static beam on a Winkler foundation,
 Fryba's undamped steady state, an independent finite-difference static solution) or from
-/work/shared/notes/physics.md; none is produced by the code under test.
+docs/model.md (the paper's reference values); none is produced by the code under test.
 """
 import math
 

@@ -48,11 +48,12 @@ def test_cache_key_follows_parameters():
 
 def test_cache_key_follows_the_code_version(monkeypatch, tmp_path):
     # a copy of the core: its files may be edited while the suite runs, after the import
-    copy = shutil.copytree(Path(study.__file__).parent, tmp_path / 'core',
+    # (all of it: an edit of a solver in its subpackage changes the version too)
+    copy = shutil.copytree(Path(study.__file__).parents[1], tmp_path / 'core',
                            ignore=shutil.ignore_patterns('__pycache__'))
     before = code_version(copy)
     assert code_version(copy) == before and len(study.CODE_VERSION) == 64
-    with open(copy / 'solver.py', 'a') as fh:
+    with open(copy / 'solvers' / 'sequential.py', 'a') as fh:
         fh.write('# an edit\n')
     after = code_version(copy)
     assert after != before

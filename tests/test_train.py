@@ -141,7 +141,8 @@ def test_train_power_sums_its_axles_power():
 def test_a_bogie_on_fig8_matches_newmark():
     """Fig. 8 under a two-axle bogie (2.5 m): A_pl, the yielded nodes and when each yielded.
 
-    Superposition (hat load, dx 0.1 m, 2000 Hz) against Newmark on the same grid (dt
+    u_el the single axle's (q_reference axle, as measured). Superposition (hat load, dx 0.1 m,
+    2000 Hz) against Newmark on the same grid (dt
     1e-5 s), both with the train's axles: A_pl -1.82437e-4 against -1.82503e-4 m^2
     (0.036 %), the same 16 nodes yielded (x = 32.7-33.0 and 34.0-35.1 m), each first within
     34 us of Newmark's (the step h = 37 us; Newmark switches after its step); 255 branch
@@ -151,7 +152,8 @@ def test_a_bogie_on_fig8_matches_newmark():
     from transrad_ros.core.reference import newmark
     from transrad_ros.core.solvers.superposition import Superposition
 
-    params = load_params(shipped_config('train_bogie.yaml'), MEASURED + ['numerics.load=hat'])
+    params = load_params(shipped_config('train_bogie.yaml'),
+                         MEASURED + ['numerics.load=hat', 'foundation.q_reference=axle'])
     dt = 1e-5
     sim = Superposition(params)
     sim.run()

@@ -41,11 +41,12 @@ SCHEMA = 5          # bump when run_one's definitions change: old cache entries 
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
-def code_version(package: str | os.PathLike = Path(__file__).parent) -> str:
-    """SHA-256 of the names and source text of the modules in ``package`` (the core)."""
+def code_version(package: str | os.PathLike = Path(__file__).parents[1]) -> str:
+    """SHA-256 of the paths and source text of the modules in ``package`` (the core)."""
     digest = hashlib.sha256()
-    for path in sorted(Path(package).glob('*.py')):
-        digest.update(path.name.encode() + b'\0' + path.read_bytes() + b'\0')
+    for path in sorted(Path(package).rglob('*.py')):
+        name = path.relative_to(package).as_posix()
+        digest.update(name.encode() + b'\0' + path.read_bytes() + b'\0')
     return digest.hexdigest()
 
 

@@ -65,9 +65,9 @@ PARAMETERS = {
     'numerics.load': Spec('', 'how the point load reaches the nodes',
                           "'impulse', 'hat' or 'cubic'"),
     'numerics.method': Spec('', 'solver of the nonlinear track',
-                            "'sequential', 'superposition' or 'stepping'"),
-    'numerics.substeps': Spec('', 'superposition or stepping steps per output step dt',
-                              'an integer in [1, 64]'),
+                            "'auto', 'sequential', 'superposition' or 'stepping'"),
+    'numerics.substeps': Spec('', "steps per output step dt; 0: the method's own",
+                              'an integer in [0, 64]'),
 }
 
 

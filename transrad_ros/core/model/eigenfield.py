@@ -2,7 +2,7 @@
 
 w^e(xi) with xi = x - x_load(t) is a sum of two exponentials behind the load and two ahead,
 with the wavenumbers of Eq. (88). The amplitudes are those of Appendix B with the sign of
-the two behind the load corrected (../shared/notes/physics.md): as printed, the field jumps
+the two behind the load corrected (docs/model.md): as printed, the field jumps
 at the load.
 """
 from __future__ import annotations

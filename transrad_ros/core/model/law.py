@@ -2,7 +2,7 @@
 
 Work with the settlement u = -w >= 0 and the reaction R >= 0; the equation's foundation
 term is k w - R_h with (k, R_h) the affine coefficients of the node's branch, R = k u + R_h
-(Eqs. 22-23). Branches (reconstruction of the missing Fig. 6, ../shared/notes/physics.md):
+(Eqs. 22-23). Branches (the paper's missing Fig. 6, reconstructed: docs/model.md):
 
     A  virgin, elastic            R = k_A u                       u > u_el       -> B
     B  virgin, plastic loading    R = k_A u_el + k_B (u - u_el)   peak (u_dot=0) -> C

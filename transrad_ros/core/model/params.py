@@ -13,7 +13,7 @@ from typing import Any, Mapping
 DIRECTIONS = ('soft_to_stiff', 'stiff_to_soft')
 DAMPING_MODELS = ('ratio', 'constant')
 LOAD_MODELS = ('impulse', 'hat', 'cubic')
-METHODS = ('sequential', 'superposition', 'stepping')
+METHODS = ('auto', 'sequential', 'superposition', 'stepping')
 Q_REFERENCES = ('train', 'axle')
 SPEED_UNITS = ('c_min', 'm/s')
 # A passage is one frequency grid over its duration, which the train lengthens: its Green's
@@ -209,9 +209,11 @@ class Numerics:
     ``method`` is how the nonlinear track is solved: 'sequential', a new Laplace interval of
     the whole domain at every event (the paper's); 'superposition', the elastic track's
     response plus its Green's functions driven by the yielding nodes' reaction corrections;
-    or 'stepping', the elastic track's response plus a correction field stepped in time on
-    the same grid (for trains: its cost does not grow with the axles). Both of the last two
-    step at h = dt / ``substeps`` with dt the output step of the frequency grid.
+    'stepping', the elastic track's response plus a correction field stepped in time on the
+    same grid (its cost does not grow with the train); or 'auto' (the default),
+    superposition for a single axle and stepping for a train. Both of the last two step at
+    h = dt / ``substeps`` with dt the output step of the frequency grid; 0 (the default)
+    takes the method's own (superposition 2, stepping 8).
     """
 
     f_max: float = 1000.0
@@ -222,17 +224,17 @@ class Numerics:
     t_end: float = 0.0
     tail: float = 10.0
     load: str = 'impulse'
-    method: str = 'superposition'
-    substeps: int = 2
+    method: str = 'auto'
+    substeps: int = 0
 
     def validate(self) -> None:
         _positive('numerics.f_max', self.f_max)
         _choice('numerics.load', self.load, LOAD_MODELS)
         _choice('numerics.method', self.method, METHODS)
         if not (isinstance(self.substeps, int) and not isinstance(self.substeps, bool)
-                and 1 <= self.substeps <= 64):
+                and 0 <= self.substeps <= 64):
             raise ParameterError(
-                f'numerics.substeps must be an integer in [1, 64], got {self.substeps!r}')
+                f'numerics.substeps must be an integer in [0, 64], got {self.substeps!r}')
         _non_negative('numerics.df', self.df)
         _non_negative('numerics.sigma', self.sigma)
         if not (math.isfinite(self.window) and self.window >= 2.0):

@@ -43,7 +43,7 @@ class ZoneTooLarge(MemoryError):
 
 
 def yielded_at_boundary(x, L: float) -> PlasticAtBoundary:
-    """The refusal of a foundation yielded at ``x`` [m], within EDGE_NODES of an end."""
+    """Return the refusal of a foundation yielded at ``x`` [m], within EDGE_NODES of an end."""
     x = np.asarray(x, dtype=float)
     return PlasticAtBoundary(
         f'the foundation yielded at x = {x.min():.2f}..{x.max():.2f} m, within {EDGE_NODES} '

@@ -1,12 +1,13 @@
 """The solver of a passage, as ``numerics.method`` names it.
 
-Both methods solve the same discrete model and share one interface
-(:class:`~.contract.Solver`: ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``,
-``foundation``, ``events``): 'sequential' restarts a Laplace
-interval of the whole domain at every event (:class:`~.sequential.Simulation`, the paper's);
-'superposition' steps the yielding nodes' corrections on the elastic track's Green's
-functions (:class:`~.superposition.Superposition`). A linear track needs neither: both are
-then the one elastic interval, and the sequential object is returned.
+Every method solves the same discrete model under one contract (:class:`~.contract.Solver`):
+'sequential' restarts a Laplace interval of the whole domain at every event
+(:class:`~.sequential.Simulation`, the paper's); 'superposition' steps the yielding nodes'
+corrections on the elastic track's Green's functions (:class:`~.superposition.Superposition`);
+'stepping' steps a correction field on the grid in time (:class:`~.stepping.Stepping`), at
+a cost that does not grow with the train. 'auto' is superposition for a single axle (it
+streams one in real time) and stepping for a train. A linear track needs none of them: it
+is the one elastic interval, and the sequential object is returned.
 """
 from __future__ import annotations
 
@@ -29,6 +30,8 @@ def make_solver(params: Params, track: Track | None = None,
     the sequential method has: refused for 'superposition' on a plastic foundation.
     """
     method = params.numerics.method
+    if method == 'auto':
+        method = 'superposition' if len(params.train.axle_offsets) == 1 else 'stepping'
     if method == 'sequential' or not params.foundation.plastic:
         return Simulation(params, track=track, foundation=foundation)
     if restarts:

@@ -30,6 +30,7 @@ from ..linear.stencil import CENTRAL_D4
 from ..linear.track import Track
 from ..model import law
 from ..model.params import Params
+from . import newmark_step
 from .contract import Frames, Solver
 from .events import EDGE_NODES, Event, yielded_at_boundary
 from .superposition import elastic_run
@@ -37,12 +38,13 @@ from .zone import hermite_peak
 
 EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
 SPONGE_GAIN = 200.0                 # damping at the outer end over the track's
-BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable
+BETA, GAMMA = 0.25, 0.5             # average acceleration (newmark_step's): stable
 SPLITS = 4                          # re-steps of one step to its events, at most
+SUBSTEPS = 8                        # steps per output step unless numerics.substeps says
 
 
 def _crossing(branch, lower, upper, u0, u1, ud0, ud1) -> np.ndarray:
-    """The fraction of a step at which each node left its branch, linear in the step.
+    """Return the fraction of a step at which each node left its branch, linear in the step.
 
     Thresholds of u (``lower``, ``upper``: law.Foundation.bounds) or, on B, the zero of u_dot.
     """
@@ -68,7 +70,7 @@ class Stepping(Solver):
                            law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
                                           switch_ratio=fnd.switch_ratio))
         self.plastic = fnd.plastic
-        self.substeps = params.numerics.substeps
+        self.substeps = params.numerics.substeps or SUBSTEPS
         self.h = tr.grid.dt / self.substeps
         self.events: list[Event] = []
         self._next = 0                  # the next frame's index on the grid t = k dt
@@ -103,7 +105,7 @@ class Stepping(Solver):
         self._cholesky, self._h = banded.cholesky(diagonal, self._d4), h
 
     def _forcing(self, w_A: np.ndarray, v_A: np.ndarray) -> np.ndarray:
-        """The right-hand side of w_c's equation on the extended grid (module doc)."""
+        """Return the right-hand side of w_c's equation on the extended grid (module doc)."""
         f = np.zeros(self._w.size)
         j, inside = self._off, self._inside.start + self._off
         f[inside] = (-(self._k[inside] - self._k_A[inside]) * w_A[j] + self._R_h[j]
@@ -111,7 +113,7 @@ class Stepping(Solver):
         return f
 
     def _stiffness(self, w: np.ndarray) -> np.ndarray:
-        """w'''' of the extended grid (the 9-point stencil, zero past its ends)."""
+        """Return D4 w on the extended grid (the 9-point stencil, zero past its ends)."""
         out = self._d4[0] * w
         for d in range(1, banded.BAND + 1):
             out[d:] += self._d4[d] * w[:-d]
@@ -144,27 +146,17 @@ class Stepping(Solver):
         """(w_A, w_A_t) at t = (k + th) dt: the cubic Hermite interpolant of the samples."""
         w0, v0, _ = self._elastic(k)
         w1, v1, _ = self._elastic(k + 1)
-        dt = self.track.grid.dt
-        h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
-        h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
-        d00, d10 = 6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1
-        d11 = 3 * th ** 2 - 2 * th
-        return (h00 * w0 + h10 * dt * v0 + h01 * w1 + h11 * dt * v1,
-                d00 * (w0 - w1) / dt + d10 * v0 + d11 * v1)
+        w_A, v_A = np.empty(w0.size), np.empty(w0.size)
+        newmark_step.hermite(w0, v0, w1, v1, self.track.grid.dt, th, w_A, v_A)
+        return w_A, v_A
 
     def _newmark(self, h: float, w_A: np.ndarray, v_A: np.ndarray) -> None:
         """One Newmark step of w_c of length h, forced by w_A's state at its end."""
         if self._h != h:
             self._factor(h)
-        w, v, a, rho = self._w, self._v, self._a, self.track.sc.rho
-        rhs = (self._forcing(w_A, v_A)
-               + rho * (w / (BETA * h ** 2) + v / (BETA * h) + (0.5 / BETA - 1) * a)
-               + self._c * (GAMMA / (BETA * h) * w + (GAMMA / BETA - 1) * v
-                            + h * (GAMMA / (2 * BETA) - 1) * a))
-        w_new = banded.solve(self._cholesky, rhs)
-        a_new = (w_new - w) / (BETA * h ** 2) - v / (BETA * h) - (0.5 / BETA - 1) * a
-        self._v = v + h * ((1 - GAMMA) * a + GAMMA * a_new)
-        self._w, self._a = w_new, a_new
+        newmark_step.step(self._w, self._v, self._a, self._cholesky, self._k, self._c,
+                          self._k_A, self._c_A, self._R_h, w_A, v_A, self._inside.start,
+                          self.track.sc.rho, h)
 
     def _settlement(self, w_A, v_A) -> tuple[np.ndarray, np.ndarray]:
         inside = self._inside
@@ -189,7 +181,7 @@ class Stepping(Solver):
         for split in range(SPLITS + 1):
             w_A0, v_A0 = self._hermite(k, th0)
             u0, ud0 = self._settlement(w_A0, v_A0)
-            start = (self._w, self._v, self._a)
+            start = (self._w.copy(), self._v.copy(), self._a.copy())
             w_A, v_A = self._hermite(k, th1)
             if self._active:
                 self._newmark((th1 - th0) * dt, w_A, v_A)
@@ -259,7 +251,7 @@ class Stepping(Solver):
         return self._next * self.track.grid.dt
 
     def load_position(self, t):
-        """The leading axle's position [m] at time(s) t [s]."""
+        """Return the leading axle's position [m] at time(s) t [s]."""
         return self.elastic.load_position(t)
 
     def set_velocity(self, t: float, v: float) -> bool:

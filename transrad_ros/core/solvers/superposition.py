@@ -59,6 +59,7 @@ MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's func
 SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
 LOOK_AHEAD = True           # while streaming, step the zone ahead on a second thread
 AHEAD = 8                   # windows the zone may be stepped ahead of the frames, at most
+SUBSTEPS = 2                # steps per output step unless numerics.substeps says
 
 
 def kept(track: Track) -> dict:
@@ -131,7 +132,7 @@ class Superposition(Solver):
                                           switch_ratio=fnd.switch_ratio))
         self._initial = copy.deepcopy(self.foundation)
         self.plastic = fnd.plastic
-        self.substeps = params.numerics.substeps
+        self.substeps = params.numerics.substeps or SUBSTEPS
         self.h = tr.grid.dt / self.substeps
         self._window = max(1, int(round(WINDOW / tr.grid.dt)))      # frames per window
         self.steps = int(np.ceil(tr.duration / self.h)) + 2
