@@ -19,7 +19,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core.model import law
 from transrad_ros.core.reference import newmark
 from transrad_ros.core.solvers import superposition
-from transrad_ros.core.solvers import zone
+from transrad_ros.core.solvers import zone, zone_kernels
 from transrad_ros.core.solvers.green import FIELD_DTYPE, hat_transforms
 from transrad_ros.core.analysis.energy import train_power
 from transrad_ros.core.model.params import ParameterError
@@ -73,8 +73,8 @@ def test_hermite_peak_finds_the_maximum_of_a_cubic():
     u = np.poly1d([-0.3, 0.2, 1.0, 0.5])       # rises at 0, falls at h
     du = u.deriv()
     t_peak = max(r.real for r in du.roots if 0 < r.real < h)
-    got = zone.hermite_peak(np.array([u(0)]), np.array([u(h)]), np.array([du(0)]),
-                            np.array([du(h)]), h)
+    got = zone_kernels.hermite_peak(np.array([u(0)]), np.array([u(h)]), np.array([du(0)]),
+                                    np.array([du(h)]), h)
     assert abs(got[0] - u(t_peak)) < 1e-13
 
 
@@ -93,14 +93,14 @@ def test_a_step_system_is_solved_on_its_support(norm):
     dc[[3, 9]] = [0.3, -0.2]
     R_h[[5, 7]] = [0.1, -0.4]                       # node 5: on branch A, a residual force
     k0w, k0v = rng.standard_normal((Y, Y)), rng.standard_normal((Y, Y))     # [j, i]
-    support, coupling = zone._system(dk, dc, R_h, k0w, k0v)
+    support, coupling = zone_kernels.system(dk, dc, R_h, k0w, k0v)
     scale = norm / np.linalg.norm(coupling, 2)
     k0w, k0v = k0w * scale, k0v * scale
-    support, coupling = zone._system(dk, dc, R_h, k0w, k0v)
+    support, coupling = zone_kernels.system(dk, dc, R_h, k0w, k0v)
     assert list(support) == [2, 3, 5, 7, 9]
     a_w, a_v = rng.standard_normal(Y), rng.standard_normal(Y)
-    g, w, v = zone._solve(support, coupling, dk, dc, R_h, a_w, a_v, np.empty(Y), np.empty(Y),
-                          k0w, k0v)
+    g, w, v = zone_kernels.solve(support, coupling, dk, dc, R_h, a_w, a_v, np.empty(Y),
+                                 np.empty(Y), k0w, k0v)
     assert np.all(g[np.setdiff1d(np.arange(Y), support)] == 0.0)
     for got, expect in ((w, a_w + k0w.T @ g), (v, a_v + k0v.T @ g), (g, dk * w + dc * v + R_h)):
         assert np.abs(got - expect).max() <= 5e-16 * np.abs(expect).max()

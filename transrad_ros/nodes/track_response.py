@@ -43,7 +43,7 @@ from std_srvs.srv import Trigger
 from transrad_ros.core.linear.under_load import under_load
 from transrad_ros.core.model.describe import Setting
 from transrad_ros.core.model.params import ParameterError, to_flat
-from transrad_ros.core.solvers.zone import one_blas_thread
+from transrad_ros.core.solvers.threads import one_blas_thread
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes import (
     command_line_parameters, LATCHED_QOS, odometry_fields, odometry_qos, read_parameters,

@@ -34,12 +34,13 @@ from . import newmark_step
 from .contract import Frames, Solver
 from .events import EDGE_NODES, Event, yielded_at_boundary
 from .superposition import elastic_run
-from .zone import hermite_peak
+from .zone_kernels import hermite_peak
 
 EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
 SPONGE_GAIN = 200.0                 # damping at the outer end over the track's
 BETA, GAMMA = 0.25, 0.5             # average acceleration (newmark_step's): stable
 SPLITS = 4                          # re-steps of one step to its events, at most
+LOCATED = (law.A, law.B, law.C, law.D, law.S)   # branches whose ends are located in a step
 SUBSTEPS = 8                        # steps per output step unless numerics.substeps says
 
 
@@ -83,15 +84,16 @@ class Stepping(Solver):
         def extended(a):
             return np.r_[np.full(n, a[0]), a, np.full(n, a[-1])]
         self._k_A = extended(tr.k['A'])
+        self._h = None                  # the step length the factor is for (None: stale)
         self._c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 2)
         self._d4 = CENTRAL_D4[4:] / tr.dx ** 4         # D4's diagonal and off-diagonals
         self._w, self._v, self._a = (np.zeros(x.size) for _ in range(3))   # w_c
         self._active = False            # w_c and its forcing are zero until a node leaves A
-        self._factor(self.h)
+        self._coefficients()
 
     # -- the law's coefficients on the extended grid ------------------------------------------
-    def _factor(self, h: float) -> None:
-        """Take the branches' (k, c, R_h) and factor the matrix of a step of length h."""
+    def _coefficients(self) -> None:
+        """Take the branches' (k, c, R_h); the step's matrix is factored when next needed."""
         k, c, R_h = self.foundation.coefficients()
         inside = self._inside
         self._k, self._c = self._k_A.copy(), self._c_A.copy()
@@ -100,6 +102,10 @@ class Stepping(Solver):
         off = (k != self._k_A[inside]) | (c != self._c_A[inside]) | (R_h != 0.0)
         self._off = np.flatnonzero(off)
         self._active = self._active or off.any()
+        self._h = None
+
+    def _factor(self, h: float) -> None:
+        """Factor the matrix of a step of length h with the branches' coefficients."""
         sc = self.track.sc
         diagonal = self._d4[0] + self._k + GAMMA / (BETA * h) * self._c + sc.rho / (BETA * h ** 2)
         self._cholesky, self._h = banded.cholesky(diagonal, self._d4), h
@@ -201,6 +207,7 @@ class Stepping(Solver):
             nodes = np.array(sorted({n for n, _, _ in changes}))
             share = _crossing(before[0][nodes], lower[nodes], upper[nodes], u0[nodes],
                               u1[nodes], ud0[nodes], ud1[nodes])
+            share[~np.isin(before[0][nodes], LOCATED)] = 1.0
             first = share.min()
             if split == SPLITS or first > 1.0 - 1e-6:
                 self._event(k, th1, nodes, changes, w_A, v_A)
@@ -227,7 +234,7 @@ class Stepping(Solver):
         if edge and np.any(fnd.branch[edge] != law.A):
             raise yielded_at_boundary(self.track.x[np.flatnonzero(fnd.branch != law.A)],
                                       self.track.L)
-        self._factor(self._h)
+        self._coefficients()
         self._a = self._acceleration(self._forcing(w_A, v_A))
 
     # -- the contract -------------------------------------------------------------------------
@@ -277,7 +284,7 @@ class Stepping(Solver):
         the contract, w_dot comes at every node.
         """
         g, tr = self.track.grid, self.track
-        last = int(np.floor(min(t, tr.duration) / g.dt + 1e-9))
+        last = self.elastic.samples_until(t) - 1     # the frames the other solvers give
         t_out, w_out, v_out, x_out = [], [], [], []
         for k in range(self._next, last + 1):
             if k > 0:

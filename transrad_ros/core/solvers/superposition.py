@@ -27,7 +27,7 @@ as a later passage's neighbours of the deformed zone do, does not grow Y) is add
 zone solved again from t = 0 up to the frames being made (the frames given out before
 stand); after a change of speed the passage is refused instead
 (:meth:`Superposition._solved`). The zone steps ahead of the frames on a second thread,
-window by window (zone.Lookahead).
+window by window (threads.Lookahead).
 
 It is a :class:`~.contract.Solver`, as the sequential :class:`~.sequential.Simulation`:
 ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``, ``foundation``, ``events``,
@@ -50,7 +50,8 @@ from .contract import Frames, Solver
 from .events import ZoneExceeded, ZoneTooLarge
 from .sequential import Simulation
 from ..linear.track import Track
-from .zone import BLOCK, ElasticPart, Lookahead, Zone, one_blas_thread
+from .threads import Lookahead, one_blas_thread
+from .zone import BLOCK, ElasticPart, Zone
 
 MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic run selects
 REGROWTH = 10               # re-solves with a grown Y for one call of advance, at most
@@ -283,7 +284,7 @@ class Superposition(Solver):
         return followed
 
     def _join(self, raise_error: bool = True) -> None:
-        """Wait for the zone's lookahead, if any (:class:`~.zone.Lookahead`)."""
+        """Wait for the zone's lookahead, if any (:class:`~.threads.Lookahead`)."""
         ahead, self._ahead = self._ahead, None
         if ahead is not None:
             ahead.join(raise_error)
@@ -296,7 +297,7 @@ class Superposition(Solver):
         window through the band limit's precursor only). ``rates`` as :meth:`advance`. With
         ``LOOK_AHEAD`` the zone steps ahead on a second thread, window by window up to
         ``AHEAD`` windows ahead of the frames, during the call and after it returns
-        (:class:`~.zone.Lookahead`); what it steps there is not seen (events, foundation)
+        (:class:`~.threads.Lookahead`); what it steps there is not seen (events, foundation)
         until that window's frames are made.
         Returns the nodes outside Y that came near yielding instead, if any.
         """
