@@ -14,7 +14,8 @@ from transrad_ros.core.linear.under_load import under_load  # noqa: E402
 from transrad_ros.core.model.params import Params, to_flat, with_overrides  # noqa: E402
 from transrad_ros.core.solvers.sequential import Simulation  # noqa: E402
 from transrad_ros.io.mcap_sink import McapRecorder  # noqa: E402
-from transrad_ros.nodes import LATCHED_QOS, set_stamp  # noqa: E402
+from transrad_ros.nodes.qos import LATCHED_QOS  # noqa: E402
+from transrad_ros.nodes.wire import set_stamp  # noqa: E402
 
 CASE = with_overrides(Params(), transition={'x_tc': 10.0}, domain={'L': 20.0, 'dx': 0.1},
                       numerics={'f_max': 250.0}, load={'speed': 0.5},

@@ -6,6 +6,7 @@ foundation) so that a run takes seconds.
 """
 from collections import defaultdict
 import json
+import math
 import os
 from pathlib import Path
 import random
@@ -36,7 +37,8 @@ from transrad_ros.core.analysis.energy import power_input  # noqa: E402
 from transrad_ros.core.linear.under_load import under_load  # noqa: E402
 from transrad_ros.core.model.params import from_flat, with_overrides  # noqa: E402
 from transrad_ros.core.solvers.sequential import Simulation  # noqa: E402
-from transrad_ros.nodes import LATCHED_QOS, ODOMETRY_QOS, set_stamp  # noqa: E402
+from transrad_ros.nodes.qos import LATCHED_QOS, ODOMETRY_QOS  # noqa: E402
+from transrad_ros.nodes.wire import set_stamp  # noqa: E402
 from transrad_ros.passage import Follower, Sample  # noqa: E402
 from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
 
@@ -244,7 +246,7 @@ def test_the_stamped_cloud_is_the_serialized_message():
     """
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import PointField
-    from transrad_ros.nodes import StampedCloud
+    from transrad_ros.nodes.wire import StampedCloud
     from transrad_ros.nodes.track_response import POINT
     rng = np.random.default_rng(3)
     x = np.linspace(0.0, 50.0, 1251)
@@ -278,7 +280,7 @@ def test_the_odometry_fields_are_the_deserialized_ones(monkeypatch):
     deserialize_message. Reading x one float64 early, or v at 42 float64 on, fails (checked
     once).
     """
-    import transrad_ros.nodes as nodes
+    import transrad_ros.nodes.wire as nodes
     from rclpy.serialization import serialize_message
     rng = np.random.default_rng(5)
     for frame, child in np.ndindex(9, 9):
@@ -695,6 +697,16 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
                for d in described.values())
     assert described['beam.EI'].description == 'bending stiffness of the rail [N m^2]'
     assert described['max_lag'].additional_constraints == 'finite, > 0'
+    # the intervals as ranges too (closed: an open end is the next float inside it)
+    (lag,) = described['status_period'].floating_point_range
+    assert (lag.from_value, lag.to_value) == (5e-324, sys.float_info.max)
+    (zeta,) = described['foundation.zeta'].floating_point_range
+    assert zeta.from_value == 5e-324 and zeta.to_value == math.nextafter(1.0, 0.0)
+    (substeps,) = described['numerics.substeps'].integer_range
+    assert (substeps.from_value, substeps.to_value, substeps.step) == (0, 64, 1)
+    assert described['decimation'].integer_range[0].from_value == 1
+    assert not described['numerics.method'].floating_point_range
+    assert not described['transition.x_tc'].floating_point_range   # a relation: text only
     future = call_until_answered(
         lambda: client.set_parameters([Parameter('max_lag', value=2.0)]), 30, 'the refusal')
     assert not future.result().results[0].successful
@@ -797,3 +809,13 @@ def test_the_simulated_train_runs_until_its_last_axle_has_left():
     assert car.exit_position() == pytest.approx(car.velocity() * car.duration())
     assert car.exit_position() - single.exit_position() == pytest.approx(20.0)
     assert single.exit_position() == car.domain.L + car.numerics.tail
+
+
+@pytest.mark.parametrize('module', ['track_response', 'train_simulator'])
+def test_help_prints_usage_and_parameters_and_exits(module):
+    """``--help`` prints the usage and the parameter table and exits 0; it started the node."""
+    done = subprocess.run([sys.executable, '-m', f'transrad_ros.nodes.{module}', '--help'],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith(f'usage: ros2 run transrad_ros {module}')
+    assert 'load.speed = 0.95' in done.stdout and 'beam.EI' in done.stdout

@@ -45,9 +45,10 @@ from transrad_ros.core.model.describe import Setting
 from transrad_ros.core.model.params import ParameterError, to_flat
 from transrad_ros.core.solvers.threads import one_blas_thread
 from transrad_ros.io.mcap_sink import McapRecorder
-from transrad_ros.nodes import (
-    command_line_parameters, LATCHED_QOS, odometry_fields, odometry_qos, read_parameters,
-    run_node, SequenceGaps, StampedCloud)
+from transrad_ros.nodes.parameters import command_line_parameters, read_parameters
+from transrad_ros.nodes.qos import LATCHED_QOS, odometry_qos
+from transrad_ros.nodes.runner import run_node, usage, wants_help
+from transrad_ros.nodes.wire import odometry_fields, SequenceGaps, StampedCloud
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 #: The node's own parameters (the case's are the core's fields, core.model.describe.PARAMETERS).
@@ -482,6 +483,9 @@ def main(args=None):
     default: 5 ms) bounds how long the executor waits for it while the solver runs. Measured
     at time_scale 1.0 it did not change the node's real-time factor (README).
     """
+    if wants_help(args):
+        print(usage('track_response', __doc__.split('\n', 1)[0], SETTINGS))
+        return 0
     sys.setswitchinterval(SWITCH_INTERVAL)
     return run_node('track_response', TrackResponse, _spin, args)
 

@@ -21,8 +21,10 @@ from rclpy.node import Node
 
 from transrad_ros.core.model.describe import Setting
 from transrad_ros.core.model.params import ParameterError
-from transrad_ros.nodes import (
-    command_line_parameters, ODOMETRY_QOS, read_parameters, run_node, set_stamp)
+from transrad_ros.nodes.parameters import command_line_parameters, read_parameters
+from transrad_ros.nodes.qos import ODOMETRY_QOS
+from transrad_ros.nodes.runner import run_node, usage, wants_help
+from transrad_ros.nodes.wire import set_stamp
 
 SETTINGS = {
     'start_position': Setting('m', 'where each passage starts, before the domain', '< 0',
@@ -198,6 +200,9 @@ def _publish(node, executor):
 
 def main(args=None):
     """Publish the passages and exit; exit status 1 on invalid parameters."""
+    if wants_help(args):
+        print(usage('train_simulator', __doc__.split('\n', 1)[0], SETTINGS))
+        return 0
     return run_node('train_simulator', TrainSimulator, _publish, args)
 
 
