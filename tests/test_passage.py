@@ -234,3 +234,27 @@ def test_a_train_passage_ends_when_its_last_axle_is_tail_past_the_domain():
             states[name].append(follower.state)
     assert states == {'axle': ['approaching', 'done', 'done'],
                       'train': ['approaching', 'in_domain', 'done']}
+
+
+def test_branch_changes_are_one_line_a_slice_in_simulation_time():
+    """The events of a plastic passage: one summary line per slice with branch changes, in
+    the simulation time (the stamps'), and each solver event as a detail (for DEBUG).
+
+    Before, each solver event was a line of its own (77 in a passage of Fig. 8 at the
+    default resolution), timed by the slice and by the solver's own clock at once.
+    """
+    case = with_overrides(_fig8_by_superposition(), numerics={'method': 'stepping'})
+    v = case.velocity()
+    follower = Follower(case, 0.02)
+    t0 = 100.0                                   # stamps far from the solver's own t = 0
+    for s in _passage(1, v, t0, case.domain.L):
+        list(follower.follow(s))
+    assert follower.state == 'done'
+    lines = follower.drain_events()
+    summaries = [(t, text) for t, text in lines if 'branch changes' in text]
+    details = follower.drain_details()
+    slices = np.ceil((follower.t_end - follower.t_entry) / follower.slice_s)
+    assert 0 < len(summaries) <= slices and len(lines) <= slices + 3
+    assert len(details) == sum(int(text.split()[0]) for _, text in summaries) > len(summaries)
+    assert all(follower.t_entry <= t <= follower.t_end for t, _ in summaries + details)
+    assert all('->' in text and 't=' not in text for _, text in details)

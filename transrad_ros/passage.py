@@ -217,6 +217,7 @@ class Follower:
         self._spare = self._simulation(params.velocity())
         self._foreseen = None      # the next passage's, on the running one's foreseen end state
         self._events = []
+        self._details = []                  # branch changes, one (t, text) per solver event
         self._seen = 0
 
     def _simulation(self, v, track=None, foundation=None):
@@ -240,9 +241,28 @@ class Follower:
         return velocity is not None and abs(v - velocity) > self.velocity_tolerance * velocity
 
     def drain_events(self):
-        """Return the (t, text) events since the last call."""
+        """Return the (t, text) events since the last call, t the simulation time [s]."""
         events, self._events = self._events, []
         return events
+
+    def drain_details(self):
+        """Return the (t, text) branch changes since the last call, one per solver event."""
+        details, self._details = self._details, []
+        return details
+
+    def _summarise(self, events):
+        """One event line for a slice's branch changes, and a detail per solver event.
+
+        Times are the simulation's (the solver's time since the entry, plus ``t_entry``).
+        """
+        if not events:
+            return
+        t0, t1 = self.t_entry + events[0].t, self.t_entry + events[-1].t
+        changes = sum(len(e.changes) for e in events)
+        nodes = len({n for e in events for n in e.nodes})
+        self._events.append((t0, f'{len(events)} events, {changes} branch changes at {nodes} '
+                                 f'nodes, t = {t0:.6f}..{t1:.6f} s'))
+        self._details.extend((self.t_entry + e.t, e.moves) for e in events)
 
     def follow(self, sample):
         """Bring the output up to a sample's stamp by slices, yielding batches as computed.
@@ -393,8 +413,7 @@ class Follower:
             frames = next(self._frames)
             self.reached = min(self.reached + self.slice_s, last)
             self.w_pl, self.branch = sim.w_pl, sim.branch
-            for event in sim.events[self._seen:]:
-                self._events.append((self.reached, str(event)))
+            self._summarise(sim.events[self._seen:])
             self._seen = len(sim.events)
             if frames.t.size:
                 yield self._batch(sim, frames)

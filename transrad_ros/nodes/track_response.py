@@ -34,6 +34,7 @@ import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
@@ -361,8 +362,12 @@ class TrackResponse(Node):
                     self._passage_clock = None
             self._timeline.extend({'t': t, 'text': text} for t, text in events)
         self._mark = now
+        details = follower.drain_details()
+        logger = self.get_logger()
         if events:          # one line per report: rclpy's logger reads its caller's source
-            self.get_logger().info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
+            logger.info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
+        if details and logger.is_enabled_for(LoggingSeverity.DEBUG):
+            logger.debug('\n'.join(f't = {t:.6f} s: {text}' for t, text in details))
         if self._rerun is not None:
             self._rerun.log_events([t for t, _ in events], [text for _, text in events])
         if events:

@@ -26,9 +26,13 @@ class Event:
     nodes: list
     changes: list
 
+    @property
+    def moves(self) -> str:
+        """The changes as text: ``node:from->to`` each, comma separated."""
+        return ', '.join(f'{n}:{law.NAMES[a]}->{law.NAMES[b]}' for n, a, b in self.changes)
+
     def __str__(self):
-        moves = ', '.join(f'{n}:{law.NAMES[a]}->{law.NAMES[b]}' for n, a, b in self.changes)
-        return f't={self.t:.6f} s {moves}'
+        return f't={self.t:.6f} s {self.moves}'
 
 
 class ZoneExceeded(RuntimeError):
