@@ -8,7 +8,7 @@ from tools import CONFIG, MEASURED
 from transrad_ros.config import load_params
 from transrad_ros.core.solvers.factory import make_solver
 from transrad_ros.core.model.params import Params, with_overrides
-from transrad_ros.passage import Follower, Gate, Sample
+from transrad_ros.passage import Follower, Gate, Sample, UNCONFIRMED
 
 CASE = with_overrides(Params(), transition={'x_tc': 10.0}, domain={'L': 20.0, 'dx': 0.1},
                       numerics={'f_max': 250.0}, load={'speed': 0.95},
@@ -31,23 +31,42 @@ def run(gate, times, x0=-5.0):
 
 
 def test_a_far_future_first_stamp_is_a_time_jump_not_a_wedge():
+    """The jump back to t = 0 is taken once the second message confirms it."""
     g = gate()
     first = g.check(*stamp(1e6), -5.0, V)
     assert first.refused is None and first.jump is None
     verdicts = run(g, 1e-3 * np.arange(51))
-    assert [v.refused for v in verdicts] == [None] * 51
-    assert verdicts[0].jump is not None and 'behind' in verdicts[0].jump
-    assert all(v.jump is None for v in verdicts[1:])
-    assert verdicts[0].sample.train == first.sample.train + 1
+    assert [v.refused for v in verdicts] == [UNCONFIRMED] + [None] * 50
+    assert verdicts[1].jump is not None and 'behind' in verdicts[1].jump
+    assert all(v.jump is None for v in verdicts[2:])
+    assert verdicts[1].sample.train == first.sample.train + 1
 
 
 def test_a_restart_at_zero_and_a_stamp_far_ahead_are_jumps():
     g = gate()
     run(g, 1e-3 * np.arange(200))
     restart = run(g, 1e-3 * np.arange(181))
-    assert [v.refused for v in restart] == [None] * 181 and restart[0].jump is not None
-    ahead = g.check(*stamp(100.0), -5.0, V)
-    assert ahead.refused is None and 'ahead' in ahead.jump
+    assert [v.refused for v in restart] == [UNCONFIRMED] + [None] * 180
+    assert restart[1].jump is not None and restart[1].sample.train == 2
+    assert all(v.jump is None for v in restart[2:])
+    ahead = run(g, [100.0, 100.001])
+    assert ahead[0].refused == UNCONFIRMED and 'ahead' in ahead[1].jump
+
+
+def test_a_lone_far_future_stamp_is_refused_and_the_passage_goes_on():
+    """One stamp 1e6 s ahead mid-passage: refused and counted, no jump, no new train.
+
+    Before, it reset the passage at once (a new train) and the next message, back on the
+    old timeline, was a second jump: two trains counted and the passage lost.
+    """
+    g = gate()
+    before = run(g, 1e-3 * np.arange(100))
+    outlier = g.check(*stamp(1e6), -5.0 + V * 0.1, V)
+    after = run(g, 1e-3 * np.arange(100, 200))
+    assert outlier.refused == UNCONFIRMED
+    assert [v.refused for v in before + after] == [None] * 200
+    assert all(v.jump is None for v in after)
+    assert {v.sample.train for v in before + after} == {1}
 
 
 def test_small_steps_back_are_still_refused():

@@ -58,13 +58,21 @@ class Verdict:
     jump: str | None = None
 
 
+#: The refusal of a message whose stamp jumped, until the next one confirms the jump.
+UNCONFIRMED = 'time jump not (yet) confirmed by the next message'
+
+
 class Gate:
     """Check odometry messages against the newest accepted one.
 
     A stamp more than `jump_forward` seconds after the newest accepted one, or more than
-    `jump_backward` before it, is a time jump (thresholds as in rclpy's ``JumpThreshold``):
-    the message is accepted as the first of a new timeline, a new train. A stamp less far
-    back, or equal, is refused.
+    `jump_backward` before it, is a time jump (thresholds as in rclpy's ``JumpThreshold``),
+    once the next message confirms it: a message that jumped is refused
+    (:data:`UNCONFIRMED`) and held; the next one, if it follows the held one (later, within
+    the thresholds, at a plausible position), is accepted as the second of a new timeline,
+    a new train, with the jump. If it follows the newest accepted one instead, the held one
+    was a lone outlier, and the passage goes on with nothing skipped. A stamp less far back,
+    or equal, is refused.
 
     Parameters
     ----------
@@ -86,10 +94,22 @@ class Gate:
         self.jump_backward = jump_backward
         self.last = None    # the newest accepted Sample of the current timeline
         self.trains = 0     # trains seen, over all timelines
+        self._held = None   # (Sample, text) of a message that jumped, not yet confirmed
 
     def reset(self):
         """Forget the timeline: the next valid message is accepted as a new train."""
         self.last = None
+        self._held = None
+
+    def _jump(self, previous, t):
+        """Return how stamp t jumps from the sample ``previous``, or None if it does not."""
+        if previous is None:
+            return None
+        if t > previous.t + self.jump_forward:
+            return f'stamp {t - previous.t:.6g} s ahead of the last one'
+        if t < previous.t - self.jump_backward:
+            return f'stamp {previous.t - t:.6g} s behind the last one'
+        return None
 
     def check(self, sec, nanosec, x, v):
         """Read one message; remember it if it is accepted.
@@ -107,17 +127,22 @@ class Gate:
         """
         t = sec + 1e-9 * nanosec
         previous = self.last
-        jump = None
-        if previous is not None:
-            if t > previous.t + self.jump_forward:
-                jump = f'stamp {t - previous.t:.6g} s ahead of the last one'
-            elif t < previous.t - self.jump_backward:
-                jump = f'stamp {previous.t - t:.6g} s behind the last one'
+        jump = self._jump(previous, t)
+        held, self._held = self._held, None
         if jump is not None:
-            previous = None
-        new_train = previous is None or x < 0.0 < self.length < previous.x
-        sample = Sample(t, x, v, self.trains + new_train,
-                        x if new_train else previous.x_first)
+            if held is None or t <= held[0].t or self._jump(held[0], t) is not None:
+                outlier = Sample(t, x, v, previous.train, previous.x_first)
+                if self._reason(outlier, None, sec, nanosec, True) is None:
+                    self._held = (outlier, jump)
+                return Verdict(outlier, refused=UNCONFIRMED)
+            start, jump = held                  # confirmed: the held one starts a new train
+            previous = Sample(start.t, start.x, start.v, self.trains + 1, start.x)
+            sample = Sample(t, x, v, previous.train, previous.x_first)
+            new_train = False
+        else:
+            new_train = previous is None or x < 0.0 < self.length < previous.x
+            sample = Sample(t, x, v, self.trains + new_train,
+                            x if new_train else previous.x_first)
         reason = self._reason(sample, previous, sec, nanosec, new_train)
         if reason is not None:
             return Verdict(sample, refused=reason)

@@ -206,6 +206,8 @@ class TrackResponse(Node):
     def _throttled(self, level, kind, text):
         """Log text at most once per `_WARN_PERIOD` for each kind (either thread).
 
+        The first of each kind always goes out (a refusal's kind is its reason).
+
         rclpy's ``throttle_duration_sec`` finds its caller's source line before it decides:
         0.44 ms a call, even when it then says nothing: at every slice while the node lags.
         """
@@ -271,7 +273,7 @@ class TrackResponse(Node):
             self._recorder.write(self._sub.topic_name, raw, info['received_timestamp'],
                                  info['source_timestamp'])
         if reason is not None:
-            self._throttled('warning', 'refused odometry', (
+            self._throttled('warning', f'refused odometry: {reason}', (
                 f'refused odometry ({reason}, {count} so far; all counts in track/status): '
                 f't = {sample.t!r} s, x = {sample.x!r} m, v = {sample.v!r} m/s'))
             return
