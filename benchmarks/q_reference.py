@@ -13,6 +13,7 @@ from transrad_ros.core.solvers.factory import make_solver
 PRESETS = ['train_single_axle.yaml', 'train_bogie.yaml', 'train_car.yaml',
            'train_passenger.yaml']
 
+
 def main():
     """Print the table."""
     print('| preset | q_reference | u_el [mm] | u_steady / u_el | A_pl [m^2] | yielded [m] |')
@@ -31,6 +32,7 @@ def main():
             except PlasticAtBoundary as refused:
                 cells += ['refused', str(refused).split(',')[0]]
             print('| ' + ' | '.join(cells) + ' |', flush=True)
+
 
 if __name__ == '__main__':
     main()

@@ -1,7 +1,9 @@
 """Timings of the solvers: case, method, set-up, run, events, real-time factor.
 
-Run with ``make bench``. Real-time factor = simulated seconds per wall second. The first
-table puts the two methods (numerics.method) side by side on each case in one run; the
+Run with ``make bench``: it prints the tables and writes them to docs/benchmarks.md, so that
+the page is always this script's last output. Real-time factor = simulated seconds per wall
+second. The first table puts the three methods (numerics.method) side by side on each case
+in one run; the
 second streams the superposition solver in 20 ms slices as the node does; the third times
 numba's compilation; then the sequential method on more cases, profiled by the parts of the
 cost model (docs/performance.md); the train table and the car over several passages
@@ -14,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -23,6 +26,7 @@ from transrad_ros.core.solvers.sequential import Simulation
 from transrad_ros.core.solvers import superposition
 from transrad_ros.core.solvers.superposition import kept, Superposition, green_of
 from transrad_ros.core.solvers.contract import SLICE
+from transrad_ros.core.solvers.stepping import Stepping
 from transrad_ros.core.linear.track import Track
 from node import main as node
 from trains import trains
@@ -79,7 +83,8 @@ COARSE = ['domain.dx=0.1', 'numerics.f_max=2000.0']
 NODE = ['domain.dx=0.1', 'numerics.f_max=1000.0', 'numerics.substeps=1']
 RESOLUTIONS = [('sequential, 2000 Hz', Simulation, COARSE),
                ('superposition, 2000 Hz, h = dt/2', Superposition, COARSE),
-               ('superposition, 1000 Hz, h = dt', Superposition, NODE)]
+               ('superposition, 1000 Hz, h = dt', Superposition, NODE),
+               ('stepping, 2000 Hz, h = dt/8', Stepping, COARSE)]
 AHEAD_S = 1.0               # [s] of wall time a solver built ahead is given before its train
 FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
 
@@ -219,10 +224,13 @@ def compiled():
 
 
 def main():
+    print('## The methods side by side (Fig. 8 at dx 0.1 m)\n')
     methods()
+    print('\n## Streaming the superposition solver in 20 ms slices')
     streaming()
+    print('\n## Compilation (numba)')
     compiled()
-    print()
+    print('\n## The sequential method on more cases\n')
     print('| case | nodes | frequencies | events | intervals | set-up [s] | run [s] '
           '| simulated [s] | real-time factor | A_pl [m^2] |')
     print('| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
@@ -242,7 +250,9 @@ def main():
               f'| {res.t[-1] / wall:.3f} | {np.trapezoid(sim.w_pl, sim.track.x):.3e} |',
               flush=True)
     profile(CASES[-1][0], case_params(CASES[-1][1], True))
+    print('\n## Trains (the stepping solver; trains.md)')
     trains()
+    print('\n## The node fed in real time')
     node()
 
 
@@ -270,5 +280,36 @@ def profile(name, params):
     print(f'| the rest (set-up, event scan, switching, bookkeeping) | {total - counted:.2f} |')
 
 
+class Tee:
+    """Standard output, copied into a list of lines (for docs/benchmarks.md)."""
+
+    def __init__(self, out):
+        self.out, self.text = out, []
+
+    def write(self, text):
+        self.text.append(text)
+        return self.out.write(text)
+
+    def flush(self):
+        self.out.flush()
+
+
+PAGE = Path(__file__).resolve().parents[1] / 'docs' / 'benchmarks.md'
+HEADER = """# Benchmarks
+
+Written by `make bench` (benchmarks/run.py) on {date}, on {machine}: every table below is
+that run's output; ratios between rows of one table come from the same process. Method and
+cost model: performance.md; the trains' table: trains.md.
+
+"""
+
+
 if __name__ == '__main__':
-    main()
+    tee = sys.stdout = Tee(sys.stdout)
+    try:
+        main()
+    finally:
+        sys.stdout = tee.out
+        machine = f'{os.cpu_count()} cores, Python {sys.version.split()[0]}'
+        PAGE.write_text(HEADER.format(date=time.strftime('%Y-%m-%d'), machine=machine)
+                        + ''.join(tee.text))
