@@ -5,7 +5,9 @@ Each row runs in a process of its own, so that its peak memory is its own: Fig. 
 axle, a bogie, a car, 4 and 8 cars of config/train_car.yaml's axles, 24.5 m a car), u_el
 from each train's own steady state (foundation.q_reference: train), solved by
 ``numerics.method=stepping`` at 8 steps per output step; the single axle and the car also by
-superposition where it runs, for the ratio. Then ``PASSAGES`` passages of the car over one
+superposition, for the ratio (the car by superposition takes 8.4 GB, the passenger train
+is refused: trains.md). 8 cars run on a 150 m domain (transition 15 m from its end): on
+50 m they yield the whole soft side, to x = 0. Then ``PASSAGES`` passages of the car over one
 track, each over the foundation the last one left. Called by ``benchmarks/run.py``
 (``make bench``); ``python benchmarks/trains.py`` prints it alone.
 """
@@ -22,7 +24,10 @@ AXLES = {1: [0.0], 2: [0.0, 2.5], 4: CAR,
          16: [24.5 * c + d for c in range(4) for d in CAR],
          32: [24.5 * c + d for c in range(8) for d in CAR]}
 STEPPING = ['numerics.method=stepping', 'numerics.substeps=8']
-ROWS = [(n, STEPPING) for n in AXLES] + [(1, ['numerics.method=superposition'])]
+# 8 cars yield the whole soft side of the 50 m domain to x = 0 (PlasticAtBoundary): 150 m
+LONG = ['domain.L=150.0', 'transition.x_tc=135.0']
+ROWS = ([(n, STEPPING) for n in (1, 2, 4, 16)] + [(32, STEPPING + LONG)]
+        + [(1, ['numerics.method=superposition'])])
 PASSAGES = 5
 
 
@@ -69,7 +74,7 @@ def trains():
     for axles, sets in ROWS:
         done = subprocess.run([sys.executable, __file__, str(axles), json.dumps(sets)],
                               capture_output=True, text=True)
-        method = sets[0].split('=')[1]
+        method = sets[0].split('=')[1] + (', L 150 m' if LONG[0] in sets else '')
         if done.returncode:
             reason = (done.stderr.strip().splitlines() or ['failed'])[-1]
             print(f'| {axles} | {method} | {reason} |||||||', flush=True)

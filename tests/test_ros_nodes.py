@@ -39,7 +39,7 @@ from transrad_ros.core.model.params import from_flat, with_overrides  # noqa: E4
 from transrad_ros.core.solvers.sequential import Simulation  # noqa: E402
 from transrad_ros.nodes.qos import LATCHED_QOS, ODOMETRY_QOS  # noqa: E402
 from transrad_ros.nodes.wire import set_stamp  # noqa: E402
-from transrad_ros.passage import Follower, Sample  # noqa: E402
+from transrad_ros.passage import Follower, Sample, UNCONFIRMED  # noqa: E402
 from transrad_ros.nodes.train_simulator import trajectory  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -247,7 +247,7 @@ def test_the_stamped_cloud_is_the_serialized_message():
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import PointField
     from transrad_ros.nodes.wire import StampedCloud
-    from transrad_ros.nodes.track_response import POINT
+    from transrad_ros.nodes.outputs import POINT
     rng = np.random.default_rng(3)
     x = np.linspace(0.0, 50.0, 1251)
 
@@ -545,7 +545,8 @@ def test_a_speed_change_restarts_the_solver_like_the_batch_one():
 
 
 def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
-    """A far-future first stamp, then a run from t = 0: nothing refused; ~/reset answers."""
+    """A far-future first stamp, then a run from t = 0: a jump, taken once the second message
+    confirms it (the first is refused as unconfirmed); ~/reset answers."""
     from std_srvs.srv import Trigger
 
     config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
@@ -562,7 +563,7 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
     wait_until(lambda: ros.status().get('odometry_received') == 51
                and ros.status().get('resets') == 1, 30, 'the 51 messages')
     status = ros.status()
-    assert status['odometry_refused'] == {} and status['time_jumps'] == 1
+    assert status['odometry_refused'] == {UNCONFIRMED: 1} and status['time_jumps'] == 1
     assert client.wait_for_service(timeout_sec=30)
     response = client.call_async(Trigger.Request())
     wait_until(response.done, 30, 'the reset service')
@@ -570,7 +571,7 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
     wait_until(lambda: ros.status().get('resets') == 2, 30, 'the requested reset')
     publisher.publish(odometry(0.2, -5.0, v))     # any stamp starts the timeline afresh
     wait_until(lambda: ros.status().get('odometry_received') == 52, 30, 'one more message')
-    assert ros.status()['odometry_refused'] == {}
+    assert ros.status()['odometry_refused'] == {UNCONFIRMED: 1}
     code, log = stop(node)
     assert code == 0, log
     assert 'time jump' in log and 'reset requested' in log
@@ -617,7 +618,8 @@ def test_a_train_too_slow_for_the_grid_is_refused_once_not_per_message(ros, tmp_
         publisher.publish(odometry(1.0 + 1e-3 * k, -1.0 + v * 1e-3 * k, v))
     wait_until(lambda: ros.status().get('odometry_received') == 50
                and ros.status().get('trains_refused') == 1, 30, 'the slow train')
-    publisher.publish(odometry(0.0, -1.0, 200.0))   # a new run from t = 0 is followed
+    publisher.publish(odometry(0.0, -1.0, 200.0))   # a new run from t = 0 is followed,
+    publisher.publish(odometry(1e-3, -0.8, 200.0))  # once its second message confirms it
     wait_until(lambda: ros.status().get('state') == 'approaching', 30, 'the next train')
     code, log = stop(node)
     assert code == 0, log
@@ -681,7 +683,7 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
     from rclpy.parameter_client import AsyncParameterClient
 
     from transrad_ros.core.model.describe import PARAMETERS
-    from transrad_ros.nodes.track_response import SETTINGS
+    from transrad_ros.nodes.track_settings import SETTINGS
 
     config = params_file(tmp_path / 'case.yaml', {'max_lag': 1})
     node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',

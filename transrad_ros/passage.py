@@ -132,9 +132,10 @@ class Gate:
         if jump is not None:
             if held is None or t <= held[0].t or self._jump(held[0], t) is not None:
                 outlier = Sample(t, x, v, previous.train, previous.x_first)
-                if self._reason(outlier, None, sec, nanosec, True) is None:
+                invalid = self._reason(outlier, None, sec, nanosec, True)
+                if invalid is None:
                     self._held = (outlier, jump)
-                return Verdict(outlier, refused=UNCONFIRMED)
+                return Verdict(outlier, refused=invalid or UNCONFIRMED)
             start, jump = held                  # confirmed: the held one starts a new train
             previous = Sample(start.t, start.x, start.v, self.trains + 1, start.x)
             sample = Sample(t, x, v, previous.train, previous.x_first)

@@ -9,6 +9,7 @@ import re
 import sys
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 import yaml
 
@@ -139,7 +140,11 @@ def describe(node, specs):
             low, high = (max(-INT_MAX, math.ceil(b)) if i == 0 else min(INT_MAX, math.floor(b))
                          for i, b in enumerate(bounds))
             descriptor.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
-        node.set_descriptor(name, descriptor)
+        try:
+            node.set_descriptor(name, descriptor)
+        except InvalidParameterValueException:      # rclpy checks the value against it
+            raise ParameterError(f'{name} must be {spec.constraint}, got '
+                                 f'{node.get_parameter(name).value!r}') from None
 
 
 INT_MAX = 2 ** 63 - 1
