@@ -35,6 +35,7 @@ setup(
             'transrad-fig7 = transrad_ros.cli.fig7:main',
             'transrad-snapshots = transrad_ros.cli.snapshots:main',
             'transrad-replay = transrad_ros.cli.replay:main',
+            'transrad-recover = transrad_ros.cli.recover:main',
             'transrad-study = transrad_ros.cli.study:main',
             'track_response = transrad_ros.nodes.track_response:main',
             'train_simulator = transrad_ros.nodes.train_simulator:main',

@@ -24,8 +24,8 @@
     numerics: {f_max: 1000.0, tail: 10.0, method: superposition, substeps: 1}
 /**/track_response:
   ros__parameters:
-    mcap_path: out/run/run.mcap       # every input and output, rosbag2 layout
-    rrd_path: out/run/run.rrd         # Rerun recording
+    mcap_path: out/{namespace}/{name}_{time}/{name}.mcap   # one bag folder per node and start
+    rrd_path: out/{namespace}/{name}_{time}/{name}.rrd     # Rerun recording beside it
     rerun_url: ''                     # e.g. rerun+http://127.0.0.1:9876/proxy to stream too
     velocity_tolerance: 0.02          # relative speed change that restarts the solver
     position_tolerance: 0.5           # [m] position jump that refuses a message

@@ -10,6 +10,7 @@ export ROS_LOG_DIR=${ROS_LOG_DIR:-$(mktemp -d)}
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 rm -rf out/run && mkdir -p out/run
 "$VENV/bin/track_response" --ros-args --params-file config/track_response.yaml \
+    -p mcap_path:=out/run/run.mcap -p rrd_path:=out/run/run.rrd \
     > >(tee out/run/track_response.log) 2>&1 &
 node=$!
 trap 'kill -TERM $node 2>/dev/null || true' EXIT

@@ -320,7 +320,9 @@ def test_write_failure_stops_the_recording_without_raising_in_write():
 
 
 def test_sigkill_loses_at_most_the_flush_period(tmp_path):
-    """An idle recorder has every message on disk within FLUSH_PERIOD; SIGKILL then loses none."""
+    """An idle recorder has every message on disk within FLUSH_PERIOD; SIGKILL then loses none,
+    its metadata.yaml says so, and after transrad-recover rosbags and pymcap-cli read it."""
+    from transrad_ros.cli import recover
     from transrad_ros.io.mcap_replay import TruncatedRecording
 
     path = tmp_path / 'killed.mcap'
@@ -364,6 +366,35 @@ def test_sigkill_loses_at_most_the_flush_period(tmp_path):
     with pytest.raises(TruncatedRecording):
         read_run(path)
     assert [msg.data[0] for _, msg in salvaged()] == list(range(2000))
+    # metadata.yaml was written at the start and refreshed at the flushes: the killed bag's
+    # folder says what its complete chunks hold (there was none before close)
+    import yaml
+    info = yaml.safe_load((tmp_path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == 2000 and info['relative_file_paths'] == ['killed.mcap']
+    # standard tools refuse it as killed; transrad-recover rewrites it whole
+    with pytest.raises(Exception):
+        with anyreader.AnyReader([tmp_path]) as reader:
+            list(reader.messages())
+    assert recover.main([str(tmp_path)]) == 0
+    doctor(path)
+    with anyreader.AnyReader([tmp_path]) as reader:
+        data = [reader.deserialize(raw, c.msgtype).data[0] for c, _, raw in reader.messages()]
+    assert data == list(range(2000))
+    assert (tmp_path / 'killed.mcap.truncated').stat().st_size > 0     # as killed, kept
+    assert recover.main([str(tmp_path)]) == 0                          # whole: left as it is
+
+
+def test_recover_refuses_what_it_cannot_recover_in_one_line(tmp_path, capsys):
+    """Not MCAP, no complete chunk, or no bag: exit 2 and one line naming the file."""
+    from transrad_ros.cli import recover
+
+    (tmp_path / 'a').mkdir()
+    (tmp_path / 'a' / 'x.mcap').write_bytes(b'not an mcap file at all')
+    (tmp_path / 'b').mkdir()
+    for folder in ('a', 'b'):
+        assert recover.main([str(tmp_path / folder)]) == 2
+        (line,) = capsys.readouterr().err.strip().splitlines()
+        assert line.startswith('transrad-recover: ') and str(tmp_path / folder) in line
 
 
 def test_the_folder_is_a_rosbag2_bag(recording):

@@ -516,8 +516,39 @@ def test_shipped_configs_start(ros, tmp_path):
     assert 'published' in simulator.log.read_text()
     code, log = stop(node)
     assert code == 0, log
-    assert doctor(tmp_path / 'out' / 'run' / 'run.mcap')['messages'] >= 2
-    verify(tmp_path / 'out' / 'run' / 'run.rrd')
+    (bag,) = (tmp_path / 'out').glob('track_response_*')      # out/{namespace}/{name}_{time}
+    assert doctor(bag / 'track_response.mcap')['messages'] >= 2
+    verify(bag / 'track_response.rrd')
+
+
+def test_two_namespaced_nodes_leave_two_bags_and_none_is_overwritten(ros, tmp_path):
+    """One recording path for two nodes under /line1 and /line2: a bag each, each with its
+    own namespace's topics alone; a node started again on an existing bag is refused in one
+    line, unless overwrite_recording. (Both wrote one file before, and corrupted it.)"""
+    import yaml
+
+    template = str(tmp_path / 'bags' / '{namespace}' / '{name}.mcap')
+    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1, 'mcap_path': template})
+    bags = {ns: tmp_path / 'bags' / ns / 'track_response.mcap' for ns in ('line1', 'line2')}
+    nodes = [ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                       str(config), '-r', f'__ns:=/{ns}') for ns in bags]
+    wait_until(lambda: all(path.exists() for path in bags.values()), 60, 'both recordings')
+    time.sleep(1.0)     # the latched grid and parameters are written
+    for node in nodes:
+        code, log = stop(node)
+        assert code == 0, log
+    for ns, path in bags.items():
+        assert doctor(path)['messages'] >= 2
+        info = yaml.safe_load((path.parent / 'metadata.yaml').read_text())
+        topics = [t['topic_metadata']['name']
+                  for t in info['rosbag2_bagfile_information']['topics_with_message_count']]
+        assert topics and all(name.startswith(f'/{ns}/') for name in topics), topics
+    again = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                      str(config), '-r', '__ns:=/line1')
+    assert again.wait(timeout=60) == 1
+    log = again.log.read_text()
+    assert 'cannot start' in log and 'exists: set overwrite_recording:=true' in log, log
+    assert doctor(bags['line1'])['messages'] >= 2                  # untouched
 
 
 def test_a_speed_change_restarts_the_solver_like_the_batch_one():
@@ -821,3 +852,16 @@ def test_help_prints_usage_and_parameters_and_exits(module):
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(f'usage: ros2 run transrad_ros {module}')
     assert 'load.speed = 0.95' in done.stdout and 'beam.EI' in done.stdout
+
+
+def test_use_sim_time_keeps_the_status_going(ros, tmp_path):
+    """With use_sim_time and no /clock the node's clock stands still; track/status, a wall-time
+    report, goes on (its timer was on the node's clock and stopped)."""
+    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
+    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                     str(config), '-p', 'use_sim_time:=true')
+    ros.wait_for_track_node()
+    seen = len(ros.statuses())
+    wait_until(lambda: len(ros.statuses()) >= seen + 5, 30, 'five more statuses')
+    code, log = stop(node)
+    assert code == 0, log

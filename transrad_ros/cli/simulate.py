@@ -12,6 +12,7 @@ import numpy as np
 
 from ..config import load_params, parameter_help
 from ..core.model import law
+from ..core.analysis import crosscheck
 from ..core.analysis.energy import train_power
 from ..core.linear.under_load import under_load
 from ..core.solvers import factory as method
@@ -73,7 +74,7 @@ def main(argv=None) -> int:
 def simulate(args) -> int:
     """Run the case of parsed arguments and write its outputs."""
     params = load_params(args.case, args.set)
-    res, wall, _ = run_case(params, args.artificial_events)
+    res, wall, sim = run_case(params, args.artificial_events)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     arrays, numbers = outputs(params, res)
@@ -83,6 +84,13 @@ def simulate(args) -> int:
                'restarts': res.restarts, 'wall_time_s': wall,
                'simulated_time_s': float(res.t[-1]), 'nodes': int(len(res.x)),
                'time_samples': int(len(res.t))}
+    if params.numerics.method == 'sequential' and params.foundation.plastic:
+        reference, error = crosscheck.sequential_error(params, sim.track,
+                                                       numbers['A_pl_m2'])
+        summary.update(A_pl_stepping_m2=reference, sequential_error_estimate=error)
+        if abs(error) > crosscheck.LIMIT:
+            print(f'transrad-simulate: warning: {crosscheck.warning(params, error)}',
+                  file=sys.stderr)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     print(f"{len(res.restarts) + 1} intervals, {numbers['events']} events, "
           f"A_pl = {numbers['A_pl_m2']:.3e} m^2, {wall:.2f} s wall, "

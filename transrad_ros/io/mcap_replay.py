@@ -69,6 +69,13 @@ def mcap_file(path):
     return candidates[0]
 
 
+def missing(cut: Exception) -> str:
+    """Say what a file cut short lacks, from the error its reader stopped on."""
+    detail = str(cut) or type(cut).__name__
+    return (f'the file ends inside a record ({detail}): no summary, index or footer '
+            'after it')
+
+
 def read_run(path):
     """Decode every message of an MCAP file, per topic, in log-time order.
 
@@ -129,8 +136,9 @@ def read_run(path):
     if cut is not None:
         if not count:
             raise RecordingError(f'{path}: truncated before its first complete chunk')
-        raise TruncatedRecording(f'{path}: truncated ({cut}); salvaged {count} messages of '
-                                 'its complete chunks', run)
+        raise TruncatedRecording(f'{path}: truncated, {missing(cut)}; salvaged {count} '
+                                 'messages of its complete chunks (transrad-recover rewrites '
+                                 'the bag whole)', run)
     if not count:
         raise RecordingError(f'{path}: no messages')
     return run

@@ -6,8 +6,9 @@ rosbags, Foxglove and Rerun expect: profile ``ros2``, ``ros2msg`` schemas in ros
 ``cdr`` channels with ``offered_qos_profiles`` and ``topic_type_hash``, chunk, message and
 metadata indexes, and a ``rosbag2`` metadata record.
 
-At close, ``metadata.yaml`` is written next to the file, so that its folder is the bag folder
-``ros2 bag info`` and rosbags expect (give each recording a folder of its own). Unlike
+``metadata.yaml`` is written next to the file when the recording opens, rewritten at every
+flush with what the file's complete chunks hold, and at close, so that its folder is the bag
+folder ``ros2 bag info`` and rosbags expect (give each recording a folder of its own). Unlike
 rosbag2, chunks are small and flushed at least every ``flush_period`` seconds, so a
 process killed with SIGKILL loses at most that much; what it leaves is a truncated file
 whose complete chunks :func:`transrad_ros.io.mcap_replay.read_run` salvages.
@@ -267,6 +268,7 @@ class McapRecorder:
         self._error = None
         self._error_raised = False
         self._closed = False
+        self._write_bag_metadata()
         self._thread = threading.Thread(target=self._drain, name=f'mcap:{self.path.name}',
                                         daemon=True)
         self._thread.start()
@@ -299,7 +301,7 @@ class McapRecorder:
         except KeyError:
             raise KeyError(f'topic {name!r} was not added; add_topic() it first') from None
 
-    def add_topic(self, name, type_name, qos_profile=None):
+    def add_topic(self, name, type_name, qos_profile=None, offer=None):
         """Register a topic; its schema and channel are written with its first message.
 
         Parameters
@@ -311,6 +313,8 @@ class McapRecorder:
             ``pkg/msg/Type``, e.g. ``std_msgs/msg/Float64MultiArray``.
         qos_profile : rclpy.qos.QoSProfile, optional
             The publisher's profile, stored as its offer (see `offered_qos`).
+        offer : dict, optional
+            The offer as a recording stored it (one of ``offered_qos_profiles``), instead.
         """
         self._check()
         full_type = '/'.join(split_type_name(type_name))
@@ -319,7 +323,8 @@ class McapRecorder:
             raise ValueError(f'topic {topic!r} was already added')
         self._topics[topic] = {'topic': topic, 'type': full_type, 'channel': None,
                                'definition': message_definition(full_type),
-                               'qos': offered_qos(qos_profile), 'hash': type_hash(full_type),
+                               'qos': offer if offer is not None else offered_qos(qos_profile),
+                               'hash': type_hash(full_type),
                                'count': 0}
 
     def write(self, topic, cdr_bytes, log_time_ns=None, publish_time_ns=None):
@@ -399,6 +404,7 @@ class McapRecorder:
                     self._record(*item)
                 if self._writer is not None and time.monotonic() - flushed >= self._flush_period:
                     self._writer.flush()
+                    self._write_bag_metadata()
                     flushed = time.monotonic()
             except Exception as error:
                 self.dropped += bool(item)
@@ -492,6 +498,12 @@ class McapRecorder:
             os.fsync(self._stream.fileno())
         finally:
             self._stream.close()
-        if self.path.is_file():   # not a device such as /dev/null
-            (self.path.parent / 'metadata.yaml').write_text(
-                _dump({'rosbag2_bagfile_information': self._bag_metadata()}))
+        self._write_bag_metadata()
+
+    def _write_bag_metadata(self):
+        """Write metadata.yaml beside the file, whole or not at all (a rename)."""
+        if not self.path.is_file():   # a device such as /dev/null
+            return
+        part = self.path.parent / '.metadata.yaml.part'
+        part.write_text(_dump({'rosbag2_bagfile_information': self._bag_metadata()}))
+        os.replace(part, self.path.parent / 'metadata.yaml')

@@ -21,7 +21,7 @@ def usage(name: str, summary: str, settings: dict) -> str:
 
 
 def wants_help(args) -> bool:
-    """True when the command line asks for help (-h or --help before any --ros-args)."""
+    """Return whether the command line asks for help (-h or --help before any --ros-args)."""
     args = sys.argv[1:] if args is None else list(args)[1:]
     user = args[:args.index('--ros-args')] if '--ros-args' in args else args
     return '-h' in user or '--help' in user

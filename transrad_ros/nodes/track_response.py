@@ -21,13 +21,13 @@ is stamped and recorded: :mod:`transrad_ros.nodes.outputs`; the status:
 import gc
 import json
 import math
-from pathlib import Path
 import sys
 import threading
 import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -41,7 +41,7 @@ from transrad_ros.nodes.parameters import command_line_parameters, read_paramete
 from transrad_ros.nodes.outputs import Outputs
 from transrad_ros.nodes.qos import odometry_qos
 from transrad_ros.nodes.runner import run_node, usage, wants_help
-from transrad_ros.nodes.track_settings import check_settings, SETTINGS
+from transrad_ros.nodes.track_settings import check_settings, recording_path, SETTINGS
 from transrad_ros.nodes.track_status import Stats
 from transrad_ros.nodes.wire import odometry_fields
 from transrad_ros.passage import Follower, Gate, TrainRefused
@@ -82,16 +82,19 @@ class TrackResponse(Node):
         self._logged = {}                    # kind of warning -> when it was last logged
 
         self._recorder = None
-        if s['mcap_path']:
-            Path(s['mcap_path']).parent.mkdir(parents=True, exist_ok=True)
-            self._recorder = McapRecorder(s['mcap_path'], on_error=self._on_recording_error)
+        now = time.time()
+        mcap, rrd = (recording_path(s[key], self.get_namespace(), self.get_name(),
+                                    s['overwrite_recording'], now)
+                     for key in ('mcap_path', 'rrd_path'))
+        if mcap is not None:
+            mcap.parent.mkdir(parents=True, exist_ok=True)
+            self._recorder = McapRecorder(mcap, on_error=self._on_recording_error)
         self._rerun = None
-        if s['rrd_path'] or s['rerun_url']:
+        if rrd is not None or s['rerun_url']:
             from transrad_ros.io.rerun_sink import RerunSink  # ~1 s to import: only when used
-            if s['rrd_path']:
-                Path(s['rrd_path']).parent.mkdir(parents=True, exist_ok=True)
-            self._rerun = RerunSink(s['rrd_path'] or None, self.grid_x,
-                                    url=s['rerun_url'] or None)
+            if rrd is not None:
+                rrd.parent.mkdir(parents=True, exist_ok=True)
+            self._rerun = RerunSink(rrd, self.grid_x, url=s['rerun_url'] or None)
         self.out = Outputs(self, self.grid_x, self._recorder)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.out.send('grid', self.out.array(self.grid_x), 0.0)
@@ -104,7 +107,10 @@ class TrackResponse(Node):
         # mid-passage (measured at dx 0.04 m)
         gc.freeze()
         self._worker.start()
-        self.create_timer(s['status_period'], self._publish_status)
+        # on a steady clock: status is wall time, and with use_sim_time and no /clock the
+        # node's own clock stands still (the odometry stamps are the simulation time)
+        self.create_timer(s['status_period'], self._publish_status,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         topic = self.resolve_topic_name('train/odometry')
         self.get_logger().info(   # the first line logged: rclpy's inspect.getmodule, 0.1 s
             f'{self.grid_x.size} nodes over {self.params.domain.L:g} m, f_max '
@@ -132,7 +138,7 @@ class TrackResponse(Node):
 
     def _on_recording_error(self, error):
         """Report, once, the write error that stopped the recording (writer thread)."""
-        self.get_logger().error(f'recording to {self.settings["mcap_path"]} stopped: {error}; '
+        self.get_logger().error(f'recording to {self._recorder.path} stopped: {error}; '
                                 'publishing goes on, the losses are counted in track/status')
 
     # -- input (executor thread) ----------------------------------------------------------

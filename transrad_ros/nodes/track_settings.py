@@ -1,13 +1,20 @@
 """track_response's own parameters (the case's are the core's fields) and their checks."""
 import math
+from pathlib import Path
+import time
 
 from transrad_ros.core.model.describe import Setting
 from transrad_ros.core.model.params import ParameterError
 
 #: The node's own parameters (the case's are the core's fields, core.model.describe.PARAMETERS).
 SETTINGS = {
-    'mcap_path': Setting('', 'MCAP file of all inputs and outputs', "'' records none", ''),
-    'rrd_path': Setting('', 'Rerun recording', "'' writes none", ''),
+    'mcap_path': Setting('', 'MCAP file of all inputs and outputs, its folder the bag; '
+                         '{namespace}, {name}, {time} are the node\'s', "'' records none",
+                         ''),
+    'rrd_path': Setting('', 'Rerun recording; the same fields as mcap_path', "'' writes none",
+                        ''),
+    'overwrite_recording': Setting('', 'replace a recording that exists at mcap_path or '
+                                   'rrd_path', 'true or false', False),
     'rerun_url': Setting('', 'Rerun viewer to stream to, e.g. rerun+http://...:9876/proxy',
                          "'' streams to none", ''),
     'velocity_tolerance': Setting('', 'relative speed change that restarts the solver',
@@ -44,3 +51,30 @@ def check_settings(settings):
     for name in ('decimation', 'rerun_decimation'):
         if settings[name] < 1:
             raise ParameterError(f'{name} must be an integer >= 1, got {settings[name]!r}')
+
+
+#: The fields a recording path may name, as ``ros2 bag record`` names its folders.
+FIELDS = ('namespace', 'name', 'time')
+
+
+def recording_path(template: str, namespace: str, name: str, overwrite: bool,
+                   now: float | None = None) -> Path | None:
+    """Resolve a recording path's fields; refuse one that exists unless ``overwrite``.
+
+    ``{namespace}`` is the node's namespace without its slashes ('' at the root, ``a_b``
+    for ``/a/b``), ``{name}`` its name, ``{time}`` the start time as
+    ``YYYY_MM_DD-HH_MM_SS`` (local time). Returns None for an empty template.
+    """
+    if not template:
+        return None
+    fields = {'namespace': namespace.strip('/').replace('/', '_'), 'name': name,
+              'time': time.strftime('%Y_%m_%d-%H_%M_%S', time.localtime(now))}
+    try:
+        path = Path(template.format(**fields))
+    except (KeyError, IndexError, ValueError) as error:
+        raise ParameterError(f'recording path {template!r}: {error!r} is not one of the '
+                             f'fields {", ".join("{" + f + "}" for f in FIELDS)}') from None
+    if path.exists() and not overwrite:
+        raise ParameterError(f'{path} exists: set overwrite_recording:=true to replace it, or '
+                             'name another path (e.g. with {time})')
+    return path

@@ -1,5 +1,8 @@
-"""Messages as bytes and stamps: odometry read from its CDR, a point cloud patched in place,
-stamps to the nanosecond and lost messages counted from sequence numbers."""
+"""Messages as bytes, and their stamps.
+
+Odometry is read from its CDR, a point cloud patched in place, stamps kept to the nanosecond,
+and lost messages counted from the publisher's sequence numbers.
+"""
 from array import array
 import struct
 

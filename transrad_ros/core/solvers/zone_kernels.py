@@ -1,5 +1,7 @@
-"""The zone's compiled kernels (numba): a step's system and solve, the steps on fixed
-branches, the near and far history sums, the corrections' response off the zone.
+"""The zone's compiled kernels (numba).
+
+A step's system and solve, the steps on fixed branches, the near and far history sums and
+the corrections' response off the zone.
 
 They work on plain arrays; zone.py's :class:`~.zone.Zone` owns the state and calls them
 (its module doc gives the scheme). ``hermite_peak`` locates a peak on B inside a step for
