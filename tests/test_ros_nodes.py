@@ -703,7 +703,7 @@ def test_shipped_config_in_a_namespace_and_p_overrides_win(ros, tmp_path):
     wait_until(lambda: received, 120, 'the parameters of /line1/track_response')
     settings = json.loads(received[0].data)['settings']
     assert settings['mcap_path'] == str(mcap) and settings['max_lag'] == 1.0    # -p won
-    assert settings['rrd_path'] == 'out/run/run.rrd'        # the section matched
+    assert settings['rrd_path'] == 'out/{namespace}/{name}_{time}/{name}.rrd'  # the section
     code, log = stop(node)
     assert code == 0, log
     assert doctor(mcap)['messages'] >= 2

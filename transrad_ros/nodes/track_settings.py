@@ -63,7 +63,8 @@ def recording_path(template: str, namespace: str, name: str, overwrite: bool,
 
     ``{namespace}`` is the node's namespace without its slashes ('' at the root, ``a_b``
     for ``/a/b``), ``{name}`` its name, ``{time}`` the start time as
-    ``YYYY_MM_DD-HH_MM_SS`` (local time). Returns None for an empty template.
+    ``YYYY_MM_DD-HH_MM_SS`` (local time). Returns None for an empty template. Only a
+    regular file counts as an existing recording.
     """
     if not template:
         return None
@@ -74,7 +75,7 @@ def recording_path(template: str, namespace: str, name: str, overwrite: bool,
     except (KeyError, IndexError, ValueError) as error:
         raise ParameterError(f'recording path {template!r}: {error!r} is not one of the '
                              f'fields {", ".join("{" + f + "}" for f in FIELDS)}') from None
-    if path.exists() and not overwrite:
+    if path.is_file() and not overwrite:        # a device (/dev/full, say) is no recording
         raise ParameterError(f'{path} exists: set overwrite_recording:=true to replace it, or '
                              'name another path (e.g. with {time})')
     return path
