@@ -63,10 +63,6 @@ class TrackResponse(Node):
         self.params, self.settings = read_parameters(self, SETTINGS)
         check_settings(self.settings)
         s = self.settings
-        # BLAS on one thread for the node's life: its threads spin for cores the solver,
-        # the executor and the recorder need (the shipped config's set-up: 82 s with two
-        # threads against 29 s with one, beside another busy process on 2 cores)
-        self._blas = one_blas_thread().__enter__()
         self.grid_x = np.arange(self.params.nodes()) * self.params.domain.dx
         self._follower = Follower(self.params, s['velocity_tolerance'], s['decimation'])
         self._gate = Gate(self.params.domain.L, s['position_tolerance'], s['max_speed'],
@@ -103,8 +99,7 @@ class TrackResponse(Node):
         self._worker = threading.Thread(target=self._work, name='track_response:solver',
                                         daemon=True)
         # what exists now (modules, the solver's set-up) goes to the permanent generation,
-        # which a full collection skips: 1.6 ms instead of 77-121 ms, a stall of the frames
-        # mid-passage (measured at dx 0.04 m)
+        # which a full collection skips: a full collection of it stalls the frames
         gc.freeze()
         self._worker.start()
         # on a steady clock: status is wall time, and with use_sim_time and no /clock the
@@ -333,14 +328,16 @@ def main(args=None):
     """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters.
 
     The executor and the solver's thread share the GIL; a switch interval of 0.2 ms (Python's
-    default: 5 ms) bounds how long the executor waits for it while the solver runs. Measured
-    at time_scale 1.0 it did not change the node's real-time factor (README).
+    default: 5 ms) bounds how long the executor waits for it while the solver runs. BLAS runs
+    on one thread for the node's life, set-up included: its threads would spin for the cores
+    the solver, the executor and the recorder need.
     """
     if wants_help(args):
         print(usage('track_response', __doc__.split('\n', 1)[0], SETTINGS))
         return 0
     sys.setswitchinterval(SWITCH_INTERVAL)
-    return run_node('track_response', TrackResponse, _spin, args)
+    with one_blas_thread():
+        return run_node('track_response', TrackResponse, _spin, args)
 
 
 if __name__ == '__main__':
