@@ -146,3 +146,14 @@ def test_a_namespaced_run_and_a_bag_folder(tmp_path, capsys):
     assert len(err) == 1 and "namespace ['/line1']: pass --namespace" in err[0]
     assert replay.main([str(folder), '--namespace', 'line1']) == 0
     assert json.loads((folder / 'bag_summary.json').read_text())['frames'] == 3
+
+
+def test_replay_lists_the_namespaces_a_recording_holds(tmp_path, capsys):
+    """``--namespaces``: the track nodes a bag holds, one per line ('/' for the root)."""
+    dim = MultiArrayDimension(label='x', size=3, stride=3)
+    with McapRecorder(tmp_path / 'two.mcap') as bag:
+        for ns in ('/line2', '/line1', ''):
+            bag.add_topic(f'{ns}/track/grid', 'std_msgs/msg/Float64MultiArray', LATCHED_QOS)
+            bag.write_message(f'{ns}/track/grid', array([0.0, 1.0, 2.0], dim), 0)
+    assert replay.main([str(tmp_path), '--namespaces']) == 0
+    assert capsys.readouterr().out.split() == ['/', '/line1', '/line2']

@@ -201,14 +201,28 @@ def parse(argv=None):
     ap.add_argument('run', type=Path,
                     help='MCAP file written by the track_response node, or its bag folder')
     ap.add_argument('--namespace', default='', help='the node\'s namespace (default: none)')
+    ap.add_argument('--namespaces', action='store_true',
+                    help='list the namespaces of the track nodes the recording holds, and exit')
     ap.add_argument('-o', '--output', type=Path, help='output folder (default: the run\'s)')
     ap.add_argument('--rrd', type=Path, help='also convert the run to this Rerun recording')
     return ap.parse_args(argv)
 
 
+def namespaces(path) -> list[str]:
+    """Return the namespaces ('/' for the root) of the track nodes a recording holds."""
+    try:
+        run = read_run(mcap_file(path))
+    except TruncatedRecording as error:
+        run = error.run
+    return sorted(t[:-len('/track/grid')] or '/' for t in run if t.endswith('/track/grid'))
+
+
 def main(argv=None) -> int:
     args = parse(argv)
     try:
+        if args.namespaces:
+            print('\n'.join(namespaces(args.run)))
+            return 0
         run = load(args.run, args.namespace)
     except (OSError, ValueError) as error:
         print(f'transrad-replay: {error}', file=sys.stderr)
