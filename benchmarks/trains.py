@@ -12,7 +12,6 @@ track, each over the foundation the last one left. Called by ``benchmarks/run.py
 (``make bench``); ``python benchmarks/trains.py`` prints it alone.
 """
 import json
-import resource
 import subprocess
 import sys
 import time
@@ -29,6 +28,17 @@ LONG = ['domain.L=150.0', 'transition.x_tc=135.0']
 ROWS = ([(n, STEPPING) for n in (1, 2, 4, 16)] + [(32, STEPPING + LONG)]
         + [(1, ['numerics.method=superposition'])])
 PASSAGES = 5
+
+
+def peak_memory() -> float:
+    """Return this process's peak resident memory [GB], its VmHWM.
+
+    (getrusage's maxrss outlives exec: a child of a big process would report its parent's.)
+    """
+    for line in open('/proc/self/status'):
+        if line.startswith('VmHWM:'):
+            return int(line.split()[1]) * 1024 / 1e9
+    return float('nan')
 
 
 def one(axles: int, sets: list) -> dict:
@@ -48,7 +58,7 @@ def one(axles: int, sets: list) -> dict:
     return {'setup': t1 - t0, 'run': t2 - t1, 'duration': float(result.t[-1]),
             'events': len(result.events), 'A_pl': float(sim.w_pl.sum() * track.dx),
             'yielded': int(np.count_nonzero(sim.w_pl)), 'Y': None if zone is None else len(zone),
-            'memory': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6}
+            'memory': peak_memory()}
 
 
 def passages() -> list:

@@ -865,3 +865,26 @@ def test_use_sim_time_keeps_the_status_going(ros, tmp_path):
     wait_until(lambda: len(ros.statuses()) >= seen + 5, 30, 'five more statuses')
     code, log = stop(node)
     assert code == 0, log
+
+
+def test_play_republishes_every_frame_in_order_with_its_stamps(passages, ros):
+    """``transrad-replay --play``: a subscriber receives every recorded frame, in order, the
+    deflection with its recorded stamp, the displacement with its recorded data."""
+    from transrad_ros.cli.play import play
+    from transrad_ros.io.mcap_replay import read_run
+
+    recorded = read_run(passages['mcap'])
+
+    def stamp(msg):
+        return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+    clouds = [stamp(m) for _, m in recorded['/track/deflection']]
+    arrays = [list(m.data) for _, m in recorded['/track/displacement']]
+    log_span = 1e-9 * (max(t for t, _ in recorded['/track/deflection']) -
+                       min(t for t, _ in recorded['/track/deflection']))
+    count = play(passages['mcap'], rate=max(1.0, log_span / 3.0), node=ros.node, wait_s=1.0)
+    assert count == sum(map(len, recorded.values()))
+    wait_until(lambda: len(ros.messages('track/displacement')) == len(arrays), 60,
+               'every frame')
+    assert [stamp(m) for m in ros.messages('track/deflection')] == clouds
+    assert [list(m.data) for m in ros.messages('track/displacement')] == arrays

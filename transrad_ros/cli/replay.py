@@ -201,6 +201,10 @@ def parse(argv=None):
     ap.add_argument('run', type=Path,
                     help='MCAP file written by the track_response node, or its bag folder')
     ap.add_argument('--namespace', default='', help='the node\'s namespace (default: none)')
+    ap.add_argument('--play', action='store_true',
+                    help='republish the recording on its topics at its recorded pace, and exit')
+    ap.add_argument('--rate', type=float, default=1.0,
+                    help='with --play: times faster than recorded (default 1)')
     ap.add_argument('--namespaces', action='store_true',
                     help='list the namespaces of the track nodes the recording holds, and exit')
     ap.add_argument('-o', '--output', type=Path, help='output folder (default: the run\'s)')
@@ -217,12 +221,30 @@ def namespaces(path) -> list[str]:
     return sorted(t[:-len('/track/grid')] or '/' for t in run if t.endswith('/track/grid'))
 
 
+def _play(path, rate: float) -> int:
+    """Play the recording back (cli/play.py) until its end or SIGINT."""
+    import rclpy
+    from .play import play
+
+    rclpy.init()
+    try:
+        count = play(path, rate, wait_s=1.0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        rclpy.try_shutdown()
+    print(f'{count} messages played from {path}')
+    return 0
+
+
 def main(argv=None) -> int:
     args = parse(argv)
     try:
         if args.namespaces:
             print('\n'.join(namespaces(args.run)))
             return 0
+        if args.play:
+            return _play(args.run, args.rate)
         run = load(args.run, args.namespace)
     except (OSError, ValueError) as error:
         print(f'transrad-replay: {error}', file=sys.stderr)
