@@ -213,7 +213,7 @@ def parse(argv=None):
 
 
 def namespaces(path) -> list[str]:
-    """Return the namespaces ('/' for the root) of the track nodes a recording holds."""
+    """Return the track nodes' namespaces that a recording holds ('/' for the root)."""
     try:
         run = read_run(mcap_file(path))
     except TruncatedRecording as error:
