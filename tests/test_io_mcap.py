@@ -22,8 +22,9 @@ yaml = pytest.importorskip('yaml')
 
 from tools import cli  # noqa: E402
 from transrad_ros.io.mcap_replay import displacement_series, read_run  # noqa: E402
-from transrad_ros.io.mcap_sink import (  # noqa: E402
-    DELIMITER, interface_file, McapRecorder, message_definition, type_hash)
+from transrad_ros.io.mcap_sink import McapRecorder  # noqa: E402
+from transrad_ros.io.rosbag2_layout import (  # noqa: E402
+    DELIMITER, interface_file, message_definition, type_hash)
 
 NODES = 7
 FRAMES = 25

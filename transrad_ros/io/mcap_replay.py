@@ -14,7 +14,7 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import yaml
 
-from transrad_ros.io.mcap_sink import fully_qualified
+from transrad_ros.io.rosbag2_layout import fully_qualified
 
 
 class RecordingError(ValueError):
