@@ -1,11 +1,32 @@
 """Start a node, spin it, and shut ROS down cleanly on SIGINT or SIGTERM; or print its help."""
+import math
 import sys
+import time
 
 import rclpy
 import rclpy.logging
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from transrad_ros.core.model.params import ParameterError
+
+
+class Throttled:
+    """Log at most once per ``period`` seconds for each kind of message (either thread).
+
+    The first of each kind always goes out. (rclpy's ``throttle_duration_sec`` finds its
+    caller's source line before it decides: a fraction of a millisecond a call, even when
+    it then says nothing.)
+    """
+
+    def __init__(self, logger, period: float):
+        self.logger, self.period, self._logged = logger, period, {}
+
+    def __call__(self, level: str, kind: str, text: str) -> None:
+        """Log ``text`` at ``level`` unless ``kind`` was logged less than a period ago."""
+        now = time.monotonic()
+        if now - self._logged.get(kind, -math.inf) >= self.period:
+            self._logged[kind] = now
+            getattr(self.logger, level)(text)
 
 
 def usage(name: str, summary: str, settings: dict) -> str:

@@ -20,7 +20,6 @@ is stamped and recorded: :mod:`transrad_ros.nodes.outputs`; the status:
 """
 import gc
 import json
-import math
 import sys
 import threading
 import time
@@ -33,20 +32,18 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from transrad_ros.core.linear.under_load import under_load
 from transrad_ros.core.model.params import to_flat
 from transrad_ros.core.solvers.threads import one_blas_thread
-from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes.parameters import command_line_parameters, read_parameters
-from transrad_ros.nodes.outputs import Outputs
+from transrad_ros.nodes.outputs import open_recordings, Outputs
 from transrad_ros.nodes.qos import odometry_qos
-from transrad_ros.nodes.runner import run_node, usage, wants_help
-from transrad_ros.nodes.track_settings import check_settings, recording_path, SETTINGS
+from transrad_ros.nodes.runner import run_node, Throttled, usage, wants_help
+from transrad_ros.nodes.track_settings import check_settings, SETTINGS
 from transrad_ros.nodes.track_status import Stats
 from transrad_ros.nodes.wire import odometry_fields
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
-_WARN_PERIOD = 1.0  # [s] between two warnings or errors of one kind (TrackResponse._throttled)
+_WARN_PERIOD = 1.0  # [s] between two warnings or errors of one kind (runner.Throttled)
 ODOMETRY_BATCH = 100  # messages one executor wake takes at most
 SWITCH_INTERVAL = 2e-4  # [s] between GIL hand-overs of the threads (Python: 5e-3; see main)
 
@@ -73,25 +70,12 @@ class TrackResponse(Node):
         self._stopping = False
         self._last = None                    # newest accepted Sample (callback thread)
         self.stats = Stats()                 # the status counters, shared by both threads
-        self._published_pl = None
-        self._rerun_state_due = False      # w_pl changed since Rerun last got it
-        self._logged = {}                    # kind of warning -> when it was last logged
+        self._throttled = Throttled(self.get_logger(), _WARN_PERIOD)
 
-        self._recorder = None
-        now = time.time()
-        mcap, rrd = (recording_path(s[key], self.get_namespace(), self.get_name(),
-                                    s['overwrite_recording'], now)
-                     for key in ('mcap_path', 'rrd_path'))
-        if mcap is not None:
-            mcap.parent.mkdir(parents=True, exist_ok=True)
-            self._recorder = McapRecorder(mcap, on_error=self._on_recording_error)
-        self._rerun = None
-        if rrd is not None or s['rerun_url']:
-            from transrad_ros.io.rerun_sink import RerunSink  # ~1 s to import: only when used
-            if rrd is not None:
-                rrd.parent.mkdir(parents=True, exist_ok=True)
-            self._rerun = RerunSink(rrd, self.grid_x, url=s['rerun_url'] or None)
-        self.out = Outputs(self, self.grid_x, self._recorder)
+        self._recorder, self._rerun = open_recordings(
+            s, self.get_namespace(), self.get_name(), self.grid_x, self._on_recording_error)
+        self.out = Outputs(self, self.grid_x, self._recorder, self._rerun,
+                           s['rerun_decimation'])
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.out.send('grid', self.out.array(self.grid_x), 0.0)
         self.out.send('parameters', String(data=json.dumps(
@@ -117,19 +101,6 @@ class TrackResponse(Node):
         self._sub = self.create_subscription(
             Odometry, topic, self._on_odometry, odometry_qos(s['odometry_reliability']),
             raw=True)
-
-    def _throttled(self, level, kind, text):
-        """Log text at most once per `_WARN_PERIOD` for each kind (either thread).
-
-        The first of each kind always goes out (a refusal's kind is its reason).
-
-        rclpy's ``throttle_duration_sec`` finds its caller's source line before it decides:
-        0.44 ms a call, even when it then says nothing: at every slice while the node lags.
-        """
-        now = time.monotonic()
-        if now - self._logged.get(kind, -math.inf) >= _WARN_PERIOD:
-            self._logged[kind] = now
-            getattr(self.get_logger(), level)(text)
 
     def _on_recording_error(self, error):
         """Report, once, the write error that stopped the recording (writer thread)."""
@@ -263,31 +234,9 @@ class TrackResponse(Node):
                             'publishing only the newest frame of each slice')
             chosen = chosen[-1:]
         self.stats.frames(skipped=batch.t.size - chosen.size)
-        plastic = self._follower.w_pl
-        if batch.index is not None and not np.array_equal(plastic, self._published_pl):
-            self._published_pl = plastic.copy()
-            self.out.send('plastic_deformation', self.out.array(plastic), batch.t[-1])
-            self._rerun_state_due = True
-        for k in chosen:
-            self.out.send('deflection', self.out.deflection(batch.w[k], batch.t[k]), batch.t[k])
-            self.out.send('displacement', self.out.array(batch.w[k]), batch.t[k])
-            count = self.stats.frames(published=1)
-            if self._rerun is not None and count % s['rerun_decimation'] == 0:
-                self._log_rerun(batch, k)
-        if self._rerun is not None and batch.index is not None:
-            self._rerun.log_scalar('lag_ms', batch.t[-1], 1e3 * lag)
+        self.out.publish(batch, chosen, self._follower.w_pl, self._follower.branch,
+                         lambda: self.stats.frames(published=1), lag)
         return chosen.size > 0
-
-    def _log_rerun(self, batch, k):
-        t, x_load = batch.t[k], batch.x_load[k]
-        state = (self._published_pl, self._follower.branch) if self._rerun_state_due else (
-            None, None)
-        self._rerun_state_due = False
-        self._rerun.log_frame(t, batch.w[k], x_load, w_pl=state[0], branch=state[1])
-        if batch.index is not None:
-            w_load = under_load(self.grid_x, batch.w[k][None], [x_load])[0]
-            self._rerun.log_scalar('w_load_mm', t, 1e3 * w_load)
-            self._rerun.log_scalar('power_kW', t, 1e-3 * batch.power[k])
 
     # -- status (either thread) -----------------------------------------------------------
     def status(self):
