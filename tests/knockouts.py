@@ -144,9 +144,22 @@ def _no_kept_candidate_set():
     superposition.Superposition._candidates = forgetful
 
 
+def _stepping_events_at_step_ends():
+    """The stepping solver switches branches at the end of a step (``SPLITS = 0``)."""
+    from transrad_ros.core.solvers import stepping
+    stepping.SPLITS = 0
+
+
+def _stepping_without_sponge():
+    """The stepping solver's grid extension undamped (``SPONGE_GAIN = 0``): its ends reflect."""
+    from transrad_ros.core.solvers import stepping
+    stepping.SPONGE_GAIN = 0.0
+
+
 NONLINEAR, NO_REFLECTION = 'tests/test_nonlinear.py', 'tests/test_no_reflection.py'
 ENERGY, SUPERPOSITION = 'tests/test_energy.py', 'tests/test_superposition.py'
 RADIATED_LINEAR = f'{ENERGY}::test_linear_radiated_energy_matches_the_exact_value_on_both_sides'
+STEPPING = 'tests/test_stepping.py'
 RADIATED_NEWMARK = f'{ENERGY}::test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid'
 KNOCKOUTS = {
     'event_location': (_no_root_finding, [
@@ -175,6 +188,10 @@ KNOCKOUTS = {
         f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum']),
     'kept_candidate_set': (_no_kept_candidate_set, [
         f'{SUPERPOSITION}::test_a_later_passage_starts_from_the_set_the_last_one_grew_to']),
+    'stepping_event_location': (_stepping_events_at_step_ends, [
+        f'{STEPPING}::test_a_pl_converges_as_the_step_falls']),
+    'stepping_sponge': (_stepping_without_sponge, [
+        f'{STEPPING}::test_the_sponge_leaves_no_reflection']),
 }
 
 
