@@ -7,7 +7,7 @@ transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 train: {axle_offsets: [0.0, 2.5]}
 # config/soft_to_stiff.yaml's resolution, A_pl within 0.5 % for a single axle
-# (docs/convergence.md). Its candidate set is about a single axle's (46 nodes against 42 at
-# dx 0.1 m, docs/trains.md), not the cars' (config/train_car.yaml); not run at dx 0.04 m
+# (docs/convergence.md); solved by stepping (numerics.method auto, a train), u_el from
+# the bogie's own steady state (foundation.q_reference: train; docs/trains.md).
 domain: {L: 50.0, dx: 0.04}
 numerics: {f_max: 1000.0}
