@@ -94,3 +94,23 @@ def test_a_car_a_pl_matches_newmark():
     sim.run()
     reference = newmark.plastic_area(params, 5e-6, x_end=params.domain.L + 30.0)
     assert abs(plastic_area(sim) / reference - 1) < 1e-3
+
+
+def test_a_long_domain_gives_the_field_of_the_short_one():
+    """Fig. 8 (dx 0.1 m, 1000 Hz) on 50 m and on 120 m, the transition 15 m from the right end
+    of each (different frequency grids and time steps): the plastic deformation, aligned at
+    the transition, agrees node by node (measured 7.3e-6 of its peak; A_pl 6e-6 apart). The
+    stepping cost is linear in L (the superposition's grew as L^2 and could not run 200 m)."""
+    sims = {}
+    for L in (50.0, 120.0):
+        params = load_params(CASE, ['domain.dx=0.1', 'numerics.f_max=1000.0',
+                                    'numerics.method=stepping', f'domain.L={L}',
+                                    f'transition.x_tc={L - 15.0}'])
+        sim = Stepping(params)
+        sims[L] = (sim, sim.run())
+    (short, _), (long, _) = sims[50.0], sims[120.0]
+    shift = int(round(70.0 / short.track.dx))
+    a, b = short.w_pl, long.w_pl[shift:]
+    assert np.count_nonzero(a) >= 5
+    assert np.abs(a - b).max() < 3e-5 * np.abs(a).max()
+    assert np.abs(plastic_area(short) / plastic_area(long) - 1) < 3e-5
