@@ -145,13 +145,13 @@ def _no_kept_candidate_set():
 
 
 def _stepping_events_at_step_ends():
-    """The stepping solver switches branches at the end of a step (``SPLITS = 0``)."""
+    """Switch the stepping solver's branches at the end of a step (``SPLITS = 0``)."""
     from transrad_ros.core.solvers import stepping
     stepping.SPLITS = 0
 
 
 def _stepping_without_sponge():
-    """The stepping solver's grid extension undamped (``SPONGE_GAIN = 0``): its ends reflect."""
+    """Leave the stepping solver's grid extension undamped (``SPONGE_GAIN = 0``): ends reflect."""
     from transrad_ros.core.solvers import stepping
     stepping.SPONGE_GAIN = 0.0
 
