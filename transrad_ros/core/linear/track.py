@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import profile
+from ..model import law, profile
 from .boundary import SemiInfinite
 from ..model.eigenfield import Eigenfield, TrainField
 from .laplace import FrequencyGrid
@@ -119,6 +119,11 @@ class Track:
     def train_field(self, eigen: Eigenfield) -> TrainField:
         """Return the train's steady state made of ``eigen``, the field of one axle of F0."""
         return TrainField(eigen, self.offsets, self.loads / eigen.F0)
+
+    def virgin_foundation(self, switch_ratio: float) -> law.Foundation:
+        """Return the track's foundation as built: every node on branch A, undeformed."""
+        return law.Foundation(k=self.k, c=self.c, c_S=self.sc.c_S, u_el=self.u_el,
+                              switch_ratio=switch_ratio)
 
     def initial_state(self, x_load: float) -> tuple[np.ndarray, np.ndarray]:
         """Return the entry side's train field (w, w_dot) at the nodes, leading axle at x_load.

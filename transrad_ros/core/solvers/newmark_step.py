@@ -2,15 +2,15 @@
 
 The stepping solver's inner loop (stepping.py): w_A at the step's end by cubic Hermite
 interpolation of two elastic samples, the forcing of w_c's equation at the nodes of [0, L],
-the step's right-hand side, its banded solve (linear/banded.py's factor) and the update of
-(w_c, w_c_t, w_c_tt), in one pass with no temporaries. BETA = 1/4, GAMMA = 1/2.
+the step's right-hand side, its banded solve (linear/banded.py) and the update of
+(w_c, w_c_t, w_c_tt), compiled together. BETA = 1/4, GAMMA = 1/2.
 """
 from __future__ import annotations
 
 import numba
 import numpy as np
 
-from ..linear.banded import BAND
+from ..linear.banded import solve
 
 
 @numba.njit(cache=True, nogil=True)
@@ -46,16 +46,7 @@ def step(w, v, a, L, k, c, k_A, c_A, R_h, w_A, v_A, start, rho, h):  # pragma: n
     for j in range(R_h.size):
         i = start + j
         x[i] += -(k[i] - k_A[i]) * w_A[j] + R_h[j] - (c[i] - c_A[i]) * v_A[j]
-    for i in range(n):                      # L L^T x = rhs (banded.solve, inlined)
-        total = x[i]
-        for d in range(1, min(BAND, i) + 1):
-            total -= L[d, i] * x[i - d]
-        x[i] = total * L[0, i]
-    for i in range(n - 1, -1, -1):
-        total = x[i]
-        for d in range(1, min(BAND, n - 1 - i) + 1):
-            total -= L[d, i + d] * x[i + d]
-        x[i] = total * L[0, i]
+    x = solve(L, x)                         # L L^T x = rhs
     for i in range(n):
         a_new = b1 * (x[i] - w[i]) - b2 * v[i] - a[i]
         v[i] += 0.5 * h * (a[i] + a_new)

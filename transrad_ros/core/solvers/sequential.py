@@ -53,8 +53,7 @@ class Simulation(Solver):
         self.w_ddot = np.zeros(tr.M)         # only shapes the spectrum's decay (Eq. 29)
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
-                           law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
-                                          switch_ratio=fnd.switch_ratio))
+                           tr.virgin_foundation(fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.coef = self._coefficients()
         self.coefficient_log = [(self.T, self.coef)]   # (from time, foundation law) pairs

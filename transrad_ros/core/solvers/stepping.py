@@ -68,8 +68,7 @@ class Stepping(Solver):
         self.elastic, _, self._samples, _ = elastic_run(params, tr)
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
-                           law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
-                                          switch_ratio=fnd.switch_ratio))
+                           tr.virgin_foundation(fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.substeps = params.numerics.substeps or SUBSTEPS
         self.h = tr.grid.dt / self.substeps

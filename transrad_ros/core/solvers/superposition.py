@@ -129,8 +129,7 @@ class Superposition(Solver):
         self._next = 0              # the next sample advance() gives from self._samples
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
-                           law.Foundation(k=tr.k, c=tr.c, c_S=tr.sc.c_S, u_el=tr.u_el,
-                                          switch_ratio=fnd.switch_ratio))
+                           tr.virgin_foundation(fnd.switch_ratio))
         self._initial = copy.deepcopy(self.foundation)
         self.plastic = fnd.plastic
         self.substeps = params.numerics.substeps or SUBSTEPS
