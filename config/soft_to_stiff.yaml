@@ -6,6 +6,7 @@ load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 domain: {L: 50.0, dx: 0.04}
 # A_pl by superposition with the impulses, against its converged value (docs/convergence.md):
 # -0.09 % here, -0.28 % at foundation.zeta 0.2, +0.04 % at load.speed 1.05 (8 GB, 1 min);
-# at dx 0.1 m -0.36, -3.5, -0.08 %, at dx 0.05 m 1.5 % off at 1.05. The sequential method
-# needs f_max 2000 Hz or more (not converged in f_max: docs/convergence.md)
-numerics: {f_max: 1000.0}
+# at dx 0.1 m -0.36, -3.5, -0.08 %, at dx 0.05 m 1.5 % off at 1.05.
+# numerics.f_max is left at 0, the method's own: 1000 Hz, and for numerics.method=sequential
+# 0.4 v / dx (4000 Hz here: its restarts need it; docs/convergence.md)
+numerics: {f_max: 0.0}

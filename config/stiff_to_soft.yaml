@@ -5,5 +5,7 @@ transition: {p: 5.0, l_t: 0.1, x_tc: 10.0, direction: stiff_to_soft}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 domain: {L: 50.0, dx: 0.04}
 # the resolution of config/soft_to_stiff.yaml (A_pl within 0.5 % in the cases of
-# docs/convergence.md); the sequential method needs f_max 2000 Hz or more
-numerics: {f_max: 1000.0}
+# docs/convergence.md)
+# numerics.f_max is left at 0, the method's own: 1000 Hz, and for numerics.method=sequential
+# 0.4 v / dx (4000 Hz here: its restarts need it; docs/convergence.md)
+numerics: {f_max: 0.0}

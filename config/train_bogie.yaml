@@ -10,4 +10,4 @@ train: {axle_offsets: [0.0, 2.5]}
 # (docs/convergence.md); solved by stepping (numerics.method auto, a train), u_el from
 # the bogie's own steady state (foundation.q_reference: train; docs/trains.md).
 domain: {L: 50.0, dx: 0.04}
-numerics: {f_max: 1000.0}
+numerics: {f_max: 0.0}

@@ -99,11 +99,30 @@ def test_the_default_resolution_is_the_one_for_half_a_percent():
     from transrad_ros.core.analysis.study import STUDY_DEFAULTS, case
     from transrad_ros.core.linear.track import check_resolution
     p = Params()
-    assert (p.domain.dx, p.numerics.f_max) == (0.04, 1000.0)
+    assert (p.domain.dx, p.band_limit()) == (0.04, 1000.0)
     assert STUDY_DEFAULTS == {'domain.dx': 0.04, 'numerics.f_max': 1000.0}
     for name in ('soft_to_stiff', 'stiff_to_soft', 'train_single_axle', 'train_bogie'):
         shipped = load_params(shipped_config(f'{name}.yaml'))
-        assert (shipped.domain.dx, shipped.numerics.f_max) == (0.04, 1000.0), name
+        assert (shipped.domain.dx, shipped.band_limit()) == (0.04, 1000.0), name
     check_resolution(case({'load.speed': 0.17}))
     with pytest.raises(ParameterError, match='load.speed'):
         check_resolution(case({'load.speed': 0.15}))
+
+
+def test_the_sequential_method_has_a_band_limit_of_its_own():
+    """f_max 0 is the method's own: 0.4 v / dx for the sequential method, rounded up.
+
+    At 0.95 c_min = 394.4 m/s and dx 0.04 m, v / dx is 9861 Hz: 4000 Hz. An explicit
+    numerics.f_max is kept whatever the method.
+    """
+    from transrad_ros.config import load_params, shipped_config
+    fig8 = load_params(shipped_config('soft_to_stiff.yaml'))
+    assert fig8.numerics.f_max == 0.0 and fig8.band_limit() == 1000.0
+    sequential = from_flat({'numerics.method': 'sequential'}, fig8)
+    assert sequential.band_limit() == 4000.0
+    assert Track(sequential).grid.omega[-1] >= 2 * 3.14159 * 4000.0
+    coarse = from_flat({'domain.dx': 0.1, 'load.speed': 1.05}, sequential)
+    assert coarse.band_limit() == 2000.0          # 0.4 * 436 / 0.1 = 1744 Hz, rounded up
+    assert from_flat({'numerics.f_max': 1500.0}, sequential).band_limit() == 1500.0
+    slow = from_flat({'load.speed': 0.2}, sequential)
+    assert slow.band_limit() == 1000.0            # never below the other methods' own

@@ -93,7 +93,7 @@ class TrackResponse(Node):
         topic = self.resolve_topic_name('train/odometry')
         self.get_logger().info(   # the first line logged: rclpy's inspect.getmodule, 0.1 s
             f'{self.grid_x.size} nodes over {self.params.domain.L:g} m, f_max '
-            f'{self.params.numerics.f_max:g} Hz; waiting for {topic}')
+            f'{self.params.band_limit():g} Hz; waiting for {topic}')
         if self._recorder is not None:
             self._recorder.add_topic(topic, 'nav_msgs/msg/Odometry')
         # last, once all is ready: a publisher that waits for this match (the simulator)

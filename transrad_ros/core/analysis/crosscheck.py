@@ -35,5 +35,5 @@ def warning(params: Params, error: float) -> str:
     """Return the one line a run over LIMIT gets: the difference, the resolution, what to set."""
     return (f'A_pl by numerics.method=sequential is {100 * error:+.1f} % from the stepping '
             f"solver's on this grid (domain.dx {params.domain.dx:g} m, numerics.f_max "
-            f'{params.numerics.f_max:g} Hz): raise numerics.f_max (its restarts lose less at '
+            f'{params.band_limit():g} Hz): raise numerics.f_max (its restarts lose less at '
             'a higher band limit) or use numerics.method=auto')

@@ -68,7 +68,7 @@ class Track:
         window = num.window * span
         df = num.df if num.df > 0 else 1.0 / window
         sigma = num.sigma if num.sigma > 0 else num.sigma_window / window
-        self.grid = FrequencyGrid(num.f_max, df, sigma)
+        self.grid = FrequencyGrid(params.band_limit(), df, sigma)
         if self.grid.period < 2.0 * span:
             raise ParameterError(
                 f'numerics.df = {df} Hz cannot resolve a run of {span:.3f} s (its '
@@ -150,7 +150,7 @@ def check_resolution(params: Params) -> None:
     """
     sc = scaled(params)
     dom, tr = params.domain, params.transition
-    check_spatial_resolution(sc.rho, dom.dx, params.numerics.f_max)
+    check_spatial_resolution(sc.rho, dom.dx, params.band_limit())
     check_passing(params, sc.v)
     if tr.l_t == 0.0 and tr.p != 1.0 and not (
             JUMP_MARGIN * dom.dx <= tr.x_tc <= dom.L - JUMP_MARGIN * dom.dx):
@@ -191,7 +191,7 @@ def check_passing(params: Params, v: float) -> None:
     3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %. The cubic kernel: 2.5, 4.3 %
     at dx 0.2 m (ratios 0.51, 1.01), 3.0, 2.9 % at dx 0.1 m (1.0, 2.0), P_max within 0.5 %.
     """
-    dx, f_max, load = params.domain.dx, params.numerics.f_max, params.numerics.load
+    dx, f_max, load = params.domain.dx, params.band_limit(), params.numerics.load
     ratio = PASSING_RATIO_MAX[load]
     if f_max > ratio * v / dx:
         raise ParameterError(

@@ -52,7 +52,8 @@ PARAMETERS = {
                              'finite, > 0, one per axle, or empty'),
     'domain.L': Spec('m', 'length of the computational domain [0, L]', 'finite, > 0'),
     'domain.dx': Spec('m', 'node spacing', 'finite, > 0; L / dx an integer >= 16'),
-    'numerics.f_max': Spec('Hz', 'maximum frequency of the Laplace inversion', 'finite, > 0'),
+    'numerics.f_max': Spec('Hz', "maximum frequency of the Laplace inversion; 0: the "
+                           "method's own", 'finite, >= 0'),
     'numerics.df': Spec('Hz', 'frequency step; 0: 1 / (window * duration)', 'finite, >= 0'),
     'numerics.sigma': Spec('1/s', 'damping of the inversion contour; 0: from sigma_window',
                            'finite, >= 0'),

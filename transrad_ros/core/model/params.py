@@ -19,6 +19,13 @@ SPEED_UNITS = ('c_min', 'm/s')
 # A passage is one frequency grid over its duration, which the train lengthens: its Green's
 # functions (Y x M x n, 0.4 GB for one axle at 2000 Hz, dx 0.1 m) grow with it.
 TRAIN_DOMAINS_MAX = 4.0
+# the band limit f_max where numerics.f_max is 0: the superposition and stepping methods
+# are converged in f_max at OWN_F_MAX; the sequential method's restarts lose less the more
+# of the load's node-passing frequency v / dx the band holds (docs/convergence.md), so its
+# own is that share of v / dx, rounded up to F_MAX_STEP and never below OWN_F_MAX
+OWN_F_MAX = 1000.0                  # [Hz]
+SEQUENTIAL_PASSING_SHARE = 0.4      # f_max / (v / dx) of the sequential method's own
+F_MAX_STEP = 500.0                  # [Hz]
 
 
 class ParameterError(ValueError):
@@ -198,7 +205,8 @@ class Domain:
 class Numerics:
     """Frequency grid of the Laplace inversion (Sect. 2.2).
 
-    f_max [Hz] is the maximum frequency of integration. The grid spans a time window of
+    f_max [Hz] is the maximum frequency of integration; 0 (the default) takes the method's
+    own (:meth:`Params.band_limit`). The grid spans a time window of
     ``window`` times the simulated duration (df = 1 / (window * duration) unless df > 0 is
     given), and sigma = ``sigma_window`` / (window * duration) unless sigma > 0 is given:
     the wrap-around of the trapezoidal rule is damped by exp(-sigma_window).
@@ -216,7 +224,7 @@ class Numerics:
     takes the method's own (superposition 2, stepping 8).
     """
 
-    f_max: float = 1000.0
+    f_max: float = 0.0
     df: float = 0.0
     sigma: float = 0.0
     window: float = 4.0
@@ -228,7 +236,7 @@ class Numerics:
     substeps: int = 0
 
     def validate(self) -> None:
-        _positive('numerics.f_max', self.f_max)
+        _non_negative('numerics.f_max', self.f_max)
         _choice('numerics.load', self.load, LOAD_MODELS)
         _choice('numerics.method', self.method, METHODS)
         if not (isinstance(self.substeps, int) and not isinstance(self.substeps, bool)
@@ -295,6 +303,21 @@ class Params:
     def axle_loads(self) -> tuple[float, ...]:
         """Each axle's load [N]: ``train.axle_loads``, or ``load.F0`` for every axle."""
         return self.train.axle_loads or (self.load.F0,) * len(self.train.axle_offsets)
+
+    def band_limit(self) -> float:
+        """Return f_max [Hz]: ``numerics.f_max``, or where that is 0 the method's own.
+
+        The method's own is OWN_F_MAX, and for ``numerics.method`` 'sequential'
+        SEQUENTIAL_PASSING_SHARE of the node-passing frequency v / dx where that is higher,
+        rounded up to a multiple of F_MAX_STEP.
+        """
+        if self.numerics.f_max > 0.0:
+            return float(self.numerics.f_max)
+        if self.numerics.method != 'sequential':
+            return OWN_F_MAX
+        passing = self.velocity() / self.domain.dx
+        return max(OWN_F_MAX, F_MAX_STEP * math.ceil(
+            SEQUENTIAL_PASSING_SHARE * passing / F_MAX_STEP - 1e-9))
 
     def nodes(self) -> int:
         return int(round(self.domain.L / self.domain.dx)) + 1

@@ -364,7 +364,7 @@ def benchmark_for(params, x, t, f_max=None):
         w [m], shape (len(t), len(x)), positive upward (negative under the load).
     """
     return piecewise_homogeneous_response(
-        x, t, **_halves(params), f_max=params.numerics.f_max if f_max is None else f_max)
+        x, t, **_halves(params), f_max=params.band_limit() if f_max is None else f_max)
 
 
 def free_field_energy(x, *, rho, F0, v, k_left, c_left, k_right, c_right, x_j, f_max,

@@ -224,7 +224,7 @@ class Simulation(Solver):
         """Restart at t: state from the current interval, switch branches, solve anew."""
         old = self.interval
         w, v = self.interval.state_at(self.track, np.array([t]))
-        h = 0.25 / self.track.params.numerics.f_max
+        h = 0.25 / self.track.params.band_limit()
         # w_ddot0 (Eq. 29) as the velocity's difference over h, taken from the interval that
         # held the solution at t - h: each interval's transform stands for nothing before its
         # start. Keeping a young interval's own w_ddot0 instead moved A_pl by 2 % when events
@@ -268,7 +268,7 @@ class Simulation(Solver):
         """
         M = self.track.M
         nodes = np.r_[0:4, M - 4:M]
-        f_max = self.track.params.numerics.f_max
+        f_max = self.track.params.band_limit()
         wavelength = 2 * np.pi / (self.track.rho * (2 * np.pi * f_max) ** 2) ** 0.25
         near = max(LOAD_NEAR, 2 * wavelength)
         nodes = nodes[np.abs(self.track.x[nodes] - self.load_position(t)) > near]
