@@ -12,7 +12,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
-        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config',
+         sorted(glob('config/*.yaml') + glob('config/*.rviz') + glob('config/*.json'))),
         ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['numpy', 'scipy', 'numba', 'threadpoolctl', 'pyyaml', 'matplotlib',

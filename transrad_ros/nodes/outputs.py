@@ -18,7 +18,7 @@ from transrad_ros.core.linear.under_load import under_load
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes.qos import LATCHED_QOS
 from transrad_ros.nodes.track_settings import recording_path
-from transrad_ros.nodes.wire import StampedCloud
+from transrad_ros.nodes.wire import FRAME_ID, StampedCloud
 
 #: A point of track/deflection: float32 x, y, z for viewers, float64 w [m] exact.
 POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
@@ -27,6 +27,11 @@ TOPICS = (('displacement', Float64MultiArray, 1000), ('deflection', PointCloud2,
           ('grid', Float64MultiArray, LATCHED_QOS),
           ('plastic_deformation', Float64MultiArray, LATCHED_QOS),
           ('parameters', String, LATCHED_QOS), ('status', String, 10))
+
+
+def topic(key: str) -> str:
+    """Return the (relative) name of the output ``key`` of `TOPICS`: ``track/<key>``."""
+    return f'track/{key}'
 
 
 def _ns(seconds):
@@ -69,7 +74,7 @@ class Outputs:
         self._rerun_state_due = False       # w_pl changed since Rerun last got it
         self.pub = {}
         for key, kind, qos in TOPICS:
-            self.pub[key] = node.create_publisher(kind, f'track/{key}', qos)
+            self.pub[key] = node.create_publisher(kind, topic(key), qos)
             if recorder is not None:
                 recorder.add_topic(self.pub[key].topic_name,
                                    f'{kind.__module__.split(".")[0]}/msg/{kind.__name__}',
@@ -81,7 +86,7 @@ class Outputs:
             fields=[PointField(name=name, offset=POINT.fields[name][1], count=1,
                                datatype=PointField.FLOAT64 if name == 'w' else PointField.FLOAT32)
                     for name in POINT.names])
-        cloud.header.frame_id = 'track'
+        cloud.header.frame_id = FRAME_ID
         self.cloud = StampedCloud(cloud, points)
         self.cloud.points['x'] = grid_x
         self.layout_dim = MultiArrayDimension(label='x', size=grid_x.size, stride=grid_x.size)

@@ -40,7 +40,7 @@ from transrad_ros.nodes.qos import odometry_qos
 from transrad_ros.nodes.runner import run_node, Throttled, usage, wants_help
 from transrad_ros.nodes.track_settings import check_settings, SETTINGS
 from transrad_ros.nodes.track_status import Stats
-from transrad_ros.nodes.wire import odometry_fields
+from transrad_ros.nodes.wire import ODOMETRY_TOPIC, odometry_fields
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 _WARN_PERIOD = 1.0  # [s] between two warnings or errors of one kind (runner.Throttled)
@@ -90,7 +90,7 @@ class TrackResponse(Node):
         # node's own clock stands still (the odometry stamps are the simulation time)
         self.create_timer(s['status_period'], self._publish_status,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        topic = self.resolve_topic_name('train/odometry')
+        topic = self.resolve_topic_name(ODOMETRY_TOPIC)
         self.get_logger().info(   # the first line logged: rclpy's inspect.getmodule, 0.1 s
             f'{self.grid_x.size} nodes over {self.params.domain.L:g} m, f_max '
             f'{self.params.numerics.f_max:g} Hz; waiting for {topic}')

@@ -24,7 +24,7 @@ from transrad_ros.core.model.params import ParameterError
 from transrad_ros.nodes.parameters import command_line_parameters, read_parameters
 from transrad_ros.nodes.qos import ODOMETRY_QOS
 from transrad_ros.nodes.runner import run_node, usage, wants_help
-from transrad_ros.nodes.wire import set_stamp
+from transrad_ros.nodes.wire import FRAME_ID, ODOMETRY_TOPIC, set_stamp
 
 SETTINGS = {
     'start_position': Setting('m', 'where each passage starts, before the domain', '< 0',
@@ -126,10 +126,10 @@ class TrainSimulator(Node):
         self._next = next(self._samples)
         self._wall0 = None
         self._msg = Odometry()
-        self._msg.header.frame_id = 'track'
+        self._msg.header.frame_id = FRAME_ID
         self._msg.child_frame_id = 'train'
         self._msg.pose.pose.orientation.w = 1.0
-        self.publisher = self.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+        self.publisher = self.create_publisher(Odometry, ODOMETRY_TOPIC, ODOMETRY_QOS)
         self.get_logger().info(
             f'{s["passages"]} passage(s) from {s["start_position"]:g} m to {self.end:g} m at '
             f'{self.v0:.3f} m/s ({self.v0 / self.params.soft_c_min():.3f} c_min), '

@@ -10,6 +10,12 @@ import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 
+#: The frame of the track's point cloud and of the train's odometry: x along the track [m]
+#: from the domain's left end, z up; the fixed frame of config/track_response.rviz.
+FRAME_ID = 'track'
+#: The train's odometry, out of train_simulator and into track_response (relative).
+ODOMETRY_TOPIC = 'train/odometry'
+
 
 class SequenceGaps:
     """Count the messages lost between those received, from the publisher's sequence numbers.
