@@ -5,9 +5,10 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench convergence clean
 
-$(STAMP): setup.py package.xml
+$(STAMP): setup.py package.xml scripts/register_ament.py
 	$(PY) -m venv $(VENV)
 	$(VENV)/bin/pip install -q -e '.[ros,dev]'
+	$(VENV)/bin/python scripts/register_ament.py   # the ament index: launch_ros finds it
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = ['transrad_ros', 'tests', 'benchmarks', 'launch', 'setup.py']
+SOURCES = ['transrad_ros', 'tests', 'benchmarks', 'launch', 'scripts', 'setup.py']
 PEP257_IGNORE = 'D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404'
 
 

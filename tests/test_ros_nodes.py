@@ -5,6 +5,7 @@ status, never on fixed sleeps. The case is small (20 m, dx 0.1 m, f_max 250 Hz, 
 foundation) so that a run takes seconds.
 """
 from collections import defaultdict
+import importlib.util
 import json
 import math
 import os
@@ -138,10 +139,15 @@ class Ros:
 
     def start(self, module, *args, cwd=None):
         """Start a node process with its output in files (no pipe can fill up)."""
-        name = f'{module.rsplit(".", 1)[-1]}-{len(self.processes)}'
+        return self.spawn(module.rsplit('.', 1)[-1], [sys.executable, '-m', module, *args],
+                          cwd=cwd)
+
+    def spawn(self, name, argv, cwd=None, env=None):
+        """Start a process on this graph (``env`` added to its environment), logged to a file."""
+        name = f'{name}-{len(self.processes)}'
         out = open(self.tmp / f'{name}.log', 'w')
-        process = subprocess.Popen([sys.executable, '-m', module, *args], env=self.env,
-                                   stdout=out, stderr=subprocess.STDOUT, cwd=cwd or self.tmp)
+        process = subprocess.Popen(argv, env={**self.env, **(env or {})}, stdout=out,
+                                   stderr=subprocess.STDOUT, cwd=cwd or self.tmp)
         process.log = self.tmp / f'{name}.log'
         out.close()
         self.processes.append(process)
@@ -758,17 +764,47 @@ def test_a_missing_or_case_params_file_gets_one_line_not_a_traceback(tmp_path, c
     assert 'cannot start' in result.stderr and 'Traceback' not in result.stderr, result.stderr
 
 
-def test_the_launch_file_starts_both_nodes_with_the_shipped_configs():
-    pytest.importorskip('launch_ros')   # no wheel on PyPI: runs where ROS is installed
-    import importlib.util
+#: `ros2 launch transrad_ros track_response.launch.py` without the ros2 command (ros2launch):
+#: the launch file through the ament index, run by launch's LaunchService until SIGINT, which
+#: it passes on to the nodes (noninteractive: no terminal sent it to them too).
+LAUNCHER = """
+import sys
+from pathlib import Path
 
-    spec = importlib.util.spec_from_file_location(
-        'launch_file', REPO / 'launch' / 'track_response.launch.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    from launch_ros.actions import Node
-    nodes = [a for a in module.generate_launch_description().entities if isinstance(a, Node)]
-    assert len(nodes) == 2
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchService
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+share = Path(get_package_share_directory('transrad_ros'))
+service = LaunchService(noninteractive=True)
+service.include_launch_description(IncludeLaunchDescription(
+    PythonLaunchDescriptionSource(str(share / 'launch' / 'track_response.launch.py'))))
+sys.exit(service.run())
+"""
+
+
+@pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,
+                    reason='launch_ros has no wheel on PyPI: runs where ROS is installed')
+def test_the_launch_file_starts_both_nodes_with_the_shipped_configs(ros):
+    """``ros2 launch``'s way: both nodes found in the ament index, the shipped configs read.
+
+    The venv's prefix is on AMENT_PREFIX_PATH, where make's install step registers the
+    package (scripts/register_ament.py); the train's first passage is done on the graph,
+    then SIGINT ends the launch, and each node exits cleanly on it.
+    """
+    prefix = os.pathsep.join(filter(None, [os.environ.get('AMENT_PREFIX_PATH'), sys.prefix]))
+    launch = ros.spawn('launch', [sys.executable, '-c', LAUNCHER],
+                       env={'AMENT_PREFIX_PATH': prefix})
+    wait_until(lambda: ros.status().get('passages_done', 0) >= 1 or launch.poll() is not None,
+               300, 'a passage of the launched simulator through the launched track node')
+    assert launch.poll() is None, launch.log.read_text()
+    status = ros.status()
+    assert status['frames_published'] > 0 and status['odometry_refused'] == {}
+    code, log = stop(launch, signal.SIGINT)
+    assert code == 0, log
+    assert '[track_response-1]' in log and '[train_simulator-2]' in log, log
+    assert log.count('process has finished cleanly') == 2 and 'escalating' not in log, log
 
 
 def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path, capsys):
