@@ -153,6 +153,22 @@ class Ros:
         self.processes.append(process)
         return process
 
+    def start_track_node(self, track=None, *args, case=CASE):
+        """Start track_response on ``case.yaml`` of the case and its ``track`` settings.
+
+        ``args`` follow the parameters file on the command line (``-p``, ``-r``).
+        """
+        config = params_file(self.tmp / 'case.yaml', track, case=case)
+        return self.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                          str(config), *args)
+
+    def odometry_publisher(self, qos=ODOMETRY_QOS):
+        """Return a publisher of train/odometry, once the track node runs and has matched it."""
+        publisher = self.node.create_publisher(Odometry, 'train/odometry', qos)
+        self.wait_for_track_node()
+        wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+        return publisher
+
     def wait_for_track_node(self):
         """Wait until the probe is matched with the track node and has its first status."""
         wait_until(lambda: all(self.subscriptions[t].get_publisher_count() > 0
@@ -439,15 +455,16 @@ def odometry(t, x, v, sec=None, nanosec=None):
     return msg
 
 
+def publish_ramp(publisher, count, x0, v, t0=0.0, dt=1e-3):
+    """Publish ``count`` messages of a train at v [m/s] from x0 [m] at t0 [s], dt apart."""
+    for k in range(count):
+        publisher.publish(odometry(t0 + dt * k, x0 + v * dt * k, v))
+
+
 def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
-    config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(tmp_path / 'bad.mcap'),
-                                                  'status_period': 0.1,
-                                                  'odometry_reliability': 'reliable'})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'mcap_path': str(tmp_path / 'bad.mcap'), 'status_period': 0.1,
+                                 'odometry_reliability': 'reliable'})
+    publisher = ros.odometry_publisher()
     v = 200.0
     good = odometry(0.010, -5.0, v)
     bad = {
@@ -534,10 +551,9 @@ def test_two_namespaced_nodes_leave_two_bags_and_none_is_overwritten(ros, tmp_pa
     import yaml
 
     template = str(tmp_path / 'bags' / '{namespace}' / '{name}.mcap')
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1, 'mcap_path': template})
+    settings = {'status_period': 0.1, 'mcap_path': template}
     bags = {ns: tmp_path / 'bags' / ns / 'track_response.mcap' for ns in ('line1', 'line2')}
-    nodes = [ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                       str(config), '-r', f'__ns:=/{ns}') for ns in bags]
+    nodes = [ros.start_track_node(settings, '-r', f'__ns:=/{ns}') for ns in bags]
     wait_until(lambda: all(path.exists() for path in bags.values()), 60, 'both recordings')
     time.sleep(1.0)     # the latched grid and parameters are written
     for node in nodes:
@@ -549,8 +565,7 @@ def test_two_namespaced_nodes_leave_two_bags_and_none_is_overwritten(ros, tmp_pa
         topics = [t['topic_metadata']['name']
                   for t in info['rosbag2_bagfile_information']['topics_with_message_count']]
         assert topics and all(name.startswith(f'/{ns}/') for name in topics), topics
-    again = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                      str(config), '-r', '__ns:=/line1')
+    again = ros.start_track_node(settings, '-r', '__ns:=/line1')
     assert again.wait(timeout=60) == 1
     log = again.log.read_text()
     assert 'cannot start' in log and 'exists: set overwrite_recording:=true' in log, log
@@ -586,17 +601,12 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
     confirms it (the first is refused as unconfirmed); ~/reset answers."""
     from std_srvs.srv import Trigger
 
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    node = ros.start_track_node({'status_period': 0.1})
     client = ros.node.create_client(Trigger, 'track_response/reset')
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    publisher = ros.odometry_publisher()
     v = 200.0
     publisher.publish(odometry(1e6, -5.0, v))
-    for k in range(50):
-        publisher.publish(odometry(1e-3 * k, -5.0 + v * 1e-3 * k, v))
+    publish_ramp(publisher, 50, -5.0, v)
     wait_until(lambda: ros.status().get('odometry_received') == 51
                and ros.status().get('resets') == 1, 30, 'the 51 messages')
     status = ros.status()
@@ -616,12 +626,8 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
 
 @pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full')
 def test_a_full_disk_stops_the_recording_not_the_node(ros, tmp_path):
-    config = params_file(tmp_path / 'case.yaml', {'mcap_path': '/dev/full', 'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'mcap_path': '/dev/full', 'status_period': 0.1})
+    publisher = ros.odometry_publisher()
     v = 200.0
     for k in range(200):
         publisher.publish(odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v))
@@ -644,15 +650,10 @@ def test_a_full_disk_stops_the_recording_not_the_node(ros, tmp_path):
 
 def test_a_train_too_slow_for_the_grid_is_refused_once_not_per_message(ros, tmp_path):
     """20 m/s passes the nodes at 200 Hz, below f_max = 250 Hz / 0.6: the solver refuses it."""
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'status_period': 0.1})
+    publisher = ros.odometry_publisher()
     v = 20.0
-    for k in range(50):
-        publisher.publish(odometry(1.0 + 1e-3 * k, -1.0 + v * 1e-3 * k, v))
+    publish_ramp(publisher, 50, -1.0, v, t0=1.0)
     wait_until(lambda: ros.status().get('odometry_received') == 50
                and ros.status().get('trains_refused') == 1, 30, 'the slow train')
     publisher.publish(odometry(0.0, -1.0, 200.0))   # a new run from t = 0 is followed,
@@ -668,22 +669,16 @@ def test_best_effort_publishers_are_heard_and_losses_counted(ros, tmp_path):
     """A sensor-data publisher matches the default subscription; every message is accounted."""
     from rclpy.qos import qos_profile_sensor_data
 
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', qos_profile_sensor_data)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'a best-effort match')
+    node = ros.start_track_node({'status_period': 0.1})
+    publisher = ros.odometry_publisher(qos_profile_sensor_data)
     v = 200.0
 
     def accounted():
         status = ros.status()
         return status.get('odometry_received', 0) + status.get('odometry_lost', 0)
 
-    sent = 0
-    for k in range(3000):   # as fast as Python publishes: best effort loses some
-        publisher.publish(odometry(1e-4 * k, -5.0 + v * 1e-4 * k, v))
-        sent += 1
+    sent = 3000
+    publish_ramp(publisher, sent, -5.0, v, dt=1e-4)   # as fast as Python publishes: some lost
     for k in range(3000, 3020):   # a gap shows once a later message arrives
         deadline = time.monotonic() + 2.0
         while accounted() != sent and time.monotonic() < deadline:
@@ -722,9 +717,7 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
     from transrad_ros.core.model.describe import PARAMETERS
     from transrad_ros.nodes.track_settings import SETTINGS
 
-    config = params_file(tmp_path / 'case.yaml', {'max_lag': 1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
+    node = ros.start_track_node({'max_lag': 1})
     client = AsyncParameterClient(ros.node, 'track_response')
     assert client.wait_for_services(timeout_sec=30)
     names = [*PARAMETERS, *SETTINGS]
@@ -812,15 +805,10 @@ def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path
     from transrad_ros.io.mcap_replay import read_run, TruncatedRecording
 
     mcap = tmp_path / 'killed' / 'run.mcap'
-    config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(mcap), 'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'mcap_path': str(mcap), 'status_period': 0.1})
+    publisher = ros.odometry_publisher()
     v = 200.0
-    for k in range(200):
-        publisher.publish(odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v))
+    publish_ramp(publisher, 200, -1.0, v)
     wait_until(lambda: ros.status().get('passages_done') == 1, 60, 'a passage')
     frames = ros.status()['frames_published']
 
@@ -850,9 +838,7 @@ def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
     received = []
     ros.node.create_subscription(String, '/track/parameters', received.append, LATCHED_QOS)
     train = {'axle_offsets': [0.0, 2.5], 'axle_loads': [80000.0, 60000.0]}
-    config = params_file(tmp_path / 'case.yaml', case={**CASE, 'train': train})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
+    node = ros.start_track_node(case={**CASE, 'train': train})
     wait_until(lambda: received, 60, 'the parameters')
     case = json.loads(received[0].data)['case']
     assert (case['train.axle_offsets'], case['train.axle_loads']) == ([0.0, 2.5], [8e4, 6e4])
@@ -893,9 +879,7 @@ def test_help_prints_usage_and_parameters_and_exits(module):
 def test_use_sim_time_keeps_the_status_going(ros, tmp_path):
     """With use_sim_time and no /clock the node's clock stands still; track/status, a wall-time
     report, goes on (its timer was on the node's clock and stopped)."""
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config), '-p', 'use_sim_time:=true')
+    node = ros.start_track_node({'status_period': 0.1}, '-p', 'use_sim_time:=true')
     ros.wait_for_track_node()
     seen = len(ros.statuses())
     wait_until(lambda: len(ros.statuses()) >= seen + 5, 30, 'five more statuses')
