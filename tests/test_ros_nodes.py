@@ -347,7 +347,7 @@ def test_displacement_equals_the_batch_solver(passages):
     live_clouds = passages['ros'].messages('track/deflection')
     assert [stamp_of(m) for m in live_clouds] == [t for t, _ in frames]  # a live clock
     starts = [k for k in range(len(sent)) if k == 0 or sent[k][1] < sent[k - 1][1]]
-    steady = 0   # the worker takes the newest sample: a slow machine may skip an approach
+    steady = 0   # the worker takes the newest sample: a slow machine may merge approach frames
     for passage, first in enumerate(starts):
         t_in, x_in, _ = next(s for s in sent[first:] if s[1] >= 0.0)
         t_entry = t_in - x_in / v
@@ -365,6 +365,8 @@ def test_displacement_equals_the_batch_solver(passages):
         np.testing.assert_allclose(np.array([w for _, w in inside]), expected, rtol=0,
                                    atol=1e-9 * np.abs(expected).max())
     assert steady > 0, 'no steady state before entry'
+    merged = passages['ros'].statuses()[-1]['approach_frames_merged']   # and counted
+    assert steady + merged == sum(x < 0.0 for _, x, _ in sent)
     power = power_input(case.load.F0, under_load(batch.x, batch.w_dot, batch.x_load))
     ok = np.isfinite(power)
     ended = [s for s in passages['ros'].statuses()
@@ -491,6 +493,14 @@ def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
     status = ros.status()
     assert status['odometry_refused'] == {reason: len(m) for reason, m in bad.items()}
     assert node.poll() is None and status['state'] == 'done'
+    # before the entry (x = 0 at 35 ms) each accepted sample is a frame: published, or merged
+    # into a newer sample that came before the worker took it, and counted
+    approach = [msg for msg in [good, *burst] if msg.pose.pose.position.x < 0.0]
+    wait_until(lambda: len(ros.messages('track/deflection')) == status['frames_published'], 30,
+               'every frame of the passage')
+    entry = 0.010 + 5.0 / v
+    published = sum(stamp_of(m) < entry - 5e-4 for m in ros.messages('track/deflection'))
+    assert published + status['approach_frames_merged'] == len(approach), status
     frames_after_burst = status['frames_published']
     # still running: the next train is followed
     publisher.publish(odometry(2.0, -1.0, v))

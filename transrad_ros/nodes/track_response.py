@@ -145,8 +145,10 @@ class TrackResponse(Node):
             self._request_reset(sample.t, f'time jump, {verdict.jump}', undeform=False)
         self._last = sample
         with self._wake:
+            replaced = self._pending.get(sample.train, (None,))[0]
             self._pending[sample.train] = (sample, received)
             self._wake.notify()
+        self.stats.replaced(replaced)
 
     def _request_reset(self, t, reason, undeform):
         """Have the worker reset the follower before it takes the next sample."""

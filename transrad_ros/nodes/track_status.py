@@ -1,10 +1,11 @@
 """track_response's counters and clocks, shared by its two threads, and its status report.
 
 The executor thread counts odometry (received, refused by reason, lost by sequence number,
-time jumps); the worker counts frames (published, skipped), latencies, and books its time
-to the passage, from which the real-time factor (simulated seconds solved per wall second
-since the load's entry) and the capacity (per busy second) follow. :meth:`Stats.report` is
-``track/status``'s JSON.
+time jumps) and the approach frames merged under a burst (approach samples replaced before
+the worker took them); the worker counts frames (published, skipped), latencies, and books
+its time to the passage, from which the real-time factor (simulated seconds solved per wall
+second since the load's entry) and the capacity (per busy second) follow.
+:meth:`Stats.report` is ``track/status``'s JSON.
 """
 from collections import Counter, deque
 import threading
@@ -47,6 +48,19 @@ class Stats:
             self.counts['frames_published'] += published
             self.counts['frames_skipped'] += skipped
             return self.counts['frames_published']
+
+    def replaced(self, pending) -> None:
+        """Count a sample the worker had not taken when a newer one replaced it.
+
+        Before the load's entry (x < 0) each sample the worker takes is one steady-state
+        frame, so a replaced approach sample is a frame merged into the next one and never
+        published (``approach_frames_merged``); past the entry the solver's frames up to the
+        newer stamp are all computed, and nothing is lost. ``pending`` is the replaced
+        Sample, or None (there was none).
+        """
+        if pending is not None and pending.x < 0.0:
+            with self.lock:
+                self.counts['approach_frames_merged'] += 1
 
     def book(self, follower, events, now: float) -> None:
         """Book the worker's time since the last call to the passage; keep the events."""
@@ -100,6 +114,7 @@ class Stats:
                 'odometry_refused': dict(self.refused),
                 'frames_published': self.counts['frames_published'],
                 'frames_skipped': self.counts['frames_skipped'],
+                'approach_frames_merged': self.counts['approach_frames_merged'],
                 'recording': None if recorder is None else {
                     'path': str(recorder.path),
                     'error': None if recorder.error is None else str(recorder.error),
