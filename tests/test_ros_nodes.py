@@ -5,6 +5,7 @@ status, never on fixed sleeps. The case is small (20 m, dx 0.1 m, f_max 250 Hz, 
 foundation) so that a run takes seconds.
 """
 from collections import defaultdict
+import importlib.util
 import json
 import math
 import os
@@ -138,14 +139,35 @@ class Ros:
 
     def start(self, module, *args, cwd=None):
         """Start a node process with its output in files (no pipe can fill up)."""
-        name = f'{module.rsplit(".", 1)[-1]}-{len(self.processes)}'
+        return self.spawn(module.rsplit('.', 1)[-1], [sys.executable, '-m', module, *args],
+                          cwd=cwd)
+
+    def spawn(self, name, argv, cwd=None, env=None):
+        """Start a process on this graph (``env`` added to its environment), logged to a file."""
+        name = f'{name}-{len(self.processes)}'
         out = open(self.tmp / f'{name}.log', 'w')
-        process = subprocess.Popen([sys.executable, '-m', module, *args], env=self.env,
-                                   stdout=out, stderr=subprocess.STDOUT, cwd=cwd or self.tmp)
+        process = subprocess.Popen(argv, env={**self.env, **(env or {})}, stdout=out,
+                                   stderr=subprocess.STDOUT, cwd=cwd or self.tmp)
         process.log = self.tmp / f'{name}.log'
         out.close()
         self.processes.append(process)
         return process
+
+    def start_track_node(self, track=None, *args, case=CASE):
+        """Start track_response on ``case.yaml`` of the case and its ``track`` settings.
+
+        ``args`` follow the parameters file on the command line (``-p``, ``-r``).
+        """
+        config = params_file(self.tmp / 'case.yaml', track, case=case)
+        return self.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
+                          str(config), *args)
+
+    def odometry_publisher(self, qos=ODOMETRY_QOS):
+        """Return a publisher of train/odometry, once the track node runs and has matched it."""
+        publisher = self.node.create_publisher(Odometry, 'train/odometry', qos)
+        self.wait_for_track_node()
+        wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+        return publisher
 
     def wait_for_track_node(self):
         """Wait until the probe is matched with the track node and has its first status."""
@@ -325,7 +347,7 @@ def test_displacement_equals_the_batch_solver(passages):
     live_clouds = passages['ros'].messages('track/deflection')
     assert [stamp_of(m) for m in live_clouds] == [t for t, _ in frames]  # a live clock
     starts = [k for k in range(len(sent)) if k == 0 or sent[k][1] < sent[k - 1][1]]
-    steady = 0   # the worker takes the newest sample: a slow machine may skip an approach
+    steady = 0   # the worker takes the newest sample: a slow machine may merge approach frames
     for passage, first in enumerate(starts):
         t_in, x_in, _ = next(s for s in sent[first:] if s[1] >= 0.0)
         t_entry = t_in - x_in / v
@@ -343,6 +365,8 @@ def test_displacement_equals_the_batch_solver(passages):
         np.testing.assert_allclose(np.array([w for _, w in inside]), expected, rtol=0,
                                    atol=1e-9 * np.abs(expected).max())
     assert steady > 0, 'no steady state before entry'
+    merged = passages['ros'].statuses()[-1]['approach_frames_merged']   # and counted
+    assert steady + merged == sum(x < 0.0 for _, x, _ in sent)
     power = power_input(case.load.F0, under_load(batch.x, batch.w_dot, batch.x_load))
     ok = np.isfinite(power)
     ended = [s for s in passages['ros'].statuses()
@@ -433,15 +457,16 @@ def odometry(t, x, v, sec=None, nanosec=None):
     return msg
 
 
+def publish_ramp(publisher, count, x0, v, t0=0.0, dt=1e-3):
+    """Publish ``count`` messages of a train at v [m/s] from x0 [m] at t0 [s], dt apart."""
+    for k in range(count):
+        publisher.publish(odometry(t0 + dt * k, x0 + v * dt * k, v))
+
+
 def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
-    config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(tmp_path / 'bad.mcap'),
-                                                  'status_period': 0.1,
-                                                  'odometry_reliability': 'reliable'})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'mcap_path': str(tmp_path / 'bad.mcap'), 'status_period': 0.1,
+                                 'odometry_reliability': 'reliable'})
+    publisher = ros.odometry_publisher()
     v = 200.0
     good = odometry(0.010, -5.0, v)
     bad = {
@@ -468,6 +493,14 @@ def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
     status = ros.status()
     assert status['odometry_refused'] == {reason: len(m) for reason, m in bad.items()}
     assert node.poll() is None and status['state'] == 'done'
+    # before the entry (x = 0 at 35 ms) each accepted sample is a frame: published, or merged
+    # into a newer sample that came before the worker took it, and counted
+    approach = [msg for msg in [good, *burst] if msg.pose.pose.position.x < 0.0]
+    wait_until(lambda: len(ros.messages('track/deflection')) == status['frames_published'], 30,
+               'every frame of the passage')
+    entry = 0.010 + 5.0 / v
+    published = sum(stamp_of(m) < entry - 5e-4 for m in ros.messages('track/deflection'))
+    assert published + status['approach_frames_merged'] == len(approach), status
     frames_after_burst = status['frames_published']
     # still running: the next train is followed
     publisher.publish(odometry(2.0, -1.0, v))
@@ -528,10 +561,9 @@ def test_two_namespaced_nodes_leave_two_bags_and_none_is_overwritten(ros, tmp_pa
     import yaml
 
     template = str(tmp_path / 'bags' / '{namespace}' / '{name}.mcap')
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1, 'mcap_path': template})
+    settings = {'status_period': 0.1, 'mcap_path': template}
     bags = {ns: tmp_path / 'bags' / ns / 'track_response.mcap' for ns in ('line1', 'line2')}
-    nodes = [ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                       str(config), '-r', f'__ns:=/{ns}') for ns in bags]
+    nodes = [ros.start_track_node(settings, '-r', f'__ns:=/{ns}') for ns in bags]
     wait_until(lambda: all(path.exists() for path in bags.values()), 60, 'both recordings')
     time.sleep(1.0)     # the latched grid and parameters are written
     for node in nodes:
@@ -543,8 +575,7 @@ def test_two_namespaced_nodes_leave_two_bags_and_none_is_overwritten(ros, tmp_pa
         topics = [t['topic_metadata']['name']
                   for t in info['rosbag2_bagfile_information']['topics_with_message_count']]
         assert topics and all(name.startswith(f'/{ns}/') for name in topics), topics
-    again = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                      str(config), '-r', '__ns:=/line1')
+    again = ros.start_track_node(settings, '-r', '__ns:=/line1')
     assert again.wait(timeout=60) == 1
     log = again.log.read_text()
     assert 'cannot start' in log and 'exists: set overwrite_recording:=true' in log, log
@@ -580,17 +611,12 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
     confirms it (the first is refused as unconfirmed); ~/reset answers."""
     from std_srvs.srv import Trigger
 
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
+    node = ros.start_track_node({'status_period': 0.1})
     client = ros.node.create_client(Trigger, 'track_response/reset')
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    publisher = ros.odometry_publisher()
     v = 200.0
     publisher.publish(odometry(1e6, -5.0, v))
-    for k in range(50):
-        publisher.publish(odometry(1e-3 * k, -5.0 + v * 1e-3 * k, v))
+    publish_ramp(publisher, 50, -5.0, v)
     wait_until(lambda: ros.status().get('odometry_received') == 51
                and ros.status().get('resets') == 1, 30, 'the 51 messages')
     status = ros.status()
@@ -610,12 +636,8 @@ def test_time_jumps_reset_the_passage_and_so_does_the_service(ros, tmp_path):
 
 @pytest.mark.skipif(not os.path.exists('/dev/full'), reason='needs /dev/full')
 def test_a_full_disk_stops_the_recording_not_the_node(ros, tmp_path):
-    config = params_file(tmp_path / 'case.yaml', {'mcap_path': '/dev/full', 'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'mcap_path': '/dev/full', 'status_period': 0.1})
+    publisher = ros.odometry_publisher()
     v = 200.0
     for k in range(200):
         publisher.publish(odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v))
@@ -638,15 +660,10 @@ def test_a_full_disk_stops_the_recording_not_the_node(ros, tmp_path):
 
 def test_a_train_too_slow_for_the_grid_is_refused_once_not_per_message(ros, tmp_path):
     """20 m/s passes the nodes at 200 Hz, below f_max = 250 Hz / 0.6: the solver refuses it."""
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'status_period': 0.1})
+    publisher = ros.odometry_publisher()
     v = 20.0
-    for k in range(50):
-        publisher.publish(odometry(1.0 + 1e-3 * k, -1.0 + v * 1e-3 * k, v))
+    publish_ramp(publisher, 50, -1.0, v, t0=1.0)
     wait_until(lambda: ros.status().get('odometry_received') == 50
                and ros.status().get('trains_refused') == 1, 30, 'the slow train')
     publisher.publish(odometry(0.0, -1.0, 200.0))   # a new run from t = 0 is followed,
@@ -662,22 +679,16 @@ def test_best_effort_publishers_are_heard_and_losses_counted(ros, tmp_path):
     """A sensor-data publisher matches the default subscription; every message is accounted."""
     from rclpy.qos import qos_profile_sensor_data
 
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', qos_profile_sensor_data)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'a best-effort match')
+    node = ros.start_track_node({'status_period': 0.1})
+    publisher = ros.odometry_publisher(qos_profile_sensor_data)
     v = 200.0
 
     def accounted():
         status = ros.status()
         return status.get('odometry_received', 0) + status.get('odometry_lost', 0)
 
-    sent = 0
-    for k in range(3000):   # as fast as Python publishes: best effort loses some
-        publisher.publish(odometry(1e-4 * k, -5.0 + v * 1e-4 * k, v))
-        sent += 1
+    sent = 3000
+    publish_ramp(publisher, sent, -5.0, v, dt=1e-4)   # as fast as Python publishes: some lost
     for k in range(3000, 3020):   # a gap shows once a later message arrives
         deadline = time.monotonic() + 2.0
         while accounted() != sent and time.monotonic() < deadline:
@@ -716,9 +727,7 @@ def test_parameters_are_described_and_read_only(ros, tmp_path):
     from transrad_ros.core.model.describe import PARAMETERS
     from transrad_ros.nodes.track_settings import SETTINGS
 
-    config = params_file(tmp_path / 'case.yaml', {'max_lag': 1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
+    node = ros.start_track_node({'max_lag': 1})
     client = AsyncParameterClient(ros.node, 'track_response')
     assert client.wait_for_services(timeout_sec=30)
     names = [*PARAMETERS, *SETTINGS]
@@ -758,17 +767,47 @@ def test_a_missing_or_case_params_file_gets_one_line_not_a_traceback(tmp_path, c
     assert 'cannot start' in result.stderr and 'Traceback' not in result.stderr, result.stderr
 
 
-def test_the_launch_file_starts_both_nodes_with_the_shipped_configs():
-    pytest.importorskip('launch_ros')   # no wheel on PyPI: runs where ROS is installed
-    import importlib.util
+#: `ros2 launch transrad_ros track_response.launch.py` without the ros2 command (ros2launch):
+#: the launch file through the ament index, run by launch's LaunchService until SIGINT, which
+#: it passes on to the nodes (noninteractive: no terminal sent it to them too).
+LAUNCHER = """
+import sys
+from pathlib import Path
 
-    spec = importlib.util.spec_from_file_location(
-        'launch_file', REPO / 'launch' / 'track_response.launch.py')
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    from launch_ros.actions import Node
-    nodes = [a for a in module.generate_launch_description().entities if isinstance(a, Node)]
-    assert len(nodes) == 2
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchService
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+
+share = Path(get_package_share_directory('transrad_ros'))
+service = LaunchService(noninteractive=True)
+service.include_launch_description(IncludeLaunchDescription(
+    PythonLaunchDescriptionSource(str(share / 'launch' / 'track_response.launch.py'))))
+sys.exit(service.run())
+"""
+
+
+@pytest.mark.skipif(importlib.util.find_spec('launch_ros') is None,
+                    reason='launch_ros has no wheel on PyPI: runs where ROS is installed')
+def test_the_launch_file_starts_both_nodes_with_the_shipped_configs(ros):
+    """``ros2 launch``'s way: both nodes found in the ament index, the shipped configs read.
+
+    The venv's prefix is on AMENT_PREFIX_PATH, where make's install step registers the
+    package (scripts/register_ament.py); the train's first passage is done on the graph,
+    then SIGINT ends the launch, and each node exits cleanly on it.
+    """
+    prefix = os.pathsep.join(filter(None, [os.environ.get('AMENT_PREFIX_PATH'), sys.prefix]))
+    launch = ros.spawn('launch', [sys.executable, '-c', LAUNCHER],
+                       env={'AMENT_PREFIX_PATH': prefix})
+    wait_until(lambda: ros.status().get('passages_done', 0) >= 1 or launch.poll() is not None,
+               300, 'a passage of the launched simulator through the launched track node')
+    assert launch.poll() is None, launch.log.read_text()
+    status = ros.status()
+    assert status['frames_published'] > 0 and status['odometry_refused'] == {}
+    code, log = stop(launch, signal.SIGINT)
+    assert code == 0, log
+    assert '[track_response-1]' in log and '[train_simulator-2]' in log, log
+    assert log.count('process has finished cleanly') == 2 and 'escalating' not in log, log
 
 
 def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path, capsys):
@@ -776,15 +815,10 @@ def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path
     from transrad_ros.io.mcap_replay import read_run, TruncatedRecording
 
     mcap = tmp_path / 'killed' / 'run.mcap'
-    config = params_file(tmp_path / 'case.yaml', {'mcap_path': str(mcap), 'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
-    publisher = ros.node.create_publisher(Odometry, 'train/odometry', ODOMETRY_QOS)
-    ros.wait_for_track_node()
-    wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+    node = ros.start_track_node({'mcap_path': str(mcap), 'status_period': 0.1})
+    publisher = ros.odometry_publisher()
     v = 200.0
-    for k in range(200):
-        publisher.publish(odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v))
+    publish_ramp(publisher, 200, -1.0, v)
     wait_until(lambda: ros.status().get('passages_done') == 1, 60, 'a passage')
     frames = ros.status()['frames_published']
 
@@ -814,9 +848,7 @@ def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
     received = []
     ros.node.create_subscription(String, '/track/parameters', received.append, LATCHED_QOS)
     train = {'axle_offsets': [0.0, 2.5], 'axle_loads': [80000.0, 60000.0]}
-    config = params_file(tmp_path / 'case.yaml', case={**CASE, 'train': train})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config))
+    node = ros.start_track_node(case={**CASE, 'train': train})
     wait_until(lambda: received, 60, 'the parameters')
     case = json.loads(received[0].data)['case']
     assert (case['train.axle_offsets'], case['train.axle_loads']) == ([0.0, 2.5], [8e4, 6e4])
@@ -857,9 +889,7 @@ def test_help_prints_usage_and_parameters_and_exits(module):
 def test_use_sim_time_keeps_the_status_going(ros, tmp_path):
     """With use_sim_time and no /clock the node's clock stands still; track/status, a wall-time
     report, goes on (its timer was on the node's clock and stopped)."""
-    config = params_file(tmp_path / 'case.yaml', {'status_period': 0.1})
-    node = ros.start('transrad_ros.nodes.track_response', '--ros-args', '--params-file',
-                     str(config), '-p', 'use_sim_time:=true')
+    node = ros.start_track_node({'status_period': 0.1}, '-p', 'use_sim_time:=true')
     ros.wait_for_track_node()
     seen = len(ros.statuses())
     wait_until(lambda: len(ros.statuses()) >= seen + 5, 30, 'five more statuses')
