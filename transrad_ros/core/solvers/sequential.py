@@ -38,11 +38,13 @@ class Simulation(Solver):
     restartable = True
 
     def __init__(self, params: Params, track: Track | None = None,
-                 foundation: law.Foundation | None = None):
+                 foundation: law.Foundation | None = None, first: Interval | None = None):
         """Set up a passage of the load; ``foundation`` is the state a previous passage left.
 
         Pass the previous passage's ``track`` too: it is the same case, and its factorised
-        operators are reused.
+        operators are reused. ``first`` is the first interval if it is solved already (for
+        this case, track and foundation, from ``Track.t_start``): it is taken as it is, its
+        arrays not written to (an elastic run's, :class:`~.elastic.ElasticRun`).
         """
         self.track = track or Track(params)
         tr = self.track
@@ -68,7 +70,9 @@ class Simulation(Solver):
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self._w_dot_max = np.abs(self.w_dot).max()      # the largest |w_dot| output so far
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
-        self.interval = self._solve()
+        if first is not None and first.T != self.T:
+            raise ValueError(f'the first interval starts at {first.T} s, not at {self.T} s')
+        self.interval = self._solve() if first is None else first
 
     def _coefficients(self) -> Coefficients:
         k, c, R_h = self.foundation.coefficients()
