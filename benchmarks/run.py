@@ -24,7 +24,8 @@ from transrad_ros.config import shipped_config
 from transrad_ros.config import load_params
 from transrad_ros.core.solvers.sequential import Simulation
 from transrad_ros.core.solvers import superposition
-from transrad_ros.core.solvers.superposition import kept, Superposition, green_of
+from transrad_ros.core.solvers.kept import Kept
+from transrad_ros.core.solvers.superposition import Superposition
 from transrad_ros.core.solvers.contract import SLICE
 from transrad_ros.core.solvers.stepping import Stepping
 from transrad_ros.core.linear.track import Track
@@ -112,13 +113,13 @@ def methods():
             t0 = time.perf_counter()
             track = Track(params)
             per_track = time.perf_counter() - t0
-            foundation = None
+            foundation, shared = None, {'kept': Kept(track)} if method is Superposition else {}
             if second:
-                first = method(params, track=track)
+                first = method(params, track=track, **shared)
                 first.run()
                 foundation = first.foundation
             t0 = time.perf_counter()
-            sim = method(params, track=track, foundation=foundation)
+            sim = method(params, track=track, foundation=foundation, **shared)
             setup = time.perf_counter() - t0
             t0 = time.perf_counter()
             sim.run()
@@ -128,15 +129,15 @@ def methods():
             if method is Superposition:
                 Y = sim.zone.nodes.size
                 if not second:   # the Green's columns are kept: per speed alone, then per
-                    green = green_of(track)                   # passage (all of it kept)
-                    kept(track)['elastic'].clear()
-                    green._kept = (b'', {})
+                    kept = shared['kept']                     # passage (all of it kept)
+                    kept.runs.clear()
+                    kept.green()._kept = (b'', {})
                     t0 = time.perf_counter()
-                    Superposition(params, track=track)
+                    Superposition(params, track=track, kept=kept)
                     per_speed = time.perf_counter() - t0
                     per_track += setup - per_speed
                     t0 = time.perf_counter()
-                    Superposition(params, track=track)
+                    Superposition(params, track=track, kept=kept)
                     per_speed = f'{per_speed:.2f} / {time.perf_counter() - t0:.3f}'
             per_speed = per_speed if isinstance(per_speed, str) else f'{per_speed:.2f}'
             print(f'| {name} | {label} | {per_track:.2f} | {per_speed} | {run:.3f} '
@@ -169,14 +170,14 @@ def streaming():
                                  [f'domain.dx={dx}', *sets])
             track = Track(params)
             stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
-            foundation = None
+            foundation, kept = None, Kept(track)
             if name.endswith('second passage'):     # over the foundation the first left
-                first = Superposition(params, track=track)
+                first = Superposition(params, track=track, kept=kept)
                 first.run()
                 foundation = first.foundation
             for look, paced, ahead in modes:
                 superposition.LOOK_AHEAD = look != 'off'
-                sim = Superposition(params, track=track, foundation=foundation)
+                sim = Superposition(params, track=track, foundation=foundation, kept=kept)
                 if ahead:
                     sim.look_ahead()
                     time.sleep(AHEAD_S)
@@ -197,7 +198,7 @@ def streaming():
                       f'| {len(sim.events)} | {sim.zone_nodes.size} | {area(sim):.4e} |',
                       flush=True)
             superposition.LOOK_AHEAD = True
-            del sim, track                # and what the method kept for it
+            del sim, track, kept          # and what the passages over it shared
 
 
 COMPILE = """

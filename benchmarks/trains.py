@@ -70,7 +70,8 @@ def passages() -> list:
     track, out, sim = Track(params), [], None
     for _ in range(PASSAGES):
         t0 = time.perf_counter()
-        sim = make_solver(params, track=track, foundation=None if sim is None else sim.foundation)
+        sim = make_solver(params, track=track, foundation=None if sim is None else sim.foundation,
+                          kept=None if sim is None else sim.kept)
         sim.run()
         out.append((time.perf_counter() - t0, float(sim.w_pl.sum() * track.dx)))
     return out

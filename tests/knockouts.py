@@ -118,15 +118,16 @@ def _zone_holds_its_passage():
 
 def _elastic_samples_a_step_late():
     """Give the frames and the zone the elastic run's samples one step late."""
-    from transrad_ros.core.solvers import superposition
     from transrad_ros.core.solvers.contract import Frames
-    run = superposition.elastic_run
+    from transrad_ros.core.solvers.elastic import ElasticResponse
+    init = ElasticResponse.__init__
 
-    def late(params, track):
-        sim, envelope, s, start = run(params, track)
+    def late(self, run):
+        init(self, run)
+        s = self.samples
         w, w_dot = (np.concatenate([a[1:], a[-1:]]) for a in (s.w, s.w_dot))
-        return sim, envelope, Frames(s.t, w, w_dot, s.x_load), start
-    superposition.elastic_run = late
+        self.samples = Frames(s.t, w, w_dot, s.x_load)
+    ElasticResponse.__init__ = late
 
 
 def _no_kept_candidate_set():
@@ -135,12 +136,11 @@ def _no_kept_candidate_set():
     candidates = superposition.Superposition._candidates
 
     def forgetful(self, extra=()):
-        store = superposition.kept(self.track)
-        kept, store['nodes'] = store['nodes'], np.zeros(0, dtype=int)
+        kept, self.kept.nodes = self.kept.nodes, np.zeros(0, dtype=int)
         try:
             return candidates(self, extra)
         finally:
-            store['nodes'] = kept
+            self.kept.nodes = kept
     superposition.Superposition._candidates = forgetful
 
 

@@ -174,7 +174,8 @@ def test_the_next_passage_is_solved_on_the_end_state_foreseen_while_this_one_str
     v, stride, L = case.velocity(), 3, case.domain.L
     batch = make_solver(with_overrides(case, load={'speed': v, 'speed_unit': 'm/s'}))
     batch.run()
-    second = make_solver(batch.track.params, track=batch.track, foundation=batch.foundation)
+    second = make_solver(batch.track.params, track=batch.track, foundation=batch.foundation,
+                         kept=batch.kept)
     res = second.run()
     follower = Follower(case, 0.02, stride)
     first = _passage(1, v, 0.0, L)

@@ -8,6 +8,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core.linear.track import Track
 from transrad_ros.core.reference import newmark
 from transrad_ros.core.solvers import stepping
+from transrad_ros.core.solvers.kept import Kept
 from transrad_ros.core.solvers.stepping import Stepping
 from transrad_ros.core.solvers.superposition import Superposition
 
@@ -24,60 +25,66 @@ def fig8():
     return Track(load_params(CASE, MEASURED + ['numerics.load=hat']))
 
 
-def stepped(track, substeps=2, foundation=None):
+@pytest.fixture(scope='module')
+def kept(fig8):
+    """What the passages over fig8 share (its elastic runs, Green's functions)."""
+    return Kept(fig8)
+
+
+def stepped(track, substeps=2, foundation=None, kept=None):
     params = load_params(CASE, MEASURED + ['numerics.load=hat', f'numerics.substeps={substeps}',
                                            'numerics.method=stepping'])
-    sim = Stepping(params, track=track, foundation=foundation)
+    sim = Stepping(params, track=track, foundation=foundation, kept=kept)
     return sim, sim.run()
 
 
-def test_hat_load_a_pl_matches_newmark(fig8):
+def test_hat_load_a_pl_matches_newmark(fig8, kept):
     """Fig. 8, hat load: A_pl against Newmark's on the same grid (an independent scheme:
     loads on the nodes, sponges, no Laplace part). Measured -7.35807e-5 against -7.35970e-5
     m^2 (dt 1e-5 s): 2.2e-4 apart."""
-    sim, _ = stepped(fig8)
+    sim, _ = stepped(fig8, kept=kept)
     reference = newmark.plastic_area(fig8.params, 1e-5)
     assert abs(plastic_area(sim) / reference - 1) < 4e-4
 
 
-def test_agrees_with_the_superposition_solver(fig8):
+def test_agrees_with_the_superposition_solver(fig8, kept):
     """The same discrete model by the Green's functions: A_pl and the frames.
 
     Measured: A_pl 5e-5 apart; the frames 2.6e-3 of max|w| (the step's error in w_c)."""
-    sim, result = stepped(fig8)
-    other = Superposition(fig8.params, track=fig8)
+    sim, result = stepped(fig8, kept=kept)
+    other = Superposition(fig8.params, track=fig8, kept=kept)
     reference = other.run()
     assert abs(plastic_area(sim) / plastic_area(other) - 1) < 1e-4
     assert np.abs(result.w - reference.w).max() < 4e-3 * np.abs(reference.w).max()
 
 
-def test_a_pl_converges_as_the_step_falls(fig8):
+def test_a_pl_converges_as_the_step_falls(fig8, kept):
     """h = dt / r, r = 1, 2, 4: A_pl -7.358606, -7.358065, -7.357870e-5 m^2 (changes 7.3e-5
     and 2.6e-5 relative). Without the events located inside the step (SPLITS = 0) the
     changes are first order and 20 times larger."""
-    values = [plastic_area(stepped(fig8, r)[0]) for r in (1, 2, 4)]
+    values = [plastic_area(stepped(fig8, r, kept=kept)[0]) for r in (1, 2, 4)]
     changes = np.abs(np.diff(values)) / abs(values[-1])
     assert changes[0] < 1.2e-4 and changes[1] < 4e-5 and changes[1] < 0.5 * changes[0]
 
 
-def test_the_sponge_leaves_no_reflection(fig8, monkeypatch):
+def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
     """The grid's extension, 30 m or 50 m past each end: the same frames to 1e-6 of max|w|.
 
     With the sponge off (SPONGE_GAIN = 0) the ends of the grid reflect w_c back."""
-    _, short = stepped(fig8)
+    _, short = stepped(fig8, kept=kept)
     monkeypatch.setattr(stepping, 'EXTENSION', 50.0)
     monkeypatch.setattr(stepping, 'SPONGE', 40.0)
-    _, long = stepped(fig8)
+    _, long = stepped(fig8, kept=kept)
     assert np.abs(short.w - long.w).max() < 1e-6 * np.abs(long.w).max()
 
 
-def test_second_passage_agrees_with_the_superposition_solver(fig8):
+def test_second_passage_agrees_with_the_superposition_solver(fig8, kept):
     """A second load over the deformed foundation (corrections from t = 0), both methods."""
-    first, _ = stepped(fig8)
-    second, _ = stepped(fig8, foundation=first.foundation)
-    sup1 = Superposition(fig8.params, track=fig8)
+    first, _ = stepped(fig8, kept=kept)
+    second, _ = stepped(fig8, foundation=first.foundation, kept=kept)
+    sup1 = Superposition(fig8.params, track=fig8, kept=kept)
     sup1.run()
-    sup2 = Superposition(fig8.params, track=fig8, foundation=sup1.foundation)
+    sup2 = Superposition(fig8.params, track=fig8, foundation=sup1.foundation, kept=kept)
     sup2.run()
     assert plastic_area(second) < 1.1 * plastic_area(first) < 0
     assert abs(plastic_area(second) / plastic_area(sup2) - 1) < 2e-3

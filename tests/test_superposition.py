@@ -26,6 +26,7 @@ from transrad_ros.core.model.params import ParameterError
 from transrad_ros.core.solvers.contract import Frames
 from transrad_ros.core.solvers.sequential import Simulation
 from transrad_ros.core.solvers.events import ZoneExceeded
+from transrad_ros.core.solvers.kept import Kept
 from transrad_ros.core.solvers.superposition import WINDOW, Superposition
 from transrad_ros.core.linear.track import Track
 
@@ -40,6 +41,11 @@ def plastic_area(sim):
 @pytest.fixture(scope='module')
 def converged_track():
     return Track(load_params(CASE, MEASURED + ['numerics.load=hat']))
+
+
+@pytest.fixture(scope='module')
+def converged_kept(converged_track):
+    return Kept(converged_track)
 
 
 @pytest.fixture(scope='module')
@@ -107,7 +113,7 @@ def test_a_step_system_is_solved_on_its_support(norm):
 
 
 @pytest.mark.slow
-def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
+def test_linear_softening_agrees_with_the_sequential_solver(converged_track, converged_kept):
     """Branch A halved on 8 nodes: a linear track that both methods solve exactly.
 
     The sequential solver solves the softened operator; the superposition solver the
@@ -122,7 +128,7 @@ def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
                           u_el=1e3)                       # never yields: linear
     soft.k['A'][336:344] *= 0.5                           # x = 33.6..34.3 m
     a = Simulation(params, track=tr, foundation=soft).run()
-    sim = Superposition(params, track=tr, foundation=soft)
+    sim = Superposition(params, track=tr, foundation=soft, kept=converged_kept)
     b = sim.run()
     scale = np.abs(a.w).max()
     assert np.abs(a.w - b.w).max() < 1e-4 * scale
@@ -132,13 +138,13 @@ def test_linear_softening_agrees_with_the_sequential_solver(converged_track):
 
 
 @pytest.mark.slow
-def test_hat_load_a_pl_matches_newmark(converged_track):
+def test_hat_load_a_pl_matches_newmark(converged_track, converged_kept):
     """Fig. 8 with the hat load: A_pl against the Newmark check on the same grid.
 
     Measured: superposition -7.3577e-5 m^2, Newmark -7.3597e-5 (dt 1e-5 s; -7.3663e-5 at
     2e-5): 0.03 % apart; the issue asks for 0.1 %.
     """
-    sim = Superposition(converged_track.params, track=converged_track)
+    sim = Superposition(converged_track.params, track=converged_track, kept=converged_kept)
     sim.run()
     reference = newmark.plastic_area(converged_track.params, 1e-5)
     assert abs(plastic_area(sim) / reference - 1) < 1e-3
@@ -162,7 +168,7 @@ def test_a_pl_of_untuned_cases_matches_newmark(sets):
 
 
 @pytest.mark.slow
-def test_a_pl_converges_as_the_step_falls(converged_track):
+def test_a_pl_converges_as_the_step_falls(converged_track, converged_kept):
     """A_pl for h = dt / r, r = 1, 2, 4, 8: converged in the step from r = 1.
 
     Measured: -7.35757, -7.35769, -7.35787, -7.35792e-5 m^2 (changes 1.6e-5, 2.4e-5, 7.0e-6
@@ -172,7 +178,7 @@ def test_a_pl_converges_as_the_step_falls(converged_track):
     values = []
     for r in (1, 2, 4, 8):
         params = load_params(CASE, MEASURED + ['numerics.load=hat', f'numerics.substeps={r}'])
-        sim = Superposition(params, track=converged_track)
+        sim = Superposition(params, track=converged_track, kept=converged_kept)
         sim.run()
         values.append(plastic_area(sim))
     changes = np.abs(np.diff(values)) / abs(values[-1])
@@ -180,7 +186,7 @@ def test_a_pl_converges_as_the_step_falls(converged_track):
 
 
 @pytest.mark.slow
-def test_second_passage_agrees_with_the_sequential_solver(converged_track):
+def test_second_passage_agrees_with_the_sequential_solver(converged_track, converged_kept):
     """A second load over the deformed foundation (g non-zero from t = 0), both methods.
 
     Measured: A_pl after two passages -8.4121e-5 (superposition) and -8.4434e-5 m^2
@@ -188,10 +194,10 @@ def test_second_passage_agrees_with_the_sequential_solver(converged_track):
     """
     tr = converged_track
     out = []
-    for method in (Simulation, Superposition):
-        first = method(tr.params, track=tr)
+    for method, shared in ((Simulation, {}), (Superposition, {'kept': converged_kept})):
+        first = method(tr.params, track=tr, **shared)
         first.run()
-        second = method(tr.params, track=tr, foundation=first.foundation)
+        second = method(tr.params, track=tr, foundation=first.foundation, **shared)
         second.run()
         out.append((plastic_area(first), plastic_area(second)))
     (seq1, seq2), (sup1, sup2) = out
@@ -208,7 +214,7 @@ def test_a_restart_at_the_same_speed_changes_nothing(coarse):
     """
     sim, _ = coarse
     for factor, low, high in ((1.0, 0.0, 2e-4), (1.03, 0.5, 1.0)):
-        other = Superposition(sim.track.params, track=sim.track)
+        other = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
         other.advance(0.07)
         assert other.set_velocity(0.07, factor * other.v)
         other.advance(1.0)
@@ -219,18 +225,18 @@ def test_a_restart_at_the_same_speed_changes_nothing(coarse):
 def test_forced_restarts_are_refused_with_the_method_that_has_them(coarse):
     sim, _ = coarse
     with pytest.raises(ParameterError, match='numerics.method = sequential'):
-        Superposition(sim.track.params, track=sim.track).run(restarts=[0.05])
+        Superposition(sim.track.params, track=sim.track, kept=sim.kept).run(restarts=[0.05])
 
 
 def test_the_elastic_runs_share_their_first_interval_not_their_state(coarse):
-    """Each passage's elastic run is a copy of the kept one that shares its first interval.
+    """Each passage's elastic response shares the kept run's first interval, not its state.
 
     The interval's arrays are read-only (a write raises). A copy advanced, restarted at
     another speed and advanced again leaves the next copy's frames equal to an earlier
     copy's. With the interval copied at every passage, np.shares_memory fails (checked once).
     """
     sim, _ = coarse
-    runs = [superposition.elastic_run(sim.track.params, sim.track)[0] for _ in range(3)]
+    runs = [sim.kept.elastic(sim.track.params) for _ in range(3)]
     assert runs[0].interval is not runs[1].interval
     assert np.shares_memory(runs[0].interval.W, runs[1].interval.W)
     with pytest.raises(ValueError, match='read-only'):
@@ -244,7 +250,7 @@ def test_the_elastic_runs_share_their_first_interval_not_their_state(coarse):
 
 
 @pytest.mark.slow
-def test_speed_change_agrees_with_the_sequential_solver(converged_track):
+def test_speed_change_agrees_with_the_sequential_solver(converged_track, converged_kept):
     """3 % faster from t = 0.07 s (before the transition), both methods.
 
     A_pl is steep in the speed here (+70 % for +3 %), so a 1.8 % gap is 0.08 % of speed.
@@ -252,8 +258,8 @@ def test_speed_change_agrees_with_the_sequential_solver(converged_track):
     """
     tr = converged_track
     values = []
-    for method in (Simulation, Superposition):
-        sim = method(tr.params, track=tr)
+    for method, shared in ((Simulation, {}), (Superposition, {'kept': converged_kept})):
+        sim = method(tr.params, track=tr, **shared)
         sim.advance(0.07)
         assert sim.set_velocity(0.07, 1.03 * sim.v)
         sim.advance(1.0)
@@ -270,10 +276,11 @@ def test_far_history_equals_the_near_sum(monkeypatch):
     """
     params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat'])
     track = Track(params)
+    kept = Kept(track)
     runs = []
     for block in (8, 64):
         monkeypatch.setattr(zone, 'BLOCK', block)
-        sim = Superposition(params, track=track)
+        sim = Superposition(params, track=track, kept=kept)
         runs.append((sim, sim.run()))
     (a, ra), (b, rb) = runs
     assert len(a.events) > 20
@@ -296,9 +303,9 @@ def test_the_near_sums_by_sub_blocks_equal_those_summed_step_by_step(monkeypatch
     runs = []
     for sub in (zone.BLOCK, 16, 5):
         monkeypatch.setattr(zone, 'SUB', sub)
-        first = Superposition(params, track=track)
+        first = Superposition(params, track=track, kept=sim.kept)
         w_first = first.run().w
-        second = Superposition(params, track=track, foundation=first.foundation)
+        second = Superposition(params, track=track, foundation=first.foundation, kept=sim.kept)
         runs.append((first, w_first, second, second.run().w))
     (a, wa, a2, wa2) = runs[0]
     assert len(a.events) > 20 and len(a2.events) > 20
@@ -319,7 +326,8 @@ def test_a_passage_on_the_same_track_reuses_what_its_zone_derives(coarse):
     for each zone, the identities fail (checked once).
     """
     sim, _ = coarse
-    other = Superposition(sim.track.params, track=sim.track, foundation=sim.foundation)
+    other = Superposition(sim.track.params, track=sim.track, foundation=sim.foundation,
+                          kept=sim.kept)
     assert other.zone._first[0] is sim.zone._first[0]
     for mine, theirs in ((other.zone._E, sim.zone._E), (other.zone._D, sim.zone._D),
                          (other._start[0], sim._start[0])):
@@ -339,9 +347,10 @@ def test_the_events_do_not_depend_on_how_many_a_call_of_the_steps_logs(monkeypat
     runs = []
     for events in (1, zone.EVENTS):
         monkeypatch.setattr(zone, 'EVENTS', events)
-        first = Superposition(sim.track.params, track=sim.track)
+        first = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
         first.run()
-        second = Superposition(sim.track.params, track=sim.track, foundation=first.foundation)
+        second = Superposition(sim.track.params, track=sim.track, foundation=first.foundation,
+                               kept=sim.kept)
         runs.append((first, second, second.run()))
     (a1, a2, ra), (b1, b2, rb) = runs
     assert len(a1.events) > 20 and len(a2.events) > 20
@@ -378,7 +387,7 @@ def test_streaming_does_not_depend_on_the_slices(monkeypatch, coarse):
     sim, res = coarse
 
     def stream(slice_s):
-        solver = Superposition(sim.track.params, track=sim.track)
+        solver = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
         parts, t = [], 0.0
         while not solver.done:
             t += slice_s
@@ -413,7 +422,7 @@ def test_the_lookahead_changes_nothing(monkeypatch, coarse, at):
 
     def stream(look):
         monkeypatch.setattr(superposition, 'LOOK_AHEAD', look)
-        solver = Superposition(sim.track.params, track=sim.track)
+        solver = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
         parts, seen, t = [], [], 0.0
         while not solver.done:
             t += 0.02
@@ -452,7 +461,7 @@ def test_a_speed_change_before_the_first_frames_goes_back_to_the_start(monkeypat
 
     def stream(look):
         monkeypatch.setattr(superposition, 'LOOK_AHEAD', look)
-        solver = Superposition(sim.track.params, track=sim.track)
+        solver = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
         parts = [solver.advance(0.01).w]
         deadline = time.monotonic() + 30.0
         while look and solver.zone.n * solver.h < 0.03 and time.monotonic() < deadline:
@@ -481,7 +490,7 @@ def test_a_dropped_passage_is_freed_at_once(monkeypatch, coarse):
     """
     sim, _ = coarse
     monkeypatch.setattr(superposition, 'AHEAD', 1)
-    solver = Superposition(sim.track.params, track=sim.track)
+    solver = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
     solver.advance(0.02)
     thread, passage = solver._ahead._thread, weakref.ref(solver)
     assert thread.is_alive()
@@ -511,11 +520,11 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
         return np.array([344, 345]) if len(extra) == 0 else chosen(self, extra)
 
     monkeypatch.setattr(Superposition, '_candidates', narrow)
-    grown = Superposition(sim.track.params, track=sim.track)
+    grown = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
     grown.run()
     assert grown.zone.nodes.size > 2
     assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
-    streaming = Superposition(sim.track.params, track=sim.track)
+    streaming = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
     parts, t = [], 0.0
     while not streaming.done:
         t += 0.02
@@ -524,7 +533,7 @@ def test_candidate_set_grows_to_what_yields(monkeypatch, coarse):
     assert plastic_area(streaming) == pytest.approx(plastic_area(sim), rel=1e-9)
     w = np.concatenate([p.w for p in parts])
     assert np.abs(w[:, [344, 345]] - res.w[:, [344, 345]]).max() < 1e-11 * np.abs(res.w).max()
-    changed = Superposition(sim.track.params, track=sim.track)
+    changed = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
     changed.advance(0.02)
     assert changed.set_velocity(0.02, changed.v)
     with pytest.raises(ZoneExceeded, match='after a change of speed'):
@@ -542,9 +551,10 @@ def test_w_a_at_y_from_the_samples_equals_its_spectral_sum():
     params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat',
                                                     'numerics.substeps=1'])
     track = Track(params)
+    kept = Kept(track)
     runs = []
     for from_samples in (True, False):
-        sup = Superposition(params, track=track)
+        sup = Superposition(params, track=track, kept=kept)
         if not from_samples:
             sup._samples = sup._elastic_cache = None
         sup.run()
@@ -599,7 +609,7 @@ def test_a_zone_too_large_for_the_memory_is_refused(monkeypatch, coarse):
     sim, _ = coarse
     monkeypatch.setattr('transrad_ros.core.solvers.superposition.MEMORY_SHARE', 1e-6)
     with pytest.raises(MemoryError, match=r'candidate set holds 42 nodes .* GB'):
-        Superposition(sim.track.params, track=sim.track)
+        Superposition(sim.track.params, track=sim.track, kept=sim.kept)
 
 
 def test_y_grows_where_a_node_off_it_nears_u_el_not_at_the_level_that_chose_it():
@@ -614,18 +624,19 @@ def test_y_grows_where_a_node_off_it_nears_u_el_not_at_the_level_that_chose_it()
     """
     params = load_params(CASE, MEASURED + COARSE + ['numerics.load=hat'])
     track = Track(params)
+    kept = Kept(track)
     foundation = None
     for _ in range(2):
-        sim = Superposition(params, track=track, foundation=foundation)
+        sim = Superposition(params, track=track, foundation=foundation, kept=kept)
         sim.run()
         foundation = sim.foundation
-    third = Superposition(params, track=track, foundation=foundation)
+    third = Superposition(params, track=track, foundation=foundation, kept=kept)
     res = third.run()
     assert np.array_equal(third.zone.nodes, sim.zone.nodes)
     outside = np.ones(track.M, dtype=bool)
     outside[third.zone.nodes] = False
     assert third.level < -res.w[:, outside].min() < third.limit
-    at_level = Superposition(params, track=track, foundation=foundation)
+    at_level = Superposition(params, track=track, foundation=foundation, kept=kept)
     at_level.limit = at_level.level
     at_level.run()
     assert at_level.zone.nodes.size > third.zone.nodes.size
@@ -646,7 +657,7 @@ def test_a_regrown_candidate_set_keeps_what_it_had(monkeypatch, coarse):
         return np.array([344, 345]) if len(extra) == 0 else np.asarray(extra)
 
     monkeypatch.setattr(Superposition, '_candidates', latest_only)
-    grown = Superposition(sim.track.params, track=sim.track)
+    grown = Superposition(sim.track.params, track=sim.track, kept=sim.kept)
     grown.run()
     assert np.isin([344, 345], grown.zone.nodes).all()
     assert plastic_area(grown) == pytest.approx(plastic_area(sim), rel=1e-9)
@@ -661,18 +672,39 @@ def test_a_later_passage_starts_from_the_set_the_last_one_grew_to(coarse):
     the set kept the later passage's Y misses the two nodes (checked once).
     """
     sim, _ = coarse
-    track = sim.track
-    store = superposition.kept(track)
+    track, store = sim.track, sim.kept
     grown = np.union1d(sim.zone.nodes, [300, 301])          # as if the passage had grown Y
-    before, store['nodes'] = store['nodes'], grown
+    before, store.nodes = store.nodes, grown
     try:
-        later = Superposition(track.params, track=track, foundation=sim.foundation)
-        store['nodes'] = grown
-        first = Superposition(track.params, track=track)
+        later = Superposition(track.params, track=track, foundation=sim.foundation, kept=store)
+        store.nodes = grown
+        first = Superposition(track.params, track=track, kept=store)
     finally:
-        store['nodes'] = before
+        store.nodes = before
     assert np.isin(grown, later.zone.nodes).all()
     assert not np.isin([300, 301], first.zone.nodes).any()
+
+
+def test_a_passage_depends_on_earlier_ones_only_through_the_kept_it_is_given(coarse):
+    """Nothing is kept on the Track: a later passage given no Kept chooses Y afresh.
+
+    Over the deformed foundation, with a grown set in the last passage's Kept, a passage
+    given no Kept makes its own and leaves that set out (given the Kept it takes it: the
+    test above); the track's attributes are the very objects they were before it.
+    """
+    sim, _ = coarse
+    track, store = sim.track, sim.kept
+    attributes = dict(vars(track))
+    grown = np.union1d(sim.zone.nodes, [300, 301])          # as if the passage had grown Y
+    before, store.nodes = store.nodes, grown
+    try:
+        alone = Superposition(track.params, track=track, foundation=sim.foundation)
+    finally:
+        store.nodes = before
+    assert alone.kept is not store and alone.green is not sim.green
+    assert not np.isin([300, 301], alone.zone.nodes).any()
+    assert vars(track).keys() == attributes.keys()
+    assert all(vars(track)[name] is value for name, value in attributes.items())
 
 
 def test_a_track_and_what_the_method_kept_for_it_are_released(coarse):
@@ -717,9 +749,10 @@ def test_the_axles_rates_give_the_power_of_the_whole_field():
     """
     params = load_params(CONFIG / 'train_bogie.yaml', MEASURED + COARSE)
     track = Track(params)
+    kept = Kept(track)
 
     def stream(rates):
-        solver = Superposition(params, track=track)
+        solver = Superposition(params, track=track, kept=kept)
         parts, t = [], 0.0
         while not solver.done:
             t += 0.02

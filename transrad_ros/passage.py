@@ -246,18 +246,20 @@ class Follower:
         self._details = []                  # branch changes, one (t, text) per solver event
         self._seen = 0
 
-    def _simulation(self, v, track=None, foundation=None):
+    def _simulation(self, v, track=None, foundation=None, kept=None):
         """Build a solver for speed v [m/s] from ``foundation`` (default: the last passage's).
 
         The method is the case's ``numerics.method`` (:func:`~.factory.make_solver`).
         Its passage starts at once where it can without a train (``look_ahead``: the
         superposition solver's zone, on a thread of its own), so that a train at that
-        speed finds it solved. ``track`` is reused, its speed with it.
+        speed finds it solved. ``track`` is reused, its speed with it, and ``kept`` what the
+        passages over it share (a solver's ``kept``).
         """
         params = track.params if track is not None else with_overrides(
             self.params, load={'speed': float(v), 'speed_unit': 'm/s'})
         sim = make_solver(params, track=track,
-                          foundation=self._foundation if foundation is None else foundation)
+                          foundation=self._foundation if foundation is None else foundation,
+                          kept=kept)
         sim.look_ahead()
         return sim
 
@@ -452,7 +454,8 @@ class Follower:
                 self._spare = self._next_solver(sim)
                 self.sim = self.velocity = self._frames = None
             elif self._foreseen is None and (end := sim.foreseen()) is not None:
-                self._foreseen = self._simulation(sim.v, track=sim.track, foundation=end)
+                self._foreseen = self._simulation(sim.v, track=sim.track, foundation=end,
+                                                  kept=sim.kept)
 
     def _next_solver(self, sim):
         """Return the next passage's solver: the foreseen one if the passage ended so."""
@@ -461,4 +464,4 @@ class Follower:
                 np.array_equal(getattr(foreseen.foundation, name), getattr(sim.foundation, name))
                 for name in ('branch', 'u_m', 'R_m')):
             return foreseen
-        return self._simulation(sim.v, track=sim.track)
+        return self._simulation(sim.v, track=sim.track, kept=sim.kept)

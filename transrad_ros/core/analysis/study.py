@@ -238,7 +238,8 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
         first = make_solver(params, track=lin.track)      # the same case: reuse its operators
         out.update(_passage(params, first, t, P_lin, P_soft, spectra))
         if passages == 2:
-            second = make_solver(params, track=first.track, foundation=first.foundation)
+            second = make_solver(params, track=first.track, foundation=first.foundation,
+                                 kept=first.kept)
             out.update({f'{k}_2': v for k, v in
                         _passage(params, second, t, P_lin, P_soft, spectra).items()})
         out['status'] = 'ok'
@@ -295,16 +296,16 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
         raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
     t0 = time.perf_counter()
     params, lin, P_soft, (t, P_lin, _, _) = _reference(overrides, False)
-    rows, foundation, status = [], None, 'ok'
+    rows, foundation, kept, status = [], None, None, 'ok'
     try:
         for n in range(passages):
-            sim = make_solver(params, track=lin.track, foundation=foundation)
+            sim = make_solver(params, track=lin.track, foundation=foundation, kept=kept)
             row = _passage(params, sim, t, P_lin, P_soft, False)
             yielded = sim.track.x[sim.w_pl < 0]
             rows.append({'passage': n + 1, **row,
                          'zone_from': float(yielded.min()) if yielded.size else math.nan,
                          'zone_to': float(yielded.max()) if yielded.size else math.nan})
-            foundation, sim = sim.foundation, None
+            foundation, kept, sim = sim.foundation, sim.kept, None
             gc.collect()    # the zone (a cycle through its solver) freed before the next one
     except PlasticAtBoundary:
         status = 'plastic_at_boundary'

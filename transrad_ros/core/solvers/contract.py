@@ -100,6 +100,10 @@ class Solver(abc.ABC):
         The nonlinear events so far (:class:`~.events.Event`), in time order.
     restarts : list of float
         The times [s] the linear part was restarted at (speed changes, forced restarts).
+    kept : Kept or None
+        What the passages over ``track`` share (:class:`~.kept.Kept`): the next passage's
+        solver over the track takes it (``make_solver``'s ``kept``); None where the solver
+        keeps nothing.
     """
 
     track: Track
@@ -107,6 +111,7 @@ class Solver(abc.ABC):
     v: float
     events: list
     restarts: list
+    kept = None
     restartable = False     # forced restarts (artificial events): the sequential solver's
 
     @abc.abstractmethod

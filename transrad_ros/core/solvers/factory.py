@@ -14,6 +14,7 @@ from __future__ import annotations
 from ..model import law
 from ..model.params import ParameterError, Params
 from .events import NumericalInstability, PlasticAtBoundary, ZoneExceeded
+from .kept import Kept
 from .sequential import Simulation
 from .stepping import Stepping
 from .superposition import Superposition
@@ -23,12 +24,20 @@ __all__ = ['NumericalInstability', 'PlasticAtBoundary', 'ZoneExceeded', 'make_so
 
 
 def make_solver(params: Params, track: Track | None = None,
-                foundation: law.Foundation | None = None, restarts: bool = False):
+                foundation: law.Foundation | None = None, restarts: bool = False,
+                kept: Kept | None = None):
     """Return a passage of the load over ``track`` (from params if None) and ``foundation``.
 
     ``restarts=True`` asks for forced restarts (artificial events, Sect. 4.1), which only
     the sequential method has: refused for 'superposition' on a plastic foundation.
+    ``kept`` is what the passages over ``track`` share (:class:`~.kept.Kept`, the solver's
+    ``kept`` after a passage: pass it to the next one over the track; its track taken if
+    ``track`` is None); None: the passage shares nothing with earlier ones. The sequential
+    solver keeps nothing (its ``kept`` is None).
     """
+    if kept is not None:
+        track = track or kept.track
+        kept.check(track)
     method = params.numerics.method
     if method == 'auto':
         method = 'superposition' if len(params.train.axle_offsets) == 1 else 'stepping'
@@ -38,5 +47,5 @@ def make_solver(params: Params, track: Track | None = None,
         raise ParameterError('artificial events on a plastic foundation need '
                              f'numerics.method = sequential, got {method!r}')
     if method == 'stepping':
-        return Stepping(params, track=track, foundation=foundation)
-    return Superposition(params, track=track, foundation=foundation)
+        return Stepping(params, track=track, foundation=foundation, kept=kept)
+    return Superposition(params, track=track, foundation=foundation, kept=kept)

@@ -33,7 +33,7 @@ from ..model.params import Params
 from . import newmark_step
 from .contract import Frames, Solver
 from .events import EDGE_NODES, Event, yielded_at_boundary
-from .superposition import elastic_run
+from .kept import Kept
 from .zone_kernels import hermite_peak
 
 EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
@@ -60,12 +60,19 @@ class Stepping(Solver):
     """A passage of the train solved as w_A plus a time-stepped correction (module doc)."""
 
     def __init__(self, params: Params, track: Track | None = None,
-                 foundation: law.Foundation | None = None):
-        """Set up a passage; ``foundation`` is the state a previous passage left."""
-        self.track = track or Track(params)
+                 foundation: law.Foundation | None = None, kept: Kept | None = None):
+        """Set up a passage; ``foundation`` is the state a previous passage left.
+
+        ``kept`` is what the passages over ``track`` share, here the elastic runs (its track
+        taken if ``track`` is None); None: a Kept of this passage's own.
+        """
+        self.track = track or (kept.track if kept is not None else Track(params))
         tr = self.track
+        self.kept = kept if kept is not None else Kept(tr)
+        self.kept.check(tr)
         self.params = params
-        self.elastic, _, self._samples, _ = elastic_run(params, tr)
+        self.elastic = self.kept.elastic(params)
+        self._samples = self.elastic.samples
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
                            tr.virgin_foundation(fnd.switch_ratio))

@@ -5,7 +5,7 @@ For a piecewise-linear foundation the displacement is exactly
     w = w_A + sum_j G_j * g_j,
 
 with w_A the all-elastic track's response to the load (one linear Laplace interval per
-speed, semi-infinite ends included: a linear :class:`~.sequential.Simulation`), G_j the elastic
+speed, semi-infinite ends included: an :class:`~.elastic.ElasticResponse`), G_j the elastic
 track's Green's functions (green.py, independent of the speed) and g_j the reaction
 corrections of the nodes that leave branch A (zone.py). Only the candidate nodes Y are
 stepped in time; the full field is assembled for the frames that are asked for.
@@ -15,10 +15,10 @@ state and u_el (settlement >= (u_steady + u_el) / 2, u_steady the train's peak s
 settlement on the soft side: u_el / q for a single axle of F0) with ``MARGIN`` metres on
 either side, and the nodes that are already deformed or whose foundation differs from the
 track's branch A (a foundation passed in); over a deformed foundation (a later passage) also
-the set that the last passage on the track grew to (``kept(track)['nodes']``), as a node that
-came near yielding over that foundation will again. The next passage over a zone that
-yielded within Y so has the same Y, and finds its factors and weights ready (green.py), and
-grows it mid-passage at most once. (A bogie's steady
+the set that the last passage given the same :class:`~.kept.Kept` grew to (``Kept.nodes``),
+as a node that came near yielding over that foundation will again. The next passage over a
+zone that yielded within Y so has the same Y, and finds its factors and weights ready
+(green.py), and grows it mid-passage at most once. (A bogie's steady
 state is 1.06 u_el / q at 0.95 c_min: the single axle's level put all 362 nodes of the soft
 side in Y, 20 times slower.)
 A node outside Y whose settlement reaches three quarters of the way to u_el in the frames
@@ -28,6 +28,9 @@ zone solved again from t = 0 up to the frames being made (the frames given out b
 stand); after a change of speed the passage is refused instead
 (:meth:`Superposition._solved`). The zone steps ahead of the frames on a second thread,
 window by window (threads.Lookahead).
+
+What passages over one track share (G, the elastic runs, Y) is the :class:`~.kept.Kept` their
+caller passes on (``kept``); a passage given none depends on no earlier one.
 
 It is a :class:`~.contract.Solver`, as the sequential :class:`~.sequential.Simulation`:
 ``advance``, ``frames``, ``run``, ``set_velocity``, ``done``, ``foundation``, ``events``,
@@ -43,12 +46,12 @@ import numpy as np
 
 from ..model import law
 from ..linear.under_load import under_load_nodes
-from .green import FIELD_DTYPE, Green
+from .green import FIELD_DTYPE
 from ..linear.interval import Coefficients
-from ..model.params import Params, with_overrides
+from ..model.params import Params
 from .contract import Frames, Solver
 from .events import ZoneExceeded, ZoneTooLarge
-from .sequential import Simulation
+from .kept import Kept
 from ..linear.track import Track
 from .threads import Lookahead, one_blas_thread
 from .zone import BLOCK, ElasticPart, Zone
@@ -57,75 +60,29 @@ MARGIN = 1.0                # [m] of candidate nodes beyond those the elastic ru
 REGROWTH = 10               # re-solves with a grown Y for one call of advance, at most
 WINDOW = 0.02               # [s] of frames assembled at once, with the hats up to its end
 MEMORY_SHARE = 0.5          # of the machine's memory that a zone's Green's functions may take
-SPEEDS_KEPT = 2             # elastic runs kept per track (cases differing in the speed)
 LOOK_AHEAD = True           # while streaming, step the zone ahead on a second thread
 AHEAD = 8                   # windows the zone may be stepped ahead of the frames, at most
 SUBSTEPS = 2                # steps per output step unless numerics.substeps says
-
-
-def kept(track: Track) -> dict:
-    """Return what the method keeps for a track: its Green's functions, elastic runs, Y.
-
-    ``nodes`` is the candidate set of the last zone made on the track, grown ones included.
-    The track holds them itself, so that they go with it: they refer back to it, and a
-    table weakly keyed by the track never released one (19 GB in a study's worker).
-    """
-    return vars(track).setdefault('_superposition', {'green': None, 'elastic': {},
-                                                     'nodes': np.zeros(0, dtype=int)})
-
-
-def green_of(track: Track) -> Green:
-    """Return the track's Green's functions, shared by every passage and speed on it."""
-    store = kept(track)
-    if store['green'] is None:
-        store['green'] = Green(track)
-    return store['green']
-
-
-def elastic_run(params: Params, track: Track) -> tuple[Simulation, np.ndarray, Frames, tuple]:
-    """Return a fresh all-elastic run of the case, its envelope, samples and start state.
-
-    The run's first interval is transformed (one FFT of the passage's samples) once per
-    track and case, for the last ``SPEEDS_KEPT`` cases: the next passage at the same speed
-    finds them ready. The envelope is each node's largest settlement from t = 0; the
-    samples are the run's own from t = 0 on (shared, not to be written to), which it gives
-    until a change of speed; the start state is (w, w_dot) at t = 0, (1, M) each, shared
-    too. Each call returns its own copy of the run: the track and the first interval's
-    arrays (70 MB at dx 0.04 m, 1000 Hz; copied, 18-92 ms) are shared.
-    """
-    elastic = with_overrides(params, foundation={'plastic': False})
-    runs = kept(track)['elastic']
-    key = repr(elastic)
-    if key not in runs:
-        sim = Simulation(elastic, track=track)
-        k0 = sim.k_start                    # the samples the run will take, t < 0 included
-        # the samples up to the duration, and the steps past it at one step per sample
-        count = int(np.ceil(track.duration / track.grid.dt)) + 3 - k0
-        w, v = sim.interval.sample(track, k0, count)
-        t = track.grid.dt * np.arange(count + k0)
-        samples = Frames(t, w[-k0:], v[-k0:], sim.load_position(t))
-        start = sim.interval.state_at(track, np.array([0.0]))
-        for array in (*sim.interval.arrays(), *start):
-            array.flags.writeable = False
-        runs[key] = (sim, -samples.w.min(axis=0), samples, start)
-        while len(runs) > SPEEDS_KEPT:
-            runs.pop(next(iter(runs)))
-    sim, envelope, samples, start = runs[key]
-    # the first interval's arrays, read-only, are shared: a restart solves a new interval
-    shared = (track, *sim.interval.arrays())
-    return copy.deepcopy(sim, {id(a): a for a in shared}), envelope, samples, start
 
 
 class Superposition(Solver):
     """A passage of the load solved by superposition on the elastic track (module doc)."""
 
     def __init__(self, params: Params, track: Track | None = None,
-                 foundation: law.Foundation | None = None):
-        """Set up a passage; ``foundation`` is the state a previous passage left."""
-        self.track = track or Track(params)
+                 foundation: law.Foundation | None = None, kept: Kept | None = None):
+        """Set up a passage; ``foundation`` is the state a previous passage left.
+
+        ``kept`` is what the passages over ``track`` share (its track taken if ``track`` is
+        None); None: a Kept of this passage's own.
+        """
+        self.track = track or (kept.track if kept is not None else Track(params))
         tr = self.track
+        self.kept = kept if kept is not None else Kept(tr)
+        self.kept.check(tr)
         self.params = params
-        self.elastic, self._envelope, self._samples, self._start = elastic_run(params, tr)
+        self.elastic = self.kept.elastic(params)
+        self._envelope, self._samples, self._start = (self.elastic.envelope,
+                                                      self.elastic.samples, self.elastic.start)
         self._next = 0              # the next sample advance() gives from self._samples
         fnd = params.foundation
         self.foundation = (copy.deepcopy(foundation) if foundation is not None else
@@ -138,7 +95,7 @@ class Superposition(Solver):
         self.steps = int(np.ceil(tr.duration / self.h)) + 2
         self.level = (tr.u_steady + tr.u_el) / 2.0      # chosen into Y from the elastic run
         self.limit = (tr.u_steady + 3.0 * tr.u_el) / 4.0  # grows Y, reached off it
-        self.green = green_of(tr)
+        self.green = self.kept.green()
         self._elastic_cache = None
         self._ahead = None          # the zone stepped ahead of the frames (Lookahead)
         self._given = None          # the zone's Checkpoint at the end of the frames given out
@@ -163,15 +120,15 @@ class Superposition(Solver):
         deformed = (fnd.branch != law.A) | (fnd.R_m > 0)
         chosen |= deformed
         chosen |= (fnd.k['A'] != tr.k['A']) | (fnd.c != tr.c)
-        if deformed.any():      # a later passage: Y as the last one on this track grew it
-            chosen[kept(tr)['nodes']] = True
+        if deformed.any():      # a later passage: Y as the last one with this Kept grew it
+            chosen[self.kept.nodes] = True
         return np.flatnonzero(chosen) if self.plastic else np.zeros(0, dtype=int)
 
     def _elastic_part(self) -> ElasticPart:
         """Return the elastic interval that holds w_A now, at the zone's nodes.
 
         With one step per sample and before a change of speed, with the run's own samples
-        there (:func:`elastic_run`).
+        there (:attr:`.ElasticResponse.samples`).
         """
         iv, nodes = self.elastic.interval, self._nodes
         if self._elastic_cache is None or self._elastic_cache[0] is not iv:
@@ -202,7 +159,7 @@ class Superposition(Solver):
                 f'over {MEMORY_SHARE:.0%} of this machine\'s {have / 1e9:.0f} GB; use '
                 'numerics.method=stepping (its memory does not grow with the zone)')
         self._nodes = np.asarray(nodes)
-        kept(tr)['nodes'] = self._nodes
+        self.kept.nodes = self._nodes
         # the corrections' field off Y at each frequency, Re over Im, rewritten by each
         # window (green.FIELD_DTYPE); zero at Y, whose frames take the zone's own values.
         # One buffer, its pages touched now: one per window cost their first touch, 3 ms
@@ -419,11 +376,11 @@ class Superposition(Solver):
         frames show: a next passage started from it is to be checked against
         :attr:`foundation` at the end.
         """
-        kept = None if self._ahead is None else self._ahead.last()
-        if kept is None:
+        stepped = None if self._ahead is None else self._ahead.last()
+        if stepped is None:
             return None
         end = copy.deepcopy(self.foundation)
-        self.zone.write_back(end, kept[0])
+        self.zone.write_back(end, stepped[0])
         return end
 
     def _solved(self, elastic: Frames, rates: str) -> Frames:
