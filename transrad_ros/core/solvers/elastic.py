@@ -77,6 +77,11 @@ class ElasticRun:
         return cls(elastic, track, sim.interval, samples, -samples.w.min(axis=0), start)
 
 
+def _from_linear(name: str, doc: str) -> property:
+    """Return a read-only property: the attribute ``name`` of the response's linear run."""
+    return property(lambda self: getattr(self._linear, name), doc=doc)
+
+
 class ElasticResponse:
     """w_A of one passage: samples, the state at a time, a restart at a change of speed.
 
@@ -98,35 +103,13 @@ class ElasticResponse:
         self._linear = Simulation(run.params, track=run.track,
                                   first=dataclasses.replace(run.interval))
 
-    @property
-    def interval(self) -> Interval:
-        """The interval that holds w_A now (the run's first one until a change of speed)."""
-        return self._linear.interval
-
-    @property
-    def T(self) -> float:
-        """The start [s] of the interval that holds w_A now."""
-        return self._linear.T
-
-    @property
-    def v(self) -> float:
-        """The load's current velocity [m/s]."""
-        return self._linear.v
-
-    @property
-    def restarts(self) -> list[float]:
-        """The times [s] w_A was restarted at (changes of speed)."""
-        return self._linear.restarts
-
-    @property
-    def done(self) -> bool:
-        """:meth:`advance` has given the last sample of the passage."""
-        return self._linear.done
-
-    @property
-    def t_next(self) -> float:
-        """The time [s] of the next sample :meth:`advance` gives."""
-        return self._linear.t_next
+    interval = _from_linear('interval', 'The interval that holds w_A now (the run\'s first '
+                            'one until a change of speed).')
+    T = _from_linear('T', 'The start [s] of the interval that holds w_A now.')
+    v = _from_linear('v', 'The load\'s current velocity [m/s].')
+    restarts = _from_linear('restarts', 'The times [s] w_A was restarted at (speed changes).')
+    done = _from_linear('done', ':meth:`advance` has given the last sample of the passage.')
+    t_next = _from_linear('t_next', 'The time [s] of the next sample :meth:`advance` gives.')
 
     def load_position(self, t):
         """Return the leading axle's position [m] at time(s) t [s]."""
