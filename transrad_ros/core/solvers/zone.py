@@ -117,6 +117,8 @@ class Zone:
         self._k0w = kern.w[0] + kern.tail_w[0] * eye
         self._k0v = kern.v[0] + kern.tail_v[0] * eye
         self._tails = (kern.tail_w, kern.tail_v)
+        self._weights = kernels.Weights(kern.w, kern.v, kern.tail_w, kern.tail_v, self._k0w,
+                                        self._k0v)
         # the first step's hat is its right half: its weights less the whole hat's
         self._first = (kern.w_first, kern.v_first)
         self._tail_first = (kern.tail_w_first, kern.tail_v_first)
@@ -152,15 +154,15 @@ class Zone:
         sub = self.sub
         k, c, R_h = sub.coefficients()
         # the compiled steps work on the zone's foundation arrays in place
-        self._state = (sub.branch, sub.u_m, sub.R_m, *(sub.k[b] for b in 'ABCD'), sub.c,
-                       float(sub.c_S), float(sub.u_el), float(sub.switch_ratio), self.kA,
-                       self.cA)
+        self._state = kernels.ZoneFoundation(
+            sub.branch, sub.u_m, sub.R_m, *(sub.k[b] for b in 'ABCD'), sub.c, float(sub.c_S),
+            float(sub.u_el), float(sub.switch_ratio), self.kA, self.cA)
         self._system = kernels.system(self.kA - k, self.cA - c, R_h, self._k0w, self._k0v)
         Y = self.nodes.size          # a block's events, logged by the compiled steps
-        self._changes = np.zeros((16 * Y, 3), dtype=np.int64)   # 4 changes a node, 4 times
-        self._events = np.zeros((EVENTS, 3), dtype=np.int64)
-        self._after = (np.zeros((EVENTS, Y), dtype=np.int8), np.zeros((EVENTS, Y)),
-                       np.zeros((EVENTS, Y)))
+        self._log = kernels.EventLog(
+            np.zeros((16 * Y, 3), dtype=np.int64),                  # 4 changes a node, 4 times
+            np.zeros((EVENTS, 3), dtype=np.int64), np.zeros((EVENTS, Y), dtype=np.int8),
+            np.zeros((EVENTS, Y)), np.zeros((EVENTS, Y)))
         self.w[0], self.v[0] = w0, v0
         self.base_w, self.base_v = self.w[:1], self.v[:1]
         self._steps(1, 0)           # compiled now (or loaded from numba's cache), not later
@@ -271,18 +273,17 @@ class Zone:
     def _steps(self, n: int, last: int) -> tuple[int, int]:
         done, found, *self._system = kernels.steps(
             n, last, self.n0, SUB, self.h, self.scale, self.g, self.w, self.v, self.base_w,
-            self.base_v, *self._near, self._kern_w, self._kern_v, *self._tails, self._k0w,
-            self._k0v, self._state, *self._system, self._changes, self._events, *self._after)
+            self.base_v, *self._near, self._weights, self._state, *self._system, self._log)
         return done, found
 
     def _record(self, e: int) -> None:
         """Keep the steps' e-th logged event: its branch changes and the state after it."""
-        n, row, count = (int(x) for x in self._events[e])
-        moves = [(int(self.nodes[i]), int(a), int(b))
-                 for i, a, b in self._changes[row:row + count]]
+        log = self._log
+        n, row, count = (int(x) for x in log.events[e])
+        moves = [(int(self.nodes[i]), int(a), int(b)) for i, a, b in log.changes[row:row + count]]
         self.events.append(Event(t=n * self.h, nodes=sorted({m[0] for m in moves}),
                                  changes=moves))
-        branch, u_m, R_m = (part[e].copy() for part in self._after)
+        branch, u_m, R_m = (part[e].copy() for part in (log.branches, log.u_ms, log.R_ms))
         self.states.append((n * self.h, branch, u_m, R_m))
         if np.any(self.edge & (branch != law.A)):
             raise yielded_at_boundary(self.track.x[self.nodes[branch != law.A]], self.track.L)

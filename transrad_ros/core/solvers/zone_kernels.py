@@ -9,6 +9,8 @@ both time-stepping solvers.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
@@ -16,6 +18,59 @@ from ..model import law
 
 ITERATIONS = 8              # solves of a step while its branches settle, at most
 FIXED_POINT = 40            # iterations of a step's system before it is solved directly
+
+
+class ZoneFoundation(NamedTuple):
+    """The zone's foundation as the compiled steps take it, at the zone's nodes (Y,) each.
+
+    ``branch``, ``u_m`` and ``R_m`` are the state, switched in place by the steps; the
+    others are the law (law.Foundation's branch stiffnesses, damping, c_S, u_el and
+    switch_ratio) and the elastic reference that the Green's functions belong to (the
+    track's branch-A stiffness and damping).
+    """
+
+    branch: np.ndarray
+    u_m: np.ndarray
+    R_m: np.ndarray
+    k_A: np.ndarray
+    k_B: np.ndarray
+    k_C: np.ndarray
+    k_D: np.ndarray
+    c: np.ndarray
+    c_S: float
+    u_el: float
+    switch_ratio: float
+    k_elastic: np.ndarray
+    c_elastic: np.ndarray
+
+
+class Weights(NamedTuple):
+    """The zone's step weights by lag (:class:`~.green.Kernels`) and the lag-0 ones.
+
+    ``kern_*[l, j, i]``: column j's weight in row i at lag l; ``tail_*[l]`` their diagonal
+    beyond omega_max; ``k0*[j, i]``: the lag-0 weights, tails included.
+    """
+
+    kern_w: np.ndarray
+    kern_v: np.ndarray
+    tail_w: np.ndarray
+    tail_v: np.ndarray
+    k0w: np.ndarray
+    k0v: np.ndarray
+
+
+class EventLog(NamedTuple):
+    """Buffers the compiled steps log their events in (:func:`steps`).
+
+    ``events[e]`` = (step, first row, count) of event e's rows (zone index, from, to) in
+    ``changes``; ``branches[e]``, ``u_ms[e]``, ``R_ms[e]`` the zone's foundation state after it.
+    """
+
+    changes: np.ndarray
+    events: np.ndarray
+    branches: np.ndarray
+    u_ms: np.ndarray
+    R_ms: np.ndarray
 
 
 @numba.vectorize([numba.float64(*[numba.float64] * 5)], cache=True)
@@ -80,11 +135,14 @@ def solve(support, coupling, dk, dc, R_h, a_w, a_v, w_n, v_n, k0w,
 
 @numba.njit(cache=True, nogil=True)
 def coefficients(zone):  # pragma: no cover (compiled)
-    """(k_A - k, c_A - c, R_h, lower, upper) of the zone's nodes on their branches."""
-    (branch, u_m, R_m, fA, fB, fC, fD, c, c_S, u_el, ratio, kA, cA) = zone
-    _, lower, upper, k, R_h = law._state(branch, u_m, R_m, fA, fB, fC, fD, u_el, ratio)
-    dc = cA - np.where(branch == law.S, c_S, c)
-    return kA - k, dc, R_h, lower, upper
+    """(k_A - k, c_A - c, R_h, lower, upper) of the zone's nodes on their branches.
+
+    ``zone`` is a :class:`ZoneFoundation`; k_A and c_A are its elastic reference.
+    """
+    _, lower, upper, k, R_h = law._state(zone.branch, zone.u_m, zone.R_m, zone.k_A, zone.k_B,
+                                         zone.k_C, zone.k_D, zone.u_el, zone.switch_ratio)
+    dc = zone.c_elastic - np.where(zone.branch == law.S, zone.c_S, zone.c)
+    return zone.k_elastic - k, dc, R_h, lower, upper
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,8 +174,7 @@ def settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling,
     that reproduce themselves. Updates the zone's foundation state and returns the number
     of changes in ``changes`` with (g_n, w_n, v_n) and the step's (support, coupling).
     """
-    branch, u_m, R_m, fA, fB, fC, fD = zone[:7]
-    u_el, ratio = zone[9], zone[10]
+    branch, u_m, R_m = zone.branch, zone.u_m, zone.R_m
     saved_branch, saved_u_m, saved_R_m = branch.copy(), u_m.copy(), R_m.copy()
     on_b = branch == law.B
     dk, dc, R_h, lower, upper = coefficients(zone)
@@ -134,8 +191,8 @@ def settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling,
             peaks = -w_n
             for i in np.flatnonzero(peaking):
                 peaks[i] = hermite_peak(-w[n - 1, i], -w_n[i], -v[n - 1, i], -v_n[i], h)
-            count = law._switch(branch, u_m, R_m, fA, fB, fC, fD, u_el, ratio, -w_n, -v_n,
-                                peaks, changes)
+            count = law._switch(branch, u_m, R_m, zone.k_A, zone.k_B, zone.k_C, zone.k_D,
+                                zone.u_el, zone.switch_ratio, -w_n, -v_n, peaks, changes)
         elif count:                             # an earlier try switched: back to the start
             branch[:] = saved_branch
             u_m[:] = saved_u_m
@@ -155,26 +212,26 @@ def settle(n, h, scale, w, v, a_w, a_v, k0w, k0v, zone, support, coupling,
 
 
 @numba.njit(cache=True, nogil=True)
-def steps(n, last, n0, sub, h, scale, g, w, v, base_w, base_v, near_w, near_v, kern_w, kern_v,
-          tail_w, tail_v, k0w, k0v, zone, support, coupling, changes, events, branches, u_ms,
-          R_ms):  # pragma: no cover (compiled)
+def steps(n, last, n0, sub, h, scale, g, w, v, base_w, base_v, near_w, near_v, weights, zone,
+          support, coupling, log):  # pragma: no cover (compiled)
     """Solve the steps n..last of the block that starts at n0, logging their events.
 
     Step n's state is base (w_A and the far part) plus the sum over the block's earlier
-    steps m of the weights of lag n - m (``kern_*[l, j, i]``: column j's weight in row i;
-    ``tail_*[l]`` on the diagonal) times g_m, plus the lag-0 weights times g_n
-    (:func:`_solve`). Of that sum, the steps of the block's earlier sub-blocks of ``sub``
-    steps are in ``near_*[n - n0]`` (:func:`_push`, at each sub-block's end), the current
-    sub-block's are summed here. A step whose end leaves its branch is settled by
-    :func:`_settle`. A step with branch changes is an event: ``events[e]`` = (step, first
-    row, count) of its rows (zone index, from, to) in ``changes``, and ``branches[e]``,
-    ``u_ms[e]``, ``R_ms[e]`` the zone's foundation state after it. The steps stop early once these
-    cannot take another event (``changes`` keeps room for 4 changes a node). Returns the
-    last step solved, the number of events and the (support, coupling) the steps end with.
+    steps m of the weights of lag n - m (a :class:`Weights`) times g_m, plus the lag-0
+    weights times g_n (:func:`solve`). Of that sum, the steps of the block's earlier
+    sub-blocks of ``sub`` steps are in ``near_*[n - n0]`` (:func:`push`, at each sub-block's
+    end), the current sub-block's are summed here. ``zone`` is the :class:`ZoneFoundation`,
+    switched in place. A step whose end leaves its branch is settled by :func:`settle`. A
+    step with branch changes is an event, logged in ``log`` (an :class:`EventLog`). The
+    steps stop early once it cannot take another event (``changes`` keeps room for 4
+    changes a node). Returns the last step solved, the number of events and the (support,
+    coupling) the steps end with.
     """
+    kern_w, kern_v, tail_w, tail_v, k0w, k0v = weights
+    changes, events, branches, u_ms, R_ms = log
     Y = g.shape[1]
     dk, dc, R_h, lower, upper = coefficients(zone)
-    on_b = zone[0] == law.B
+    on_b = zone.branch == law.B
     a_w, a_v = np.empty(Y), np.empty(Y)
     w_n, v_n = np.empty(Y), np.empty(Y)
     cols, gs = np.empty(Y, dtype=np.int64), np.empty(Y)
@@ -201,10 +258,10 @@ def steps(n, last, n0, sub, h, scale, g, w, v, base_w, base_v, near_w, near_v, k
             push(n + 1 - sub, n + 1, n0, g, kern_w, kern_v, tail_w, tail_v, near_w, near_v)
         if count:
             events[found, 0], events[found, 1], events[found, 2] = n, row, count
-            branches[found], u_ms[found], R_ms[found] = zone[0], zone[1], zone[2]
+            branches[found], u_ms[found], R_ms[found] = zone.branch, zone.u_m, zone.R_m
             found += 1
             row += count
-            on_b = zone[0] == law.B
+            on_b = zone.branch == law.B
             if found == events.shape[0] or changes.shape[0] - row < 4 * Y:
                 return n, found, support, coupling
         if leaves:                           # new branches, or settled back: new bounds
