@@ -29,7 +29,7 @@ def all_elastic(params: Params) -> Params:
     return with_overrides(params, foundation={'plastic': False})
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ElasticRun:
     """The part of a case's elastic response that every passage over its track shares.
 
