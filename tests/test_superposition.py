@@ -707,6 +707,13 @@ def test_a_passage_depends_on_earlier_ones_only_through_the_kept_it_is_given(coa
     assert all(vars(track)[name] is value for name, value in attributes.items())
 
 
+def test_a_kept_serves_the_passages_over_its_own_track_only(coarse):
+    """A Kept made for one track is refused for a passage over another."""
+    sim, _ = coarse
+    with pytest.raises(ValueError, match='the track it was made for'):
+        Superposition(sim.track.params, track=Track(sim.track.params), kept=sim.kept)
+
+
 def test_a_track_and_what_the_method_kept_for_it_are_released(coarse):
     """Nothing outlives the track: its Green's functions and elastic runs go with it.
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 from ..model import law
 from ..model.params import ParameterError, Params
 from .events import NumericalInstability, PlasticAtBoundary, ZoneExceeded
-from .kept import Kept
+from .kept import Kept, kept_for
 from .sequential import Simulation
 from .stepping import Stepping
 from .superposition import Superposition
@@ -36,8 +36,7 @@ def make_solver(params: Params, track: Track | None = None,
     solver keeps nothing (its ``kept`` is None).
     """
     if kept is not None:
-        track = track or kept.track
-        kept.check(track)
+        track = kept_for(params, track, kept).track
     method = params.numerics.method
     if method == 'auto':
         method = 'superposition' if len(params.train.axle_offsets) == 1 else 'stepping'

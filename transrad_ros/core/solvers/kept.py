@@ -20,6 +20,18 @@ from .green import Green
 SPEEDS_KEPT = 2             # elastic runs kept (cases differing in the speed), the latest
 
 
+def kept_for(params: Params, track: Track | None, kept: Kept | None) -> Kept:
+    """Return the Kept of a passage given ``track`` and ``kept`` (either may be None).
+
+    ``kept`` if given (refused for another track); else a new one for ``track``, or for a
+    Track made from params if that is None too.
+    """
+    if kept is None:
+        return Kept(track or Track(params))
+    kept.check(track or kept.track)
+    return kept
+
+
 class Kept:
     """The shared set-up of the passages over one track (module doc).
 

@@ -33,7 +33,7 @@ from ..model.params import Params
 from . import newmark_step
 from .contract import Frames, Solver
 from .events import EDGE_NODES, Event, yielded_at_boundary
-from .kept import Kept
+from .kept import Kept, kept_for
 from .zone_kernels import hermite_peak
 
 EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
@@ -66,10 +66,8 @@ class Stepping(Solver):
         ``kept`` is what the passages over ``track`` share, here the elastic runs (its track
         taken if ``track`` is None); None: a Kept of this passage's own.
         """
-        self.track = track or (kept.track if kept is not None else Track(params))
-        tr = self.track
-        self.kept = kept if kept is not None else Kept(tr)
-        self.kept.check(tr)
+        self.kept = kept_for(params, track, kept)
+        self.track = tr = self.kept.track
         self.params = params
         self.elastic = self.kept.elastic(params)
         self._samples = self.elastic.samples

@@ -51,7 +51,7 @@ from ..linear.interval import Coefficients
 from ..model.params import Params
 from .contract import Frames, Solver
 from .events import ZoneExceeded, ZoneTooLarge
-from .kept import Kept
+from .kept import Kept, kept_for
 from ..linear.track import Track
 from .threads import Lookahead, one_blas_thread
 from .zone import BLOCK, ElasticPart, Zone
@@ -75,10 +75,8 @@ class Superposition(Solver):
         ``kept`` is what the passages over ``track`` share (its track taken if ``track`` is
         None); None: a Kept of this passage's own.
         """
-        self.track = track or (kept.track if kept is not None else Track(params))
-        tr = self.track
-        self.kept = kept if kept is not None else Kept(tr)
-        self.kept.check(tr)
+        self.kept = kept_for(params, track, kept)
+        self.track = tr = self.kept.track
         self.params = params
         self.elastic = self.kept.elastic(params)
         self._envelope, self._samples, self._start = (self.elastic.envelope,
