@@ -38,8 +38,19 @@ def _no_high_frequency_correction():
 
     def zero(self, t):
         n = np.atleast_1d(t).size
-        return np.zeros(n), np.zeros(n)
+        return np.zeros(n), np.zeros(n), np.zeros(n)
     FrequencyGrid.correction = zero
+
+
+def _no_third_order_correction():
+    """No analytic tail of the displacement's w0_ddot/s^3 beyond omega_max (I_c)."""
+    from transrad_ros.core.linear.laplace import FrequencyGrid
+    exact = FrequencyGrid.correction
+
+    def two_terms(self, t):
+        Ia, Ib, Ic = exact(self, t)
+        return Ia, Ib, np.zeros_like(Ic)
+    FrequencyGrid.correction = two_terms
 
 
 def _no_boundary_history():
@@ -166,6 +177,8 @@ KNOCKOUTS = {
         f'{NONLINEAR}::test_nodes_leave_branch_a_within_one_snap_of_the_crossing']),
     'high_frequency_correction': (_no_high_frequency_correction, [
         f'{NO_REFLECTION}::test_restart_is_continuous']),
+    'third_order_correction': (_no_third_order_correction, [
+        f'{NO_REFLECTION}::test_clustered_restarts_keep_the_eigenfield']),
     'boundary_history': (_no_boundary_history, [
         f'{NO_REFLECTION}::test_restarts_keep_the_radiated_field_outgoing']),
     'non_reflective_boundaries': (_reflecting_ends, [

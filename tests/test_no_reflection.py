@@ -66,6 +66,20 @@ def test_restarts_keep_the_eigenfield(homogeneous_case):
     assert max(sim.jumps) < 1e-2 * np.abs(res.w_dot).max()
 
 
+def test_clustered_restarts_keep_the_eigenfield(homogeneous_case):
+    """24 restarts within 2 ms at 1000 Hz, as yielding nodes make them one after another: each
+    hands the next interval its state, and the displacement's part of w0_ddot / s^3 beyond
+    omega_max (I_c) must be in it. Measured: max |w - w^e| 1.37e-2 PEAK, 8.5e-3 PEAK from
+    5 ms after the last restart; without I_c (tests/knockouts.py third_order_correction)
+    2.31e-2 and 1.66e-2, the error a wake each restart leaves behind the load."""
+    case = with_overrides(homogeneous_case, numerics={'f_max': 1000.0})
+    times = 0.03 + np.linspace(0.0, 2e-3, 24)
+    sim, res, err = run(case, times)
+    assert len(res.restarts) == len(times)
+    assert err[1:].max() < 1.6e-2 * PEAK
+    assert err[res.t > times[-1] + 5e-3].max() < 1.0e-2 * PEAK
+
+
 def test_restarts_keep_the_radiated_field_outgoing():
     """Fig. 7's abrupt transition (dx 0.1 m, 500 Hz) radiates a free field through both ends;
     after a restart each end's forcing must carry on what left before it (Eqs. 52-67). The

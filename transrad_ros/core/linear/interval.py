@@ -92,9 +92,9 @@ class Interval:
     def _complete(self, track: Track, tl: np.ndarray, w_band: np.ndarray, v_band: np.ndarray,
                   nodes=slice(None)):
         """Add the correction beyond omega_max and the initial state to band samples at tl."""
-        Ia, Ib = track.grid.correction(tl)
+        Ia, Ib, Ic = track.grid.correction(tl)
         w0, v0, a0 = self.w0[nodes], self.v0[nodes], self.a0[nodes]
-        w = w_band + np.outer(Ia, w0) + np.outer(Ib, v0)
+        w = w_band + np.outer(Ia, w0) + np.outer(Ib, v0) + np.outer(Ic, a0)
         v = v_band + np.outer(Ia, v0) + np.outer(Ib, a0)
         return self._initial(tl, w, v, nodes)
 

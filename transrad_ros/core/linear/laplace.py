@@ -8,7 +8,10 @@ P = 2 pi / d omega; sigma damps the wrap-around by exp(-sigma P).
 Spectra dominated by initial conditions decay as 1/omega (Eqs. 28, 29), so the part of
 the asymptotic terms w0/s + w0_dot/s^2 beyond the last frequency is added analytically
 (Eqs. 30-33): I_a(t) = Im E1(-s_A t)/pi and I_b(t) = Im(exp(s_A t)/s_A + t E1(-s_A t))/pi
-with the lower limit s_A = sigma + i omega_max. The paper starts the analytic part at an
+with the lower limit s_A = sigma + i omega_max. The displacement's third term w0_ddot/s^3
+is added the same way (I_c): without it every restart of the sequential method hands the
+next interval a displacement short by the acceleration's part beyond omega_max, an error
+that accumulates with the number of restarts (docs/convergence.md). The paper starts the analytic part at an
 omega_A below omega_max and inverts the rest of the spectrum numerically; integrating the
 asymptotic terms on [omega_A, omega_max] exactly while the spectrum there is integrated by
 the trapezoidal rule leaves an end error of order d omega^2 t exp(sigma t) at omega_A
@@ -86,17 +89,26 @@ class FrequencyGrid:
             return w, product(kern).reshape(shape)
         return w, product(kern, rate)
 
-    def correction(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(I_a, I_b)(t): exact inverses of 1/s and 1/s^2 beyond omega_max (Eqs. 32, 33)."""
+    def correction(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(I_a, I_b, I_c)(t): exact inverses of 1/s, 1/s^2 and 1/s^3 beyond omega_max.
+
+        I_a and I_b are Eqs. (32, 33). I_c carries the third asymptotic term, w0_ddot/s^3 of
+        the displacement (Eq. 29 differentiated once more); generally the part of 1/s^n
+        beyond omega_max is Im(s_A^(1-n) E_n(-s_A t))/pi, with E_2(z) = exp(-z) - z E_1(z)
+        and E_3(z) = (exp(-z) - z E_2(z))/2. At t = 0, E_n(0) = 1/(n - 1).
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         sA = self.s_A
-        Ia = np.empty_like(t)
-        Ib = np.empty_like(t)
+        Ia, Ib, Ic = np.empty((3,) + t.shape)
         zero = t <= 0
-        tz = t[~zero]
-        e1 = exp1(-sA * tz)
+        z = -sA * t[~zero]
+        e1 = exp1(z)
+        ez = np.exp(-z)
+        e2 = ez - z * e1
         Ia[~zero] = np.imag(e1) / np.pi
-        Ib[~zero] = np.imag(np.exp(sA * tz) / sA + tz * e1) / np.pi
+        Ib[~zero] = np.imag(e2 / sA) / np.pi
+        Ic[~zero] = np.imag(0.5 * (ez - z * e2) / sA ** 2) / np.pi
         Ia[zero] = (0.5 * np.pi - np.arctan(self.omega[-1] / self.sigma)) / np.pi
         Ib[zero] = np.imag(1.0 / sA) / np.pi
-        return Ia, Ib
+        Ic[zero] = np.imag(0.5 / sA ** 2) / np.pi
+        return Ia, Ib, Ic

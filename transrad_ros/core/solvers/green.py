@@ -299,7 +299,7 @@ class Green:
         a = h * np.arange(lags + 1)
         tau = a[:, None] + 0.5 * h * (nodes + 1.0)[None]                 # (L + 1, q)
         theta = (tau - a[:, None]) / h
-        Ia, Ib = g.correction(tau.ravel())
+        Ia, Ib, _ = g.correction(tau.ravel())
         Ia, Ib = Ia.reshape(tau.shape), Ib.reshape(tau.shape)
         wq = 0.5 * h * weights
         fall = [((1.0 - theta) * f) @ wq for f in (Ib, Ia)]             # hat of lag l, right

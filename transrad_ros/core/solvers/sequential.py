@@ -30,6 +30,7 @@ CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restar
 EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
 END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the largest |w_dot|
 LOAD_NEAR = 1.0         # [m] and 2 bending wavelengths at f_max: the load's cut impulses' reach
+H_ACCELERATION = 0.1    # the step of w_ddot0's central difference, in band-limit periods
 
 
 class Simulation(Solver):
@@ -213,14 +214,14 @@ class Simulation(Solver):
         """Settlement (kind 'w') minus offset, or settlement rate ('v'), of node n at time t."""
         iv, tr = self.interval, self.track
         spectrum = iv.W[:, [n]] if kind == 'w' else iv.V[:, [n]]
-        a0, a1 = (iv.w0[n], iv.v0[n]) if kind == 'w' else (iv.v0[n], iv.a0[n])
+        a0, a1, a2 = (iv.w0[n], iv.v0[n], iv.a0[n]) if kind == 'w' else (iv.v0[n], iv.a0[n], 0.0)
 
         def fn(t):
             tl = np.array([t - iv.T])
             if abs(tl[0]) < 1e-12:       # the transform gives the mean of the jump there
                 return -a0 - offset
-            Ia, Ib = tr.grid.correction(tl)
-            value = tr.grid.inverse_at(spectrum, tl)[0, 0] + Ia[0] * a0 + Ib[0] * a1
+            Ia, Ib, Ic = tr.grid.correction(tl)
+            value = tr.grid.inverse_at(spectrum, tl)[0, 0] + Ia[0] * a0 + Ib[0] * a1 + Ic[0] * a2
             return -value - offset
         return fn
 
@@ -228,16 +229,18 @@ class Simulation(Solver):
         """Restart at t: state from the current interval, switch branches, solve anew."""
         old = self.interval
         w, v = self.interval.state_at(self.track, np.array([t]))
-        h = 0.25 / self.track.params.band_limit()
-        # w_ddot0 (Eq. 29) as the velocity's difference over h, taken from the interval that
-        # held the solution at t - h: each interval's transform stands for nothing before its
-        # start. Keeping a young interval's own w_ddot0 instead moved A_pl by 2 % when events
-        # came closer than h; differencing one interval across its start made clustered
-        # events feed each other's errors until yielding swept to the boundary (1.05 c_min).
+        h = H_ACCELERATION / self.track.params.band_limit()
+        # w_ddot0 (Eq. 29) as the velocity's central difference over t -+ h: ahead from the
+        # current interval, behind from the interval that held the solution at t - h (each
+        # interval's transform stands for nothing before its start). The branch change at t
+        # leaves the acceleration continuous: the law's force is. Keeping a young interval's
+        # own w_ddot0 instead moved A_pl by 2 % when events came closer than h; differencing
+        # one interval across its start made clustered events feed each other's errors.
         earlier = [iv for iv in (self._recent + [self.interval]) if iv.T <= t - h]
         if earlier:
             _, v_back = earlier[-1].state_at(self.track, np.array([t - h]))
-            self.w_ddot = (v[0] - v_back[0]) / h
+            _, v_ahead = self.interval.state_at(self.track, np.array([t + h]))
+            self.w_ddot = (v_ahead[0] - v_back[0]) / (2 * h)
         self.interval.drop_samples()            # from here on it is only looked back at
         self._recent = [iv for iv in self._recent + [self.interval] if iv.T > t - h
                         or iv is (earlier[-1] if earlier else None)]

@@ -216,8 +216,9 @@ class Zone:
             lift = np.exp(s * (t0 - iv.T))[:, None]
             Fw, Fv = iv.W * lift, iv.V * lift
             tl = t0 + self.h * np.arange(count) - iv.T
-            Ia, Ib = self.track.grid.correction(tl)
-            w = E @ np.concatenate([Fw.real, Fw.imag]) + Ia[:, None] * iv.w0 + Ib[:, None] * iv.v0
+            Ia, Ib, Ic = self.track.grid.correction(tl)
+            w = (E @ np.concatenate([Fw.real, Fw.imag]) + Ia[:, None] * iv.w0
+                 + Ib[:, None] * iv.v0 + Ic[:, None] * iv.a0)
             v = E @ np.concatenate([Fv.real, Fv.imag]) + Ia[:, None] * iv.v0 + Ib[:, None] * iv.a0
             at0 = np.abs(tl) < 1e-12        # the transform gives the mean of the jump there
             w[at0], v[at0] = iv.w0, iv.v0
