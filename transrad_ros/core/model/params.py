@@ -24,7 +24,7 @@ TRAIN_DOMAINS_MAX = 4.0
 # of the load's node-passing frequency v / dx the band holds (docs/convergence.md), so its
 # own is that share of v / dx, rounded up to F_MAX_STEP and never below OWN_F_MAX
 OWN_F_MAX = 1000.0                  # [Hz]
-SEQUENTIAL_PASSING_SHARE = 0.4      # f_max / (v / dx) of the sequential method's own
+SEQUENTIAL_PASSING_SHARE = 0.3      # f_max / (v / dx) of the sequential method's own
 F_MAX_STEP = 500.0                  # [Hz]
 
 

@@ -1,0 +1,103 @@
+"""The sequential and the superposition method side by side over (dx, f_max).
+
+Run with ``.venv/bin/python benchmarks/sequential_convergence.py [--case CASE ...]`` (about
+an hour on a shared 2-core machine; each point is kept in ``out/sequential_convergence.json``
+and not run again, ``--again`` runs every point anew). It prints docs/convergence.md's table
+*The sequential method over (dx, f_max)*: A_pl and its error against the converged value,
+the events and the wall time, per case and method. The cases are benchmarks/convergence.py's
+(Fig. 8, zeta 0.20, 1.05 c_min) and Fig. 8 with ``transition.l_t=2.0``. f_max 0 is the
+method's own (``Params.band_limit``). The converged values are Newmark's
+(core/reference/newmark.py: no frequency band) refined to dx 0.00625 m for the first three
+(docs/convergence.md) and to dx 0.0125 m for l_t 2 m.
+"""
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+
+from convergence import CASES, passage
+
+from transrad_ros.config import load_params, shipped_config
+from transrad_ros.core.model.params import ParameterError
+
+CASES = dict(CASES, lt2=['transition.l_t=2.0'])
+CONVERGED = {'fig8': -7.558e-5, 'zeta0.2': -1.2652e-5, 'supercritical': -3.057e-4,
+             'lt2': -4.913e-5}
+POINTS = {'sequential': [(0.1, 1000.0), (0.1, 2000.0), (0.1, 0.0), (0.04, 1000.0),
+                         (0.04, 2000.0), (0.04, 0.0)],
+          'superposition': [(0.1, 1000.0), (0.04, 1000.0)]}
+MORE = {'fig8': [(0.04, 4000.0)], 'supercritical': [(0.04, 3000.0)]}    # sequential
+STORE = Path('out/sequential_convergence.json')
+
+
+def band_limit(case, method, dx, f_max):
+    """Return the f_max [Hz] a point runs at (f_max 0: the method's own)."""
+    sets = CASES[case] + [f'numerics.method={method}', f'domain.dx={dx}',
+                          f'numerics.f_max={f_max}']
+    return load_params(shipped_config('soft_to_stiff.yaml'), sets).band_limit()
+
+
+def point(case, method, dx, f_max):
+    """Run one point in a process of its own; return its record (or the reason it failed)."""
+    sets = CASES[case] + [f'numerics.method={method}', f'domain.dx={dx}',
+                          f'numerics.f_max={f_max}']
+    band = band_limit(case, method, dx, f_max)
+    t0 = time.perf_counter()
+    try:
+        with ProcessPoolExecutor(1) as pool:
+            area, events, extent = pool.submit(passage, sets).result()
+    except ParameterError as error:
+        return {'refused': str(error)}
+    except BrokenProcessPool:
+        return {'refused': 'killed (out of memory)'}
+    return {'A_pl': area, 'events': events, 'yielded': extent, 'f_max': band,
+            'wall': time.perf_counter() - t0}
+
+
+def table(results):
+    """Print the Markdown table of every stored point."""
+    print('| case | method | dx [m] | f_max [Hz] | A_pl [m^2] | error | events | wall [s] |')
+    print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |')
+    for key, rec in results.items():
+        case, method, dx, f_max = key.split('|')
+        band = f"{rec.get('f_max', float(f_max)):g}" + (' (own)' if float(f_max) == 0 else '')
+        if 'refused' in rec:
+            print(f'| {case} | {method} | {dx} | {band} | refused: {rec["refused"][:50]} '
+                  '| | | |')
+            continue
+        error = ('' if CONVERGED[case] is None
+                 else f"{100 * (rec['A_pl'] / CONVERGED[case] - 1):+.2f} %")
+        print(f"| {case} | {method} | {dx} | {band} | {rec['A_pl']:.5e} | {error} "
+              f"| {rec['events']} | {rec['wall']:.0f} |")
+
+
+def main():
+    """Run the points not yet stored and print the table."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument('--case', choices=tuple(CASES), action='append')
+    ap.add_argument('--again', action='store_true', help='run the stored points again')
+    ap.add_argument('--store', type=Path, default=STORE, help=f'the points (default {STORE})')
+    args = ap.parse_args()
+    store = args.store
+    results = {} if args.again or not store.exists() else json.loads(store.read_text())
+    store.parent.mkdir(parents=True, exist_ok=True)
+    for case in args.case or list(CASES):
+        for method, points in POINTS.items():
+            extra = MORE.get(case, []) if method == 'sequential' else []
+            for dx, f_max in points + extra:
+                key = f'{case}|{method}|{dx:g}|{f_max:g}'
+                own = band_limit(case, method, dx, f_max)
+                same = f'{case}|{method}|{dx:g}|{own:g}'
+                if key not in results and same in results:      # the own f_max is a point
+                    results[key] = results[same]
+                if key not in results:
+                    results[key] = point(case, method, dx, f_max)
+                    store.write_text(json.dumps(results, indent=1))
+                    print(key, results[key], flush=True)
+    table(results)
+
+
+if __name__ == '__main__':
+    main()
