@@ -57,20 +57,32 @@ def point(case, method, dx, f_max):
 
 
 def table(results):
-    """Print the Markdown table of every stored point."""
-    print('| case | method | dx [m] | f_max [Hz] | A_pl [m^2] | error | events | wall [s] |')
-    print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |')
-    for key, rec in results.items():
+    """Print the Markdown table of every stored point.
+
+    Each A_pl's error is given against the converged value and against the superposition
+    method on the same grid at 1000 Hz (the same discrete model, converged in f_max there).
+    """
+    print('| case | method | dx [m] | f_max [Hz] | A_pl [m^2] | error | on its grid | events '
+          '| wall [s] |')
+    print('| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
+    for key, rec in sorted(results.items(), key=lambda kv: order(kv[0])):
         case, method, dx, f_max = key.split('|')
         band = f"{rec.get('f_max', float(f_max)):g}" + (' (own)' if float(f_max) == 0 else '')
         if 'refused' in rec:
             print(f'| {case} | {method} | {dx} | {band} | refused: {rec["refused"][:50]} '
-                  '| | | |')
+                  '| | | | |')
             continue
-        error = ('' if CONVERGED[case] is None
-                 else f"{100 * (rec['A_pl'] / CONVERGED[case] - 1):+.2f} %")
-        print(f"| {case} | {method} | {dx} | {band} | {rec['A_pl']:.5e} | {error} "
+        grid = results.get(f'{case}|superposition|{dx}|1000', {}).get('A_pl')
+        on_grid = '' if grid is None else f"{100 * (rec['A_pl'] / grid - 1):+.2f} %"
+        print(f"| {case} | {method} | {dx} | {band} | {rec['A_pl']:.5e} "
+              f"| {100 * (rec['A_pl'] / CONVERGED[case] - 1):+.2f} % | {on_grid} "
               f"| {rec['events']} | {rec['wall']:.0f} |")
+
+
+def order(key):
+    """Sort key of a point: case, method, dx falling, f_max rising (the own last)."""
+    case, method, dx, f_max = key.split('|')
+    return (list(CASES).index(case), method, -float(dx), float(f_max) or float('inf'))
 
 
 def main():
