@@ -14,10 +14,11 @@ next interval a displacement short by the acceleration's part beyond omega_max, 
 that accumulates with the number of restarts (docs/convergence.md).
 
 The paper starts the analytic part at an omega_A below omega_max and inverts the rest of
-the spectrum numerically; integrating the asymptotic terms on [omega_A, omega_max] exactly while the spectrum there is integrated by
-the trapezoidal rule leaves an end error of order d omega^2 t exp(sigma t) at omega_A
-(1.2e-4 m late in a homogeneous-track run, 6 % of the peak). Using the same rule for both on
-[omega_A, omega_max] cancels the subtraction there, which is what this module does.
+the spectrum numerically; integrating the asymptotic terms on [omega_A, omega_max] exactly
+while the spectrum there is integrated by the trapezoidal rule leaves an end error of order
+d omega^2 t exp(sigma t) at omega_A (1.2e-4 m late in a homogeneous-track run, 6 % of the
+peak). Using the same rule for both on [omega_A, omega_max] cancels the subtraction there,
+which is what this module does.
 """
 from __future__ import annotations
 
