@@ -60,7 +60,7 @@ def test_a_zone_too_large_is_refused_in_one_line(capsys, tmp_path, monkeypatch):
 
 
 def test_the_sequential_method_is_told_its_error_in_one_line(capsys, tmp_path):
-    """Fig. 8 at dx 0.1 m, 500 Hz by the paper's method: 5.2 % short of the stepping solver on
+    """Fig. 8 at dx 0.1 m, 500 Hz by the paper's method: 6.0 % short of the stepping solver on
     its grid (docs/convergence.md); the run says so in one line naming the resolution, and
     summary.json holds the estimate. (It was silent.)"""
     import json
@@ -73,6 +73,6 @@ def test_the_sequential_method_is_told_its_error_in_one_line(capsys, tmp_path):
     assert err[0].startswith('transrad-simulate: warning: A_pl by numerics.method=sequential')
     assert 'domain.dx 0.1 m, numerics.f_max 500 Hz' in err[0]
     summary = json.loads((tmp_path / 'summary.json').read_text())
-    assert -0.06 < summary['sequential_error_estimate'] < -0.045
+    assert -0.07 < summary['sequential_error_estimate'] < -0.05
     assert summary['A_pl_m2'] == pytest.approx(
         (1 + summary['sequential_error_estimate']) * summary['A_pl_stepping_m2'], rel=1e-9)

@@ -127,3 +127,15 @@ def test_the_sequential_method_has_a_band_limit_of_its_own():
     assert from_flat({'numerics.f_max': 2500.0}, sequential).band_limit() == 2500.0
     slow = from_flat({'load.speed': 0.2}, sequential)
     assert slow.band_limit() == 1000.0            # never below the other methods' own
+
+
+def test_the_sequential_method_takes_the_cubic_load_of_its_own():
+    """numerics.load '' is the method's own: impulses, and the cubic kernel for the
+    sequential method (docs/convergence.md); an explicit load is kept whatever the method."""
+    fig8 = Params()
+    assert fig8.numerics.load == '' and fig8.load_model() == 'impulse'
+    sequential = from_flat({'numerics.method': 'sequential'}, fig8)
+    assert sequential.load_model() == 'cubic'
+    assert from_flat({'numerics.load': 'impulse'}, sequential).load_model() == 'impulse'
+    with pytest.raises(ParameterError, match=r"numerics\.load"):
+        from_flat({'numerics.load': 'point'}, fig8)

@@ -22,8 +22,8 @@ def sequential_error(params: Params, track: Track, A_pl: float,
 
     ``A_pl`` is the sequential run's over ``track`` from ``foundation`` (None: virgin).
     """
-    sim = Stepping(with_overrides(params, numerics={'method': 'stepping', 'substeps': 0}),
-                   track=track, foundation=foundation)
+    same = {'method': 'stepping', 'substeps': 0, 'load': params.load_model()}
+    sim = Stepping(with_overrides(params, numerics=same), track=track, foundation=foundation)
     sim.run()
     reference = float(sim.w_pl.sum() * track.dx)
     if reference == 0.0:

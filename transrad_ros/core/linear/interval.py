@@ -125,7 +125,7 @@ def _add_axle(F: np.ndarray, track: Track, x_load: float, v: float, F0: float) -
     """
     s = track.grid.s
     u = (track.x - x_load) / v                   # arrival at each node, local time
-    kernel = KERNELS.get(track.params.numerics.load)
+    kernel = KERNELS.get(track.params.load_model())
     if kernel is not None:
         tau = track.dx / v
         reach = kernel.support * tau

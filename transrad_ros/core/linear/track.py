@@ -191,7 +191,7 @@ def check_passing(params: Params, v: float) -> None:
     3.7 % for ratios 0.51, 1.0, 1.5, 2.0, P_max within 0.1 %. The cubic kernel: 2.5, 4.3 %
     at dx 0.2 m (ratios 0.51, 1.01), 3.0, 2.9 % at dx 0.1 m (1.0, 2.0), P_max within 0.5 %.
     """
-    dx, f_max, load = params.domain.dx, params.band_limit(), params.numerics.load
+    dx, f_max, load = params.domain.dx, params.band_limit(), params.load_model()
     ratio = PASSING_RATIO_MAX[load]
     if f_max > ratio * v / dx:
         raise ParameterError(

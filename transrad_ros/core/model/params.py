@@ -213,7 +213,8 @@ class Numerics:
     t_end [s] is the end of the run (0: until the load is ``tail`` metres past x = L).
     ``load`` is how the point load reaches the nodes: 'impulse', one impulse F0/v per node
     as it passes (Eq. 25); 'hat', shared linearly between the two nodes around it, or
-    'cubic', among four nodes by Keys' kernel (the same impulse spread; see core/load.py).
+    'cubic', among four nodes by Keys' kernel (the same impulse spread; see core/load.py);
+    '' (the default) takes the method's own (:meth:`Params.load_model`).
     ``method`` is how the nonlinear track is solved: 'sequential', a new Laplace interval of
     the whole domain at every event (the paper's); 'superposition', the elastic track's
     response plus its Green's functions driven by the yielding nodes' reaction corrections;
@@ -231,13 +232,13 @@ class Numerics:
     sigma_window: float = 10.0
     t_end: float = 0.0
     tail: float = 10.0
-    load: str = 'impulse'
+    load: str = ''
     method: str = 'auto'
     substeps: int = 0
 
     def validate(self) -> None:
         _non_negative('numerics.f_max', self.f_max)
-        _choice('numerics.load', self.load, LOAD_MODELS)
+        _choice('numerics.load', self.load, ('',) + LOAD_MODELS)
         _choice('numerics.method', self.method, METHODS)
         if not (isinstance(self.substeps, int) and not isinstance(self.substeps, bool)
                 and 0 <= self.substeps <= 64):
@@ -318,6 +319,18 @@ class Params:
         passing = self.velocity() / self.domain.dx
         return max(OWN_F_MAX, F_MAX_STEP * math.ceil(
             SEQUENTIAL_PASSING_SHARE * passing / F_MAX_STEP - 1e-9))
+
+    def load_model(self) -> str:
+        """Return how the load reaches the nodes: ``numerics.load``, or where '' the method's own.
+
+        The method's own is 'impulse', and 'cubic' for ``numerics.method`` 'sequential': its
+        restarts cut through the band-limited response to the nodal impulses, whose steps
+        then enter the w0_ddot a restart hands on, and its A_pl overshoots as f_max grows;
+        with the kernel it converges from below (docs/convergence.md).
+        """
+        if self.numerics.load:
+            return self.numerics.load
+        return 'cubic' if self.numerics.method == 'sequential' else 'impulse'
 
     def nodes(self) -> int:
         return int(round(self.domain.L / self.domain.dx)) + 1
