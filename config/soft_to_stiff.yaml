@@ -7,6 +7,7 @@ domain: {L: 50.0, dx: 0.04}
 # A_pl by superposition with the impulses, against its converged value (docs/convergence.md):
 # -0.09 % here, -0.28 % at foundation.zeta 0.2, +0.04 % at load.speed 1.05 (8 GB, 1 min);
 # at dx 0.1 m -0.36, -3.5, -0.08 %, at dx 0.05 m 1.5 % off at 1.05.
-# numerics.f_max is left at 0, the method's own: 1000 Hz, and for numerics.method=sequential
-# 0.3 v / dx (3000 Hz here: its restarts need it; docs/convergence.md)
-numerics: {f_max: 0.0}
+# numerics.f_max and numerics.load are left to the method: 1000 Hz and the impulses, and for
+# numerics.method=sequential 0.3 v / dx (3000 Hz here) and the cubic kernel: its restarts
+# need them (docs/convergence.md)
+numerics: {f_max: 0.0, load: ''}

@@ -6,6 +6,7 @@ load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 domain: {L: 50.0, dx: 0.04}
 # the resolution of config/soft_to_stiff.yaml (A_pl within 0.5 % in the cases of
 # docs/convergence.md)
-# numerics.f_max is left at 0, the method's own: 1000 Hz, and for numerics.method=sequential
-# 0.3 v / dx (3000 Hz here: its restarts need it; docs/convergence.md)
-numerics: {f_max: 0.0}
+# numerics.f_max and numerics.load are left to the method: 1000 Hz and the impulses, and for
+# numerics.method=sequential 0.3 v / dx (3000 Hz here) and the cubic kernel: its restarts
+# need them (docs/convergence.md)
+numerics: {f_max: 0.0, load: ''}
