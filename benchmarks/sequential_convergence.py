@@ -6,7 +6,9 @@ and not run again, ``--again`` runs every point anew). It prints docs/convergenc
 *The sequential method over (dx, f_max)*: A_pl and its error against the converged value,
 the events and the wall time, per case and method. The cases are benchmarks/convergence.py's
 (Fig. 8, zeta 0.20, 1.05 c_min) and Fig. 8 with ``transition.l_t=2.0``. f_max 0 is the
-method's own (``Params.band_limit``). The converged values are Newmark's
+method's own (``Params.band_limit``), and the sequential method's own load is the cubic
+kernel (``Params.load_model``); 'superposition-cubic' is the superposition method with that
+load, the reference on the sequential method's grid. The converged values are Newmark's
 (core/reference/newmark.py: no frequency band) refined to dx 0.00625 m for the first three
 (docs/convergence.md) and to dx 0.0125 m for l_t 2 m.
 """
@@ -27,22 +29,28 @@ CONVERGED = {'fig8': -7.558e-5, 'zeta0.2': -1.2652e-5, 'supercritical': -3.057e-
              'lt2': -4.913e-5}
 POINTS = {'sequential': [(0.1, 1000.0), (0.1, 2000.0), (0.1, 0.0), (0.04, 1000.0),
                          (0.04, 2000.0), (0.04, 0.0)],
-          'superposition': [(0.1, 1000.0), (0.04, 1000.0)]}
+          'superposition': [(0.1, 1000.0), (0.04, 1000.0)],
+          'superposition-cubic': [(0.1, 1000.0), (0.04, 1000.0)]}
 MORE = {'fig8': [(0.04, 4000.0)], 'supercritical': [(0.04, 3000.0)]}    # sequential
 STORE = Path('out/sequential_convergence.json')
 
 
+def settings(case, method, dx, f_max):
+    """Return a point's --set list: 'superposition-cubic' is superposition with that load."""
+    load = ['numerics.load=cubic'] if method.endswith('-cubic') else []
+    return CASES[case] + load + [f"numerics.method={method.removesuffix('-cubic')}",
+                                 f'domain.dx={dx}', f'numerics.f_max={f_max}']
+
+
 def band_limit(case, method, dx, f_max):
     """Return the f_max [Hz] a point runs at (f_max 0: the method's own)."""
-    sets = CASES[case] + [f'numerics.method={method}', f'domain.dx={dx}',
-                          f'numerics.f_max={f_max}']
+    sets = settings(case, method, dx, f_max)
     return load_params(shipped_config('soft_to_stiff.yaml'), sets).band_limit()
 
 
 def point(case, method, dx, f_max):
     """Run one point in a process of its own; return its record (or the reason it failed)."""
-    sets = CASES[case] + [f'numerics.method={method}', f'domain.dx={dx}',
-                          f'numerics.f_max={f_max}']
+    sets = settings(case, method, dx, f_max)
     band = band_limit(case, method, dx, f_max)
     t0 = time.perf_counter()
     try:
@@ -60,7 +68,8 @@ def table(results):
     """Print the Markdown table of every stored point.
 
     Each A_pl's error is given against the converged value and against the superposition
-    method on the same grid at 1000 Hz (the same discrete model, converged in f_max there).
+    method on the same grid at 1000 Hz with the same load (the same discrete model,
+    converged in f_max there): the cubic kernel for the sequential method's own load.
     """
     print('| case | method | dx [m] | f_max [Hz] | A_pl [m^2] | error | on its grid | events '
           '| wall [s] |')
@@ -72,7 +81,8 @@ def table(results):
             print(f'| {case} | {method} | {dx} | {band} | refused: {rec["refused"][:50]} '
                   '| | | | |')
             continue
-        grid = results.get(f'{case}|superposition|{dx}|1000', {}).get('A_pl')
+        same = 'superposition-cubic' if method == 'sequential' else method
+        grid = results.get(f'{case}|{same}|{dx}|1000', {}).get('A_pl')
         on_grid = '' if grid is None else f"{100 * (rec['A_pl'] / grid - 1):+.2f} %"
         print(f"| {case} | {method} | {dx} | {band} | {rec['A_pl']:.5e} "
               f"| {100 * (rec['A_pl'] / CONVERGED[case] - 1):+.2f} % | {on_grid} "
