@@ -53,6 +53,13 @@ def _no_third_order_correction():
     FrequencyGrid.correction = two_terms
 
 
+def _sequential_resolution_of_the_others():
+    """The sequential method at the other methods' own band limit and load (1000 Hz, impulses)."""
+    from transrad_ros.core.model import params
+    params.SEQUENTIAL_PASSING_SHARE = 0.0
+    params.SEQUENTIAL_LOAD = 'impulse'
+
+
 def _no_boundary_history():
     """Restarts forget the free field that left through the ends before them."""
     from transrad_ros.core.solvers.sequential import Simulation
@@ -177,6 +184,8 @@ KNOCKOUTS = {
         f'{NONLINEAR}::test_nodes_leave_branch_a_within_one_snap_of_the_crossing']),
     'high_frequency_correction': (_no_high_frequency_correction, [
         f'{NO_REFLECTION}::test_restart_is_continuous']),
+    'sequential_own_resolution': (_sequential_resolution_of_the_others, [
+        f'{NONLINEAR}::test_the_sequential_method_at_its_own_resolution_is_within_one_percent']),
     'third_order_correction': (_no_third_order_correction, [
         f'{NO_REFLECTION}::test_clustered_restarts_keep_the_eigenfield']),
     'boundary_history': (_no_boundary_history, [

@@ -245,6 +245,21 @@ def newmark():
 
 
 @pytest.mark.slow
+def test_the_sequential_method_at_its_own_resolution_is_within_one_percent():
+    """Fig. 8 by numerics.method=sequential, otherwise at the defaults: dx 0.04 m, and its
+    own band limit (3000 Hz) and load (the cubic kernel). A_pl against the converged value,
+    -7.558e-5 m^2 (Newmark refined to dx 0.00625 m, docs/convergence.md): measured
+    -7.51289e-5 (-0.60 %). At the other methods' own, 1000 Hz and the impulses
+    (tests/knockouts.py sequential_own_resolution), -7.37487e-5 (-2.42 %)."""
+    from transrad_ros.core.solvers.factory import make_solver
+    sim = make_solver(load_params(CONFIG / 'soft_to_stiff.yaml', ['numerics.method=sequential']))
+    assert isinstance(sim, Simulation)
+    sim.run()
+    area = np.trapezoid(sim.w_pl, sim.track.x)
+    assert abs(area / -7.558e-5 - 1.0) < 8e-3
+
+
+@pytest.mark.slow
 def test_plastic_area_agrees_with_newmark_time_stepping(converged, newmark):
     """Measured, Newmark: -7.360e-5 m^2 at dx 0.1 m and -7.503e-5 at 0.05 m (dt 1e-5 s;
     2.5e-6 s changes them by 2e-4), -7.55e-5 extrapolated as dx^2 (-7.65e-5 as dx); the

@@ -26,6 +26,7 @@ TRAIN_DOMAINS_MAX = 4.0
 OWN_F_MAX = 1000.0                  # [Hz]
 SEQUENTIAL_PASSING_SHARE = 0.3      # f_max / (v / dx) of the sequential method's own
 F_MAX_STEP = 500.0                  # [Hz]
+SEQUENTIAL_LOAD = 'cubic'           # the sequential method's own numerics.load
 
 
 class ParameterError(ValueError):
@@ -323,14 +324,15 @@ class Params:
     def load_model(self) -> str:
         """Return how the load reaches the nodes: ``numerics.load``, or where '' the method's own.
 
-        The method's own is 'impulse', and 'cubic' for ``numerics.method`` 'sequential': its
-        restarts cut through the band-limited response to the nodal impulses, whose steps
-        then enter the w0_ddot a restart hands on, and its A_pl overshoots as f_max grows;
-        with the kernel it converges from below (docs/convergence.md).
+        The method's own is 'impulse', and SEQUENTIAL_LOAD for ``numerics.method``
+        'sequential': its restarts cut through the band-limited response to the nodal
+        impulses, whose steps then enter the w0_ddot a restart hands on, and its A_pl
+        overshoots as f_max grows; with the kernel it converges from below
+        (docs/convergence.md).
         """
         if self.numerics.load:
             return self.numerics.load
-        return 'cubic' if self.numerics.method == 'sequential' else 'impulse'
+        return SEQUENTIAL_LOAD if self.numerics.method == 'sequential' else 'impulse'
 
     def nodes(self) -> int:
         return int(round(self.domain.L / self.domain.dx)) + 1
