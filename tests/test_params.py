@@ -110,7 +110,7 @@ def test_the_default_resolution_is_the_one_for_half_a_percent():
 
 
 def test_the_sequential_method_has_a_band_limit_of_its_own():
-    """f_max 0 is the method's own: 0.3 v / dx for the sequential method, rounded up.
+    """f_max 0 is the method's own: 0.3 v / dx for the sequential method, rounded up, >= 2000 Hz.
 
     At 0.95 c_min = 394.4 m/s and dx 0.04 m, v / dx is 9861 Hz: 3000 Hz, where Fig. 8's A_pl
     is 0.35 % from the converged value against 2.4 % short at 1000 Hz (docs/convergence.md).
@@ -122,11 +122,11 @@ def test_the_sequential_method_has_a_band_limit_of_its_own():
     sequential = from_flat({'numerics.method': 'sequential'}, fig8)
     assert sequential.band_limit() == 3000.0
     assert Track(sequential).grid.omega[-1] >= 2 * 3.14159 * 3000.0
-    coarse = from_flat({'domain.dx': 0.1, 'load.speed': 1.05}, sequential)
-    assert coarse.band_limit() == 1500.0          # 0.3 * 436 / 0.1 = 1308 Hz, rounded up
+    fast = from_flat({'load.speed': 1.05}, sequential)
+    assert fast.band_limit() == 3500.0            # 0.3 * 436 / 0.04 = 3270 Hz, rounded up
     assert from_flat({'numerics.f_max': 2500.0}, sequential).band_limit() == 2500.0
-    slow = from_flat({'load.speed': 0.2}, sequential)
-    assert slow.band_limit() == 1000.0            # never below the other methods' own
+    coarse = from_flat({'domain.dx': 0.1}, sequential)
+    assert coarse.band_limit() == 2000.0          # never below SEQUENTIAL_F_MIN
 
 
 def test_the_sequential_method_takes_the_cubic_load_of_its_own():

@@ -20,10 +20,12 @@ SPEED_UNITS = ('c_min', 'm/s')
 # functions (Y x M x n, 0.4 GB for one axle at 2000 Hz, dx 0.1 m) grow with it.
 TRAIN_DOMAINS_MAX = 4.0
 # the band limit f_max where numerics.f_max is 0: the superposition and stepping methods
-# are converged in f_max at OWN_F_MAX; the sequential method's restarts lose less the more
-# of the load's node-passing frequency v / dx the band holds (docs/convergence.md), so its
-# own is that share of v / dx, rounded up to F_MAX_STEP and never below OWN_F_MAX
+# are converged in f_max at OWN_F_MAX; the sequential method's restarts lose less the
+# higher the band limit, and a finer grid makes more of them (docs/convergence.md), so its
+# own is a share of the load's node-passing frequency v / dx, rounded up to F_MAX_STEP and
+# never below SEQUENTIAL_F_MIN
 OWN_F_MAX = 1000.0                  # [Hz]
+SEQUENTIAL_F_MIN = 2000.0           # [Hz]
 SEQUENTIAL_PASSING_SHARE = 0.3      # f_max / (v / dx) of the sequential method's own
 F_MAX_STEP = 500.0                  # [Hz]
 SEQUENTIAL_LOAD = 'cubic'           # the sequential method's own numerics.load
@@ -310,15 +312,15 @@ class Params:
         """Return f_max [Hz]: ``numerics.f_max``, or where that is 0 the method's own.
 
         The method's own is OWN_F_MAX, and for ``numerics.method`` 'sequential'
-        SEQUENTIAL_PASSING_SHARE of the node-passing frequency v / dx where that is higher,
-        rounded up to a multiple of F_MAX_STEP.
+        SEQUENTIAL_PASSING_SHARE of the node-passing frequency v / dx rounded up to a
+        multiple of F_MAX_STEP, or SEQUENTIAL_F_MIN where that is higher.
         """
         if self.numerics.f_max > 0.0:
             return float(self.numerics.f_max)
         if self.numerics.method != 'sequential':
             return OWN_F_MAX
         passing = self.velocity() / self.domain.dx
-        return max(OWN_F_MAX, F_MAX_STEP * math.ceil(
+        return max(SEQUENTIAL_F_MIN, F_MAX_STEP * math.ceil(
             SEQUENTIAL_PASSING_SHARE * passing / F_MAX_STEP - 1e-9))
 
     def load_model(self) -> str:
