@@ -100,7 +100,9 @@ def test_the_default_resolution_is_the_one_for_half_a_percent():
     from transrad_ros.core.linear.track import check_resolution
     p = Params()
     assert (p.domain.dx, p.band_limit()) == (0.04, 1000.0)
-    assert STUDY_DEFAULTS == {'domain.dx': 0.04, 'numerics.f_max': 1000.0}
+    assert STUDY_DEFAULTS == {'domain.dx': 0.04, 'numerics.f_max': 0.0}
+    assert case({}).band_limit() == 1000.0
+    assert case({'numerics.method': 'sequential'}).band_limit() == 3000.0    # its own
     for name in ('soft_to_stiff', 'stiff_to_soft', 'train_single_axle', 'train_bogie'):
         shipped = load_params(shipped_config(f'{name}.yaml'))
         assert (shipped.domain.dx, shipped.band_limit()) == (0.04, 1000.0), name

@@ -36,7 +36,7 @@ from ..linear.track import check_resolution
 # zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; docs/convergence.md): dx 0.1 m is 3.5 % off
 # at zeta 0.20, dx 0.05 m 1.5 % at 1.05 c_min; f_max moves A_pl by 0.07 % at most from 1000 to
 # 4000 Hz. The passing check (Track.check_speed) then admits speeds down to about 0.16 c_min.
-STUDY_DEFAULTS = {'domain.dx': 0.04, 'numerics.f_max': 1000.0}
+STUDY_DEFAULTS = {'domain.dx': 0.04, 'numerics.f_max': 0.0}     # the method's own: 1000 Hz
 SCHEMA = 5          # bump when run_one's definitions change: old cache entries then miss
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 

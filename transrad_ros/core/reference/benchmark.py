@@ -356,7 +356,7 @@ def benchmark_for(params, x, t, f_max=None):
     t : array_like
         Times [s], 1-D.
     f_max : float, optional
-        Maximum frequency [Hz]; defaults to ``params.numerics.f_max``.
+        Maximum frequency [Hz]; defaults to the case's band limit (``params.band_limit()``).
 
     Returns
     -------
