@@ -54,7 +54,7 @@ def _no_third_order_correction():
 
 
 def _sequential_resolution_of_the_others():
-    """The sequential method at the other methods' own band limit and load (1000 Hz, impulses)."""
+    """Run the sequential method at the other methods' own band limit and load (1000 Hz)."""
     from transrad_ros.core.model import params
     params.SEQUENTIAL_PASSING_SHARE = 0.0
     params.SEQUENTIAL_F_MIN = params.OWN_F_MAX
