@@ -63,8 +63,8 @@ def _sequential_resolution_of_the_others():
 
 def _no_boundary_history():
     """Restarts forget the free field that left through the ends before them."""
-    from transrad_ros.core.solvers.sequential import Simulation
-    Simulation._history_forcing = lambda self, i, end: 0.0
+    from transrad_ros.core.linear.boundary import SemiInfinite
+    SemiInfinite.history_forcing = lambda self, *args: 0.0
 
 
 def _reflecting_ends():
@@ -76,13 +76,12 @@ def _reflecting_ends():
 
 def _no_acceleration_look_back():
     """Every interval starts with w_ddot0 = 0 in Eq. (29)."""
-    from transrad_ros.core.solvers.sequential import Simulation
-    solve = Simulation._solve
+    from transrad_ros.core.solvers import sequential
+    solve = sequential.solve_interval
 
-    def solve_at_rest(self):
-        self.w_ddot = np.zeros(self.track.M)
-        return solve(self)
-    Simulation._solve = solve_at_rest
+    def solve_at_rest(track, T, w0, v0, a0, *rest):
+        return solve(track, T, w0, v0, np.zeros_like(a0), *rest)
+    sequential.solve_interval = solve_at_rest
 
 
 def _no_restart_snapping():
@@ -107,7 +106,7 @@ def _analytic_eigenfield():
         field = track.train_field(track.eigen[0])
         xi = track.x[None, :] - track.v * t[:, None]
         return field(xi), field.velocity(xi)
-    study._eigenfield = analytic
+    study.grid_eigenfield = analytic
 
 
 def _radiation_from_the_start():
@@ -151,16 +150,8 @@ def _elastic_samples_a_step_late():
 
 def _no_kept_candidate_set():
     """Forget, for a later passage's Y, the set the last passage on the track grew to."""
-    from transrad_ros.core.solvers import superposition
-    candidates = superposition.Superposition._candidates
-
-    def forgetful(self, extra=()):
-        kept, self.kept.nodes = self.kept.nodes, np.zeros(0, dtype=int)
-        try:
-            return candidates(self, extra)
-        finally:
-            self.kept.nodes = kept
-    superposition.Superposition._candidates = forgetful
+    from transrad_ros.core.solvers.kept import Kept
+    Kept.nodes = property(lambda self: np.zeros(0, dtype=int), lambda self, nodes: None)
 
 
 def _stepping_events_at_step_ends():

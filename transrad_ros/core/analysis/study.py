@@ -132,8 +132,12 @@ def _eigenfield_run(params: Params):
     return Simulation(params).run()
 
 
-def _eigenfield(params: Params, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return w, w_dot (time, node) of the run of ``params`` at the times t of a case's run."""
+def grid_eigenfield(params: Params, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return w, w_dot (time, node) of the run of ``params`` at the times t of a case's run.
+
+    ``params`` is a homogeneous track on the case's grid (:func:`homogeneous`): its run is
+    the eigenfield w^e of Eq. (76) as the grid carries it, not the analytic one.
+    """
     res = _eigenfield_run(params)
     if not np.array_equal(res.t, t):
         raise ValueError('the homogeneous track\'s frames are not the case\'s: give it the '
@@ -159,7 +163,7 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     out = {}
     for name, x_c, side, sign in (('left', x_tc - SECTION, 0, -1.0),
                                   ('right', x_tc + SECTION, 1, 1.0)):
-        w_e, w_dot_e = _eigenfield(homogeneous(params, side, sim.track.grid), res.t)
+        w_e, w_dot_e = grid_eigenfield(homogeneous(params, side, sim.track.grid), res.t)
         S, parts = free_field_flux(res.x, res.w[window], res.w_dot[window], w_e[window],
                                    w_dot_e[window], x_c)
         scale = sign * params.beam.EI
