@@ -155,9 +155,9 @@ def _no_kept_candidate_set():
 
 
 def _stepping_events_at_step_ends():
-    """Switch the stepping solver's branches at the end of a step (``SPLITS = 0``)."""
+    """Switch the stepping solver's branches at a step's end, not solved again (``TRIES = 0``)."""
     from transrad_ros.core.solvers import stepping
-    stepping.SPLITS = 0
+    stepping.TRIES = 0
 
 
 def _stepping_without_sponge():
@@ -203,7 +203,7 @@ KNOCKOUTS = {
     'kept_candidate_set': (_no_kept_candidate_set, [
         f'{SUPERPOSITION}::test_a_later_passage_starts_from_the_set_the_last_one_grew_to']),
     'stepping_event_location': (_stepping_events_at_step_ends, [
-        f'{STEPPING}::test_a_pl_converges_as_the_step_falls']),
+        f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls']),
     'stepping_sponge': (_stepping_without_sponge, [
         f'{STEPPING}::test_the_sponge_leaves_no_reflection']),
 }

@@ -40,8 +40,8 @@ def stepped(track, substeps=2, foundation=None, kept=None):
 
 def test_hat_load_a_pl_matches_newmark(fig8, kept):
     """Fig. 8, hat load: A_pl against Newmark's on the same grid (an independent scheme:
-    loads on the nodes, sponges, no Laplace part). Measured -7.35807e-5 against -7.35970e-5
-    m^2 (dt 1e-5 s): 2.2e-4 apart."""
+    loads on the nodes, sponges, no Laplace part). Measured -7.35758e-5 against -7.35970e-5
+    m^2 (dt 1e-5 s): 2.9e-4 apart."""
     sim, _ = stepped(fig8, kept=kept)
     reference = newmark.plastic_area(fig8.params, 1e-5)
     assert abs(plastic_area(sim) / reference - 1) < 4e-4
@@ -58,17 +58,27 @@ def test_agrees_with_the_superposition_solver(fig8, kept):
     assert np.abs(result.w - reference.w).max() < 4e-3 * np.abs(reference.w).max()
 
 
-def test_a_pl_converges_as_the_step_falls(fig8, kept):
-    """h = dt / r, r = 1, 2, 4: A_pl -7.358606, -7.358065, -7.357870e-5 m^2 (changes 7.3e-5
-    and 2.6e-5 relative). Without the events located inside the step (SPLITS = 0) the
-    changes are first order and 20 times larger."""
-    values = [plastic_area(stepped(fig8, r, kept=kept)[0]) for r in (1, 2, 4)]
+def test_a_pl_converges_at_second_order_as_the_step_falls():
+    """The car (dx 0.1 m, 2000 Hz, hat load), h = dt / r, r = 4, 8, 16: A_pl -7.301382,
+    -7.308782, -7.309917e-4 m^2, changes 1.01e-3 and 1.55e-4 relative (ratio 6.5). With the
+    nodes switched at the end of the step, the step not solved again on its new branches
+    (``TRIES = 0``), the changes are 1.40e-3 and 4.09e-4 (ratio 3.4)."""
+    params = load_params(CAR, MEASURED + ['numerics.load=hat', 'numerics.method=stepping'])
+    kept = Kept(Track(params))
+    values = []
+    for r in (4, 8, 16):
+        sim = Stepping(load_params(CAR, MEASURED + ['numerics.load=hat',
+                                                    'numerics.method=stepping',
+                                                    f'numerics.substeps={r}']), kept=kept)
+        sim.run()
+        values.append(plastic_area(sim))
     changes = np.abs(np.diff(values)) / abs(values[-1])
-    assert changes[0] < 1.2e-4 and changes[1] < 4e-5 and changes[1] < 0.5 * changes[0]
+    assert changes[1] < 2e-4 and changes[1] < 0.2 * changes[0]
 
 
 def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
-    """The grid's extension, 30 m or 50 m past each end: the same frames to 1e-6 of max|w|.
+    """The grid's extension, 15 m or 50 m past each end: the same frames to 1e-6 of max|w|
+    (measured 8.3e-7).
 
     With the sponge off (SPONGE_GAIN = 0) the ends of the grid reflect w_c back."""
     _, short = stepped(fig8, kept=kept)

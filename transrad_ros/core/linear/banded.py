@@ -42,17 +42,67 @@ def cholesky(diagonal: np.ndarray, off: np.ndarray) -> np.ndarray:  # pragma: no
 
 @numba.njit(cache=True, nogil=True)
 def solve(L: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover (compiled)
-    """Solve L L^T x = b with the factor from :func:`cholesky`."""
+    """Solve L L^T x = b with the factor from :func:`cholesky`.
+
+    Each row sums its terms farthest first, so that the one on the row just solved comes
+    last: the chain from row to row is one multiply-add and one multiplication.
+    """
     n = b.size
     x = b.copy()
-    for i in range(n):
+    for i in range(min(BAND, n)):
         total = x[i]
-        for d in range(1, min(BAND, i) + 1):
+        for d in range(i, 0, -1):
             total -= L[d, i] * x[i - d]
         x[i] = total * L[0, i]
-    for i in range(n - 1, -1, -1):
+    L0, L1, L2, L3, L4 = L[0], L[1], L[2], L[3], L[4]
+    for i in range(BAND, n):
+        total = x[i] - L4[i] * x[i - 4] - L3[i] * x[i - 3] - L2[i] * x[i - 2]
+        x[i] = (total - L1[i] * x[i - 1]) * L0[i]
+    for i in range(n - 1, max(n - 1 - BAND, -1), -1):
         total = x[i]
-        for d in range(1, min(BAND, n - 1 - i) + 1):
+        for d in range(n - 1 - i, 0, -1):
             total -= L[d, i + d] * x[i + d]
-        x[i] = total * L[0, i]
+        x[i] = total * L0[i]
+    for i in range(n - 1 - BAND, -1, -1):
+        total = x[i] - L4[i + 4] * x[i + 4] - L3[i + 3] * x[i + 3] - L2[i + 2] * x[i + 2]
+        x[i] = (total - L1[i + 1] * x[i + 1]) * L0[i]
     return x
+
+
+SETTLED = 1e-15             # relative change of a factor row below which it is the old one
+
+
+@numba.njit(cache=True, nogil=True)
+def refactor(diagonal: np.ndarray, off: np.ndarray, L: np.ndarray, first: int,
+             last: int) -> int:  # pragma: no cover (compiled)
+    """Update the factor L of :func:`cholesky` in place; return the last row recomputed.
+
+    ``diagonal`` has changed in rows first..last only.
+    Rows before ``first`` do not depend on the change. Past ``last`` the change decays along
+    the factor at the rate of the step's Green's function (some 30 rows to round-off at the
+    stepping solver's steps); once BAND consecutive rows have each entry moved by less than
+    ``SETTLED`` of itself, the later rows would move less still: the old ones are kept.
+    """
+    n = diagonal.size
+    quiet = 0
+    for i in range(first, n):
+        same = True
+        for d in range(min(BAND, i), 0, -1):
+            j = i - d
+            total = off[d]
+            for e in range(d + 1, min(BAND, i) + 1):
+                total -= L[e, i] * L[e - d, j]
+            new = total * L[0, j]
+            same = same and abs(new - L[d, i]) <= SETTLED * abs(new)
+            L[d, i] = new
+        total = diagonal[i]
+        for d in range(1, min(BAND, i) + 1):
+            total -= L[d, i] * L[d, i]
+        new = 1.0 / np.sqrt(total)
+        same = same and abs(new - L[0, i]) <= SETTLED * abs(new)
+        L[0, i] = new
+        if i > last:
+            quiet = quiet + 1 if same else 0
+            if quiet == BAND:
+                return i
+    return n - 1

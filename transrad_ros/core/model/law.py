@@ -55,6 +55,22 @@ def _bounds(b, u_m, R_m, k_A, k_C, k_D, u_el, ratio):  # pragma: no cover (compi
     return -np.inf, np.inf
 
 
+@numba.njit(numba.types.UniTuple(numba.float64, 4)(numba.int8, *[numba.float64] * 8),
+            cache=True, nogil=True)
+def _branch(b, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
+    """(k, R_h, lower, upper) of a node on branch b: R = k u + R_h and its bounds."""
+    lower, upper = _bounds(b, u_m, R_m, k_A, k_C, k_D, u_el, ratio)
+    if b == A:
+        return k_A, 0.0, lower, upper
+    if b == B:
+        return k_B, (k_A - k_B) * u_el, lower, upper
+    if b == C:
+        return k_C, R_m - k_C * u_m, lower, upper
+    if b == D:
+        return k_D, -k_D * _path(u_m, R_m, k_A, k_C, k_D, u_el, ratio)[2], lower, upper
+    return 0.0, 0.0, lower, upper
+
+
 @numba.njit(numba.types.UniTuple(_F, 5)(_I, _F, _F, _F, _F, _F, _F, numba.float64, numba.float64),
             cache=True, nogil=True)
 def _state(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio):  # pragma: no cover (compiled)
@@ -63,19 +79,9 @@ def _state(branch, u_m, R_m, k_A, k_B, k_C, k_D, u_el, ratio):  # pragma: no cov
     u_pl, lower, upper = np.empty(M), np.empty(M), np.empty(M)
     k, R_h = np.empty(M), np.empty(M)
     for i in range(M):
-        b = branch[i]
         u_pl[i] = _path(u_m[i], R_m[i], k_A[i], k_C[i], k_D[i], u_el, ratio)[2]
-        lower[i], upper[i] = _bounds(b, u_m[i], R_m[i], k_A[i], k_C[i], k_D[i], u_el, ratio)
-        if b == A:
-            k[i], R_h[i] = k_A[i], 0.0
-        elif b == B:
-            k[i], R_h[i] = k_B[i], (k_A[i] - k_B[i]) * u_el
-        elif b == C:
-            k[i], R_h[i] = k_C[i], R_m[i] - k_C[i] * u_m[i]
-        elif b == D:
-            k[i], R_h[i] = k_D[i], -k_D[i] * u_pl[i]
-        else:
-            k[i], R_h[i] = 0.0, 0.0
+        k[i], R_h[i], lower[i], upper[i] = _branch(branch[i], u_m[i], R_m[i], k_A[i], k_B[i],
+                                                   k_C[i], k_D[i], u_el, ratio)
     return u_pl, lower, upper, k, R_h
 
 

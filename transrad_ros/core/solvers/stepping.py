@@ -30,30 +30,17 @@ from ..linear.stencil import CENTRAL_D4
 from ..linear.track import Track
 from ..model import law
 from ..model.params import Params
-from . import newmark_step
+from . import stepping_kernels as kernels
 from .contract import Frames, Solver
 from .events import EDGE_NODES, Event, yielded_at_boundary
 from .kept import Kept, kept_for
-from .zone_kernels import hermite_peak
+from .zone import TOLERANCE
+from .zone_kernels import ITERATIONS, ZoneFoundation, coefficients
 
-EXTENSION, SPONGE = 30.0, 25.0      # [m] of grid past each end; the absorbing part of it
-SPONGE_GAIN = 200.0                 # damping at the outer end over the track's
-BETA, GAMMA = 0.25, 0.5             # average acceleration (newmark_step's): stable
-SPLITS = 4                          # re-steps of one step to its events, at most
-LOCATED = (law.A, law.B, law.C, law.D, law.S)   # branches whose ends are located in a step
+EXTENSION, SPONGE = 15.0, 12.0      # [m] of grid past each end; the absorbing part of it
+SPONGE_GAIN = 50.0                  # damping at the outer end over the track's
 SUBSTEPS = 8                        # steps per output step unless numerics.substeps says
-
-
-def _crossing(branch, lower, upper, u0, u1, ud0, ud1) -> np.ndarray:
-    """Return the fraction of a step at which each node left its branch, linear in the step.
-
-    Thresholds of u (``lower``, ``upper``: law.Foundation.bounds) or, on B, the zero of u_dot.
-    """
-    with np.errstate(divide='ignore', invalid='ignore'):
-        share = np.where(branch == law.B, ud0 / (ud0 - ud1),
-                         np.where(u1 > upper, (upper - u0) / (u1 - u0),
-                                  (u0 - lower) / (u0 - u1)))
-    return np.clip(np.nan_to_num(share, nan=1.0), 0.0, 1.0)
+TRIES = ITERATIONS                  # solves of a step while its branches settle, at most
 
 
 class Stepping(Solver):
@@ -72,11 +59,11 @@ class Stepping(Solver):
         self.elastic = self.kept.elastic(params)
         self._samples = self.elastic.samples
         fnd = params.foundation
-        self.foundation = (copy.deepcopy(foundation) if foundation is not None else
-                           tr.virgin_foundation(fnd.switch_ratio))
+        self.foundation = fd = (copy.deepcopy(foundation) if foundation is not None else
+                                tr.virgin_foundation(fnd.switch_ratio))
         self.plastic = fnd.plastic
         self.substeps = params.numerics.substeps or SUBSTEPS
-        self.h = tr.grid.dt / self.substeps
+        self.h = h = tr.grid.dt / self.substeps
         self.events: list[Event] = []
         self._next = 0                  # the next frame's index on the grid t = k dt
         self._feed = {}                 # elastic samples by index, from the run or advanced
@@ -87,53 +74,26 @@ class Stepping(Solver):
 
         def extended(a):
             return np.r_[np.full(n, a[0]), a, np.full(n, a[-1])]
-        self._k_A = extended(tr.k['A'])
-        self._h = None                  # the step length the factor is for (None: stale)
-        self._c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 2)
-        self._d4 = CENTRAL_D4[4:] / tr.dx ** 4         # D4's diagonal and off-diagonals
-        self._w, self._v, self._a = (np.zeros(x.size) for _ in range(3))   # w_c
-        self._active = False            # w_c and its forcing are zero until a node leaves A
-        self._coefficients()
-
-    # -- the law's coefficients on the extended grid ------------------------------------------
-    def _coefficients(self) -> None:
-        """Take the branches' (k, c, R_h); the step's matrix is factored when next needed."""
-        k, c, R_h = self.foundation.coefficients()
-        inside = self._inside
-        self._k, self._c = self._k_A.copy(), self._c_A.copy()
-        self._k[inside], self._c[inside] = k, c
-        self._R_h = R_h
-        off = (k != self._k_A[inside]) | (c != self._c_A[inside]) | (R_h != 0.0)
-        self._off = np.flatnonzero(off)
-        self._active = self._active or off.any()
-        self._h = None
-
-    def _factor(self, h: float) -> None:
-        """Factor the matrix of a step of length h with the branches' coefficients."""
-        sc = self.track.sc
-        diagonal = self._d4[0] + self._k + GAMMA / (BETA * h) * self._c + sc.rho / (BETA * h ** 2)
-        self._cholesky, self._h = banded.cholesky(diagonal, self._d4), h
-
-    def _forcing(self, w_A: np.ndarray, v_A: np.ndarray) -> np.ndarray:
-        """Return the right-hand side of w_c's equation on the extended grid (module doc)."""
-        f = np.zeros(self._w.size)
-        j, inside = self._off, self._inside.start + self._off
-        f[inside] = (-(self._k[inside] - self._k_A[inside]) * w_A[j] + self._R_h[j]
-                     - (self._c[inside] - self._c_A[inside]) * v_A[j])
-        return f
-
-    def _stiffness(self, w: np.ndarray) -> np.ndarray:
-        """Return D4 w on the extended grid (the 9-point stencil, zero past its ends)."""
-        out = self._d4[0] * w
-        for d in range(1, banded.BAND + 1):
-            out[d:] += self._d4[d] * w[:-d]
-            out[:-d] += self._d4[d] * w[d:]
-        return out
-
-    def _acceleration(self, f: np.ndarray) -> np.ndarray:
-        """w_c_tt from the equation of motion at the current state and forcing."""
-        w, v = self._w, self._v
-        return (f - self._stiffness(w) - self._k * w - self._c * v) / self.track.sc.rho
+        k_A = extended(tr.k['A'])
+        c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 2)
+        # the compiled frame works on the foundation's arrays in place
+        self._zone = ZoneFoundation(fd.branch, fd.u_m, fd.R_m, *(fd.k[b] for b in 'ABCD'),
+                                    fd.c, float(fd.c_S), float(fd.u_el),
+                                    float(fd.switch_ratio), tr.k['A'], tr.c)
+        self._branches = kernels.Branches(*coefficients(self._zone), fd.branch.copy(),
+                                          fd.u_m.copy(), fd.R_m.copy())
+        dk, dc = (np.r_[np.zeros(n), d, np.zeros(n)] for d in self._branches[:2])
+        d4 = CENTRAL_D4[4:] / tr.dx ** 4         # D4's diagonal and off-diagonals
+        rho = tr.sc.rho
+        diagonal = d4[0] + k_A - dk + 2.0 / h * (c_A - dc) + 4.0 * rho / h ** 2
+        self._matrix = kernels.StepMatrix(diagonal, banded.cholesky(diagonal, d4), d4, k_A,
+                                          c_A, n)
+        self._state = kernels.Correction(*(np.zeros(x.size) for _ in range(3)))
+        self._active = bool(np.any(self._branches.dk) or np.any(self._branches.dc)
+                            or np.any(self._branches.R_h))    # w_c is zero until then
+        self._scale = TOLERANCE * float(np.max(tr.k['A'])) * fd.u_el
+        self._changes = np.zeros((4 * tr.M * self.substeps, 3), dtype=np.int64)
+        self._log = np.zeros((self.substeps, 3), dtype=np.int64)
 
     # -- the elastic part -----------------------------------------------------------------------
     def _elastic(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
@@ -152,94 +112,32 @@ class Stepping(Solver):
         return self._feed[k]
 
     # -- stepping ---------------------------------------------------------------------------
-    def _hermite(self, k: int, th: float) -> tuple[np.ndarray, np.ndarray]:
-        """(w_A, w_A_t) at t = (k + th) dt: the cubic Hermite interpolant of the samples."""
+    def _step_frame(self, k: int) -> None:
+        """Step w_c from frame k to k + 1 (stepping_kernels.frame) and log its events.
+
+        At k = 0 w_c is at rest, its acceleration that of its forcing (a foundation left
+        off branch A by an earlier passage).
+        """
         w0, v0, _ = self._elastic(k)
         w1, v1, _ = self._elastic(k + 1)
-        w_A, v_A = np.empty(w0.size), np.empty(w0.size)
-        newmark_step.hermite(w0, v0, w1, v1, self.track.grid.dt, th, w_A, v_A)
-        return w_A, v_A
-
-    def _newmark(self, h: float, w_A: np.ndarray, v_A: np.ndarray) -> None:
-        """One Newmark step of w_c of length h, forced by w_A's state at its end."""
-        if self._h != h:
-            self._factor(h)
-        newmark_step.step(self._w, self._v, self._a, self._cholesky, self._k, self._c,
-                          self._k_A, self._c_A, self._R_h, w_A, v_A, self._inside.start,
-                          self.track.sc.rho, h)
-
-    def _settlement(self, w_A, v_A) -> tuple[np.ndarray, np.ndarray]:
-        inside = self._inside
-        return -(w_A + self._w[inside]), -(v_A + self._v[inside])
-
-    def _step_frame(self, k: int) -> None:
-        """Step w_c from frame k to k + 1 in ``substeps`` steps (:meth:`_step`)."""
-        s = self.substeps
-        for i in range(s):
-            self._step(k, i / s, (i + 1) / s)
-
-    def _step(self, k: int, th0: float, th1: float) -> None:
-        """Step w_c over (k + th0) dt .. (k + th1) dt, the law's events located inside.
-
-        A step whose end finds nodes off their branch is taken again up to the earliest
-        crossing (linear in the step's settlement, or its rate for a peak on B), where those
-        nodes switch, and then on to its end (up to ``SPLITS`` times; later crossings
-        switch at the end of the step).
-        """
-        dt = self.track.grid.dt
-        fnd = self.foundation
-        for split in range(SPLITS + 1):
-            w_A0, v_A0 = self._hermite(k, th0)
-            u0, ud0 = self._settlement(w_A0, v_A0)
-            start = (self._w.copy(), self._v.copy(), self._a.copy())
-            w_A, v_A = self._hermite(k, th1)
-            if self._active:
-                self._newmark((th1 - th0) * dt, w_A, v_A)
-            if not self.plastic:
-                return
-            u1, ud1 = self._settlement(w_A, v_A)
-            before = (fnd.branch.copy(), fnd.u_m.copy(), fnd.R_m.copy())
-            lower, upper = fnd.bounds()
-            peak = u1.copy()
-            turning = (fnd.branch == law.B) & (ud1 <= 0.0)
-            if turning.any():
-                peak[turning] = hermite_peak(u0[turning], u1[turning], ud0[turning],
-                                             ud1[turning], (th1 - th0) * dt)
-            changes = fnd.switch_branches(u1, ud1, peak)
-            if not changes:
-                return
-            nodes = np.array(sorted({n for n, _, _ in changes}))
-            share = _crossing(before[0][nodes], lower[nodes], upper[nodes], u0[nodes],
-                              u1[nodes], ud0[nodes], ud1[nodes])
-            share[~np.isin(before[0][nodes], LOCATED)] = 1.0
-            first = share.min()
-            if split == SPLITS or first > 1.0 - 1e-6:
-                self._event(k, th1, nodes, changes, w_A, v_A)
-                return
-            after = (fnd.branch.copy(), fnd.u_m.copy(), fnd.R_m.copy())
-            fnd.branch[:], fnd.u_m[:], fnd.R_m[:] = before
-            self._w, self._v, self._a = start
-            th = th0 + max(first, 1e-6) * (th1 - th0)
-            w_A, v_A = self._hermite(k, th)
-            if self._active:
-                self._newmark((th - th0) * dt, w_A, v_A)
-            now = nodes[share <= first + 1e-9]
-            fnd.branch[now], fnd.u_m[now], fnd.R_m[now] = (x[now] for x in after)
-            self._event(k, th, now, [c for c in changes if c[0] in set(now.tolist())],
-                        w_A, v_A)
-            th0 = th
-
-    def _event(self, k, th, nodes, changes, w_A, v_A) -> None:
-        """Record the switch of ``nodes``, refactor and take the new forces."""
-        fnd, M = self.foundation, self.track.M
-        self.events.append(Event((k + th) * self.track.grid.dt, [int(n) for n in nodes],
-                                 changes))
-        edge = [n for n in nodes if n < EDGE_NODES or n >= M - EDGE_NODES]
-        if edge and np.any(fnd.branch[edge] != law.A):
-            raise yielded_at_boundary(self.track.x[np.flatnonzero(fnd.branch != law.A)],
+        inside, (dk, dc, R_h) = self._inside, self._branches[:3]
+        if k == 0:
+            self._state.a[inside] = (dk * w0 + dc * v0 + R_h) / self.track.sc.rho
+        samples = tuple(np.ascontiguousarray(a, dtype=float) for a in (w0, v0, w1, v1))
+        self._active, found = kernels.frame(
+            samples, self.track.grid.dt, self.substeps, self.track.sc.rho, self._scale,
+            self._active, self.plastic, TRIES, self._state, self._matrix, self._branches,
+            self._zone, self._changes, self._log)
+        if not found:
+            return
+        for step, row, count in self._log[:found]:
+            rows = [tuple(int(x) for x in r) for r in self._changes[row:row + count]]
+            self.events.append(Event((k + (step + 1) / self.substeps) * self.track.grid.dt,
+                                     sorted({r[0] for r in rows}), rows))
+        branch, M = self.foundation.branch, self.track.M
+        if np.any(branch[:EDGE_NODES] != law.A) or np.any(branch[M - EDGE_NODES:] != law.A):
+            raise yielded_at_boundary(self.track.x[np.flatnonzero(branch != law.A)],
                                       self.track.L)
-        self._coefficients()
-        self._a = self._acceleration(self._forcing(w_A, v_A))
 
     # -- the contract -------------------------------------------------------------------------
     @property
@@ -296,8 +194,8 @@ class Stepping(Solver):
             if k % stride == 0:
                 w_A, v_A, x = self._elastic(k)
                 t_out.append(k * g.dt)
-                w_out.append(w_A + self._w[self._inside])
-                v_out.append(v_A + self._v[self._inside])
+                w_out.append(w_A + self._state.w[self._inside])
+                v_out.append(v_A + self._state.v[self._inside])
                 x_out.append(x)
         self._next = max(self._next, last + 1)
         M = tr.M

@@ -1,0 +1,265 @@
+"""The stepping solver's compiled kernels (numba): the steps of one frame of w_c.
+
+stepping.py's :class:`~.stepping.Stepping` owns the state and calls :func:`frame` once an
+output step; its module doc gives the scheme. A frame's steps take w_A between the two
+elastic samples by cubic Hermite interpolation (:func:`hermite`), solve the average-
+acceleration Newmark step of w_c (:func:`newmark`, BETA = 1/4, GAMMA = 1/2) and check the
+track's nodes against the bounds of their branches. A step whose end leaves a branch is
+settled as the superposition solver settles its steps (zone_kernels.settle): switched from
+the step's starting state (law._switch), the changed rows of the factor updated
+(banded.refactor) and the step solved again, until its branches reproduce themselves.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from ..linear import banded
+from ..model import law
+from .zone_kernels import hermite_peak
+
+
+class Correction(NamedTuple):
+    """w_c's state on the extended grid, (N,) each: displacement, velocity, acceleration."""
+
+    w: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+class StepMatrix(NamedTuple):
+    """The step's matrix on the extended grid and what it is made of.
+
+    ``diagonal`` (N,) = D4's diagonal + k + 2 c / h + 4 rho / h^2 with ``factor`` its
+    banded Cholesky factor (banded.cholesky); ``d4`` (BAND + 1,) the stencil over dx^4;
+    ``k_A``, ``c_A`` (N,) branch A's stiffness and damping (the sponge included); the track's
+    nodes start at index ``start``.
+    """
+
+    diagonal: np.ndarray
+    factor: np.ndarray
+    d4: np.ndarray
+    k_A: np.ndarray
+    c_A: np.ndarray
+    start: int
+
+
+class Branches(NamedTuple):
+    """The track's nodes on their branches, (M,) each.
+
+    (k_A - k, c_A - c, R_h) the forcing's coefficients and (lower, upper) the bounds of the
+    branch (zone_kernels.coefficients), for the foundation state (``branch``, ``u_m``,
+    ``R_m``) they were taken from.
+    """
+
+    dk: np.ndarray
+    dc: np.ndarray
+    R_h: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    branch: np.ndarray
+    u_m: np.ndarray
+    R_m: np.ndarray
+
+
+@numba.njit(cache=True, nogil=True)
+def hermite(w0, v0, w1, v1, dt, th, w_A, v_A):  # pragma: no cover (compiled)
+    """Write (w_A, w_A_t) at the fraction th of a sample step dt into ``w_A``, ``v_A``.
+
+    The cubic Hermite interpolant of (w, w_t) at the step's two ends, and its derivative.
+    """
+    h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
+    h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
+    d00, d10 = 6 * th ** 2 - 6 * th, 3 * th ** 2 - 4 * th + 1
+    d11 = 3 * th ** 2 - 2 * th
+    for j in range(w0.size):
+        w_A[j] = h00 * w0[j] + h10 * dt * v0[j] + h01 * w1[j] + h11 * dt * v1[j]
+        v_A[j] = d00 * (w0[j] - w1[j]) / dt + d10 * v0[j] + d11 * v1[j]
+
+
+@numba.njit(cache=True, nogil=True)
+def newmark(state, matrix, branches, w_A, v_A, rho, h):  # pragma: no cover (compiled)
+    """Advance w_c's ``state`` (a :class:`Correction`) by one step h in place.
+
+    ``matrix`` is the :class:`StepMatrix` for this h, ``branches`` the :class:`Branches`;
+    w_A, v_A (M,) at the step's end. The forcing at the track's nodes is
+    dk w_A + dc v_A + R_h (stepping.py's module doc).
+    """
+    w, v, a = state
+    n = w.size
+    x = np.empty(n)
+    b1, b2 = 4.0 / h ** 2, 4.0 / h          # 1 / (BETA h^2), 1 / (BETA h)
+    g1 = 2.0 / h                            # GAMMA / (BETA h); GAMMA / BETA - 1 = 1
+    c_A, start = matrix.c_A, matrix.start
+    for i in range(n):
+        x[i] = rho * (b1 * w[i] + b2 * v[i] + a[i]) + c_A[i] * (g1 * w[i] + v[i])
+    dk, dc, R_h = branches.dk, branches.dc, branches.R_h
+    for j in range(R_h.size):
+        i = start + j
+        x[i] += dk[j] * w_A[j] + dc[j] * v_A[j] + R_h[j] - dc[j] * (g1 * w[i] + v[i])
+    x = banded.solve(matrix.factor, x)      # L L^T x = rhs
+    for i in range(n):
+        a_new = b1 * (x[i] - w[i]) - b2 * v[i] - a[i]
+        v[i] += 0.5 * h * (a[i] + a_new)
+        a[i] = a_new
+        w[i] = x[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _take(matrix, branches, zone, scale, rho, h):  # pragma: no cover (compiled)
+    """Take the zone's branches into ``branches`` and the matrix; return whether they changed.
+
+    Only the nodes whose foundation state differs from the one ``branches`` holds are
+    taken again; rows whose stiffness or damping changed are refactored (banded.refactor).
+    A change of R_h alone within ``scale`` (a peak settling) is no change.
+    """
+    first, last, changed = -1, -1, False
+    for j in range(zone.branch.size):
+        b = zone.branch[j]
+        if b == branches.branch[j] and zone.u_m[j] == branches.u_m[j] and \
+                zone.R_m[j] == branches.R_m[j]:
+            continue
+        k, R_h, branches.lower[j], branches.upper[j] = law._branch(
+            b, zone.u_m[j], zone.R_m[j], zone.k_A[j], zone.k_B[j], zone.k_C[j], zone.k_D[j],
+            zone.u_el, zone.switch_ratio)
+        dk = zone.k_elastic[j] - k
+        dc = zone.c_elastic[j] - (zone.c_S if b == law.S else zone.c[j])
+        if dk != branches.dk[j] or dc != branches.dc[j]:
+            i = matrix.start + j
+            matrix.diagonal[i] = (matrix.d4[0] + matrix.k_A[i] - dk
+                                  + 2.0 / h * (matrix.c_A[i] - dc) + 4.0 * rho / h ** 2)
+            first = i if first < 0 else first
+            last = i
+            changed = True
+        elif abs(R_h - branches.R_h[j]) > scale:
+            changed = True
+        branches.dk[j], branches.dc[j], branches.R_h[j] = dk, dc, R_h
+        branches.branch[j], branches.u_m[j], branches.R_m[j] = b, zone.u_m[j], zone.R_m[j]
+    if first >= 0:
+        banded.refactor(matrix.diagonal, matrix.d4, matrix.factor, first, last)
+    return changed
+
+
+@numba.njit(cache=True, nogil=True)
+def _settlement(state, start, w_A, v_A, u, u_dot):  # pragma: no cover (compiled)
+    """Write the track's settlement u = -(w_A + w_c) and its rate into ``u``, ``u_dot``."""
+    for j in range(u.size):
+        u[j] = -(w_A[j] + state.w[start + j])
+        u_dot[j] = -(v_A[j] + state.v[start + j])
+
+
+@numba.njit(cache=True, nogil=True)
+def _crossing(u1, ud1, branch, lower, upper):  # pragma: no cover (compiled)
+    """Return the nodes whose (u1, ud1) leave their branch: past a bound or a peak on B."""
+    out = np.empty(u1.size, dtype=np.int64)
+    count = 0
+    for j in range(u1.size):
+        if u1[j] > upper[j] or u1[j] < lower[j] or (branch[j] == law.B and ud1[j] < 0.0):
+            out[count] = j
+            count += 1
+    return out[:count]
+
+
+@numba.njit(cache=True, nogil=True)
+def _settle(state, saved, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, scale, rho, h,
+            tries, changes):  # pragma: no cover (compiled)
+    """Settle a step whose end (u1, ud1) leaves its branches; return (active, changes).
+
+    Each try switches the nodes that cross the bounds of the step's starting branches
+    (law._switch on them alone: the others keep their branch), from the starting state
+    (``saved``, the zone as it is on entry), a peak on B located on the Hermite cubic of
+    (u0, ud0) and (u1, ud1), and solves the step again on the branches it led to, until they
+    reproduce themselves (at most ``tries`` solves; with none, the nodes switch at the step's
+    end and the step stands as solved). Writes the changes (node, from,
+    to) into ``changes``; the state ends solved on the branches it ends on. ``moved``: the
+    step was solved again (the branches' coefficients changed).
+    """
+    lower, upper = branches.lower.copy(), branches.upper.copy()
+    branch, u_m, R_m = zone.branch.copy(), zone.u_m.copy(), zone.R_m.copy()
+    count, moved = 0, False
+    for attempt in range(max(tries, 1)):
+        zone.branch[:] = branch
+        zone.u_m[:] = u_m
+        zone.R_m[:] = R_m
+        nodes = _crossing(u1, ud1, branch, lower, upper)
+        count = 0
+        if nodes.size:
+            peaks = u1[nodes]
+            for a in range(nodes.size):
+                j = nodes[a]
+                if branch[j] == law.B and ud1[j] < 0.0 and ud0[j] >= 0.0:
+                    peaks[a] = hermite_peak(u0[j], u1[j], ud0[j], ud1[j], h)
+            b, um, Rm = branch[nodes], u_m[nodes], R_m[nodes]
+            count = law._switch(b, um, Rm, zone.k_A[nodes], zone.k_B[nodes], zone.k_C[nodes],
+                                zone.k_D[nodes], zone.u_el, zone.switch_ratio, u1[nodes],
+                                ud1[nodes], peaks, changes)
+            zone.branch[nodes], zone.u_m[nodes], zone.R_m[nodes] = b, um, Rm
+            for r in range(count):
+                changes[r, 0] = nodes[changes[r, 0]]
+        if not _take(matrix, branches, zone, scale, rho, h):
+            break
+        moved = True
+        if attempt == tries:
+            break
+        state.w[:] = saved.w
+        state.v[:] = saved.v
+        state.a[:] = saved.a
+        newmark(state, matrix, branches, w_A, v_A, rho, h)
+        _settlement(state, matrix.start, w_A, v_A, u1, ud1)
+    return moved, count
+
+
+@numba.njit(cache=True, nogil=True)
+def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matrix, branches,
+          zone, changes, events):  # pragma: no cover (compiled)
+    """Step w_c over one frame, from sample (w0, v0) to (w1, v1) (``samples``), in place.
+
+    ``substeps`` steps of h = dt / substeps; ``state`` a :class:`Correction`, ``matrix`` a
+    :class:`StepMatrix` for that h, ``branches`` a :class:`Branches`, ``zone`` the track's
+    nodes as a zone_kernels.ZoneFoundation (switched in place). w_c and its forcing are
+    zero while not ``active``; without ``plastic`` no node leaves its branch. A step that
+    leaves its branches is solved again up to ``tries`` times (:func:`_settle`). A step with
+    branch changes is an event: ``events[e]`` = (step, first row, count) of its rows (node,
+    from, to) in ``changes``. Returns (active, number of events).
+    """
+    w0, v0, w1, v1 = samples
+    M = w0.size
+    h = dt / substeps
+    start = matrix.start
+    w_A0, v_A0, w_A, v_A = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
+    u0, ud0, u1, ud1 = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
+    w_A0[:] = w0
+    v_A0[:] = v0
+    saved = Correction(state.w.copy(), state.v.copy(), state.a.copy())
+    found, row = 0, 0
+    for s in range(substeps):
+        hermite(w0, v0, w1, v1, dt, (s + 1) / substeps, w_A, v_A)
+        if plastic and active:
+            saved.w[:] = state.w
+            saved.v[:] = state.v
+            saved.a[:] = state.a
+        if active:
+            newmark(state, matrix, branches, w_A, v_A, rho, h)
+        if plastic:
+            _settlement(state, start, w_A, v_A, u1, ud1)
+            count = 0
+            leaves = False
+            for j in range(M):
+                if (u1[j] > branches.upper[j] or u1[j] < branches.lower[j]
+                        or (zone.branch[j] == law.B and ud1[j] < 0.0)):
+                    leaves = True
+                    break
+            if leaves:
+                _settlement(saved, start, w_A0, v_A0, u0, ud0)
+                moved, count = _settle(state, saved, matrix, branches, zone, w_A, v_A, u0,
+                                       ud0, u1, ud1, scale, rho, h, tries, changes[row:])
+                active = active or moved
+            if count:
+                events[found, 0], events[found, 1], events[found, 2] = s, row, count
+                found += 1
+                row += count
+        w_A0[:] = w_A
+        v_A0[:] = v_A
+    return active, found
