@@ -85,7 +85,7 @@ NODE = ['domain.dx=0.1', 'numerics.f_max=1000.0', 'numerics.substeps=1']
 RESOLUTIONS = [('sequential, 2000 Hz', Simulation, COARSE),
                ('superposition, 2000 Hz, h = dt/2', Superposition, COARSE),
                ('superposition, 1000 Hz, h = dt', Superposition, NODE),
-               ('stepping, 2000 Hz, h = dt/8', Stepping, COARSE)]
+               ('stepping, 2000 Hz, h = dt/16', Stepping, COARSE)]
 AHEAD_S = 1.0               # [s] of wall time a solver built ahead is given before its train
 FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
 

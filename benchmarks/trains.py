@@ -4,7 +4,7 @@ Each row runs in a process of its own, so that its peak memory is its own: Fig. 
 (config/soft_to_stiff.yaml, dx 0.04 m, 1000 Hz) under 1, 2, 4, 16 and 32 axles (a single
 axle, a bogie, a car, 4 and 8 cars of config/train_car.yaml's axles, 24.5 m a car), u_el
 from each train's own steady state (foundation.q_reference: train), solved by
-``numerics.method=stepping`` at 8 steps per output step; the single axle and the car also by
+``numerics.method=stepping`` at 16 steps per output step; the single axle and the car also by
 superposition, for the ratio (the car by superposition takes 8.4 GB, the passenger train
 is refused: trains.md). 8 cars run on a 150 m domain (transition 15 m from its end): on
 50 m they yield the whole soft side, to x = 0. Then ``PASSAGES`` passages of the car over one
@@ -22,7 +22,7 @@ CAR = [0.0, 2.5, 17.5, 20.0]
 AXLES = {1: [0.0], 2: [0.0, 2.5], 4: CAR,
          16: [24.5 * c + d for c in range(4) for d in CAR],
          32: [24.5 * c + d for c in range(8) for d in CAR]}
-STEPPING = ['numerics.method=stepping', 'numerics.substeps=8']
+STEPPING = ['numerics.method=stepping', 'numerics.substeps=16']
 # 8 cars yield the whole soft side of the 50 m domain to x = 0 (PlasticAtBoundary): 150 m
 LONG = ['domain.L=150.0', 'transition.x_tc=135.0']
 ROWS = ([(n, STEPPING) for n in (1, 2, 4, 16)] + [(32, STEPPING + LONG)]

@@ -12,8 +12,8 @@ train:
   axle_offsets: [0.0, 2.5, 17.5, 20.0, 24.5, 27.0, 42.0, 44.5,
                  49.0, 51.5, 66.5, 69.0, 73.5, 76.0, 91.0, 93.5]
 # Solved by numerics.method stepping (w_A plus a time-stepped correction: its cost does
-# not grow with the train; docs/trains.md), 8 steps per output step: A_pl within 0.1 %
+# not grow with the train; docs/trains.md), 16 steps per output step: A_pl within 0.1 %
 # of Newmark on this grid. u_el is q times the train's own peak steady-state settlement
 # (foundation.q_reference: train); q_reference: axle gives the single axle's.
 domain: {L: 50.0, dx: 0.04}
-numerics: {f_max: 1000.0, method: stepping, substeps: 8}
+numerics: {f_max: 1000.0, method: stepping, substeps: 16}

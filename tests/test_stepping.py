@@ -50,12 +50,12 @@ def test_hat_load_a_pl_matches_newmark(fig8, kept):
 def test_agrees_with_the_superposition_solver(fig8, kept):
     """The same discrete model by the Green's functions: A_pl and the frames.
 
-    Measured: A_pl 5e-5 apart; the frames 2.6e-3 of max|w| (the step's error in w_c)."""
+    Measured: A_pl 1.5e-5 apart; the frames 1.9e-4 of max|w| (the step's error in w_c)."""
     sim, result = stepped(fig8, kept=kept)
     other = Superposition(fig8.params, track=fig8, kept=kept)
     reference = other.run()
-    assert abs(plastic_area(sim) / plastic_area(other) - 1) < 1e-4
-    assert np.abs(result.w - reference.w).max() < 4e-3 * np.abs(reference.w).max()
+    assert abs(plastic_area(sim) / plastic_area(other) - 1) < 3e-5
+    assert np.abs(result.w - reference.w).max() < 4e-4 * np.abs(reference.w).max()
 
 
 def test_a_pl_converges_at_second_order_as_the_step_falls():
@@ -89,7 +89,8 @@ def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
 
 
 def test_second_passage_agrees_with_the_superposition_solver(fig8, kept):
-    """A second load over the deformed foundation (corrections from t = 0), both methods."""
+    """A second load over the deformed foundation (corrections from t = 0), both methods:
+    A_pl 2.6e-4 apart."""
     first, _ = stepped(fig8, kept=kept)
     second, _ = stepped(fig8, foundation=first.foundation, kept=kept)
     sup1 = Superposition(fig8.params, track=fig8, kept=kept)
@@ -97,20 +98,20 @@ def test_second_passage_agrees_with_the_superposition_solver(fig8, kept):
     sup2 = Superposition(fig8.params, track=fig8, foundation=sup1.foundation, kept=kept)
     sup2.run()
     assert plastic_area(second) < 1.1 * plastic_area(first) < 0
-    assert abs(plastic_area(second) / plastic_area(sup2) - 1) < 2e-3
+    assert abs(plastic_area(second) / plastic_area(sup2) - 1) < 5e-4
 
 
 @pytest.mark.slow
 def test_a_car_a_pl_matches_newmark():
     """The four-axle car (u_el from its own steady state), hat load, at the shipped dx 0.04 m,
-    1000 Hz, against Newmark on the same grid at dt 5e-6 s: measured -6.99058e-4 against
-    -6.99527e-4 m^2, 6.7e-4 apart (at dx 0.1 m, 2000 Hz: 1.15e-3)."""
+    1000 Hz and 16 steps a sample, against Newmark on the same grid at dt 5e-6 s: measured
+    -6.99436e-4 against -6.99527e-4 m^2, 1.3e-4 apart (8.7e-4 at 8 steps a sample)."""
     params = load_params(CAR, ['domain.dx=0.04', 'numerics.f_max=1000.0', 'numerics.load=hat',
-                               'numerics.method=stepping', 'numerics.substeps=8'])
+                               'numerics.method=stepping', 'numerics.substeps=16'])
     sim = Stepping(params)
     sim.run()
     reference = newmark.plastic_area(params, 5e-6, x_end=params.domain.L + 30.0)
-    assert abs(plastic_area(sim) / reference - 1) < 1e-3
+    assert abs(plastic_area(sim) / reference - 1) < 3e-4
 
 
 def test_a_long_domain_gives_the_field_of_the_short_one():

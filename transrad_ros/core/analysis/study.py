@@ -291,7 +291,8 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
         ``rows``: per passage n = 1.. the results of :func:`run_one` for one passage
         (``A_pl`` the settlement accumulated up to it, ``w_pl_min``, ``events``,
         ``P_max_norm``, ``E_in``, ``E_in_axles``, ``dE_in``, ``E_left``, ``E_right``) and
-        ``zone_from``, ``zone_to`` [m] (the yielded nodes' extent, NaN if none); then
+        ``zone_from``, ``zone_to`` [m] (the yielded nodes' extent, NaN if none) and
+        ``wall_s`` [s] (the passage's own time, its set-up included); then
         :func:`shakedown` of the A_pl column, ``P_soft`` [W], ``status`` (``'ok'``, or
         ``'plastic_at_boundary'`` with the rows up to the passage that yielded there) and
         ``wall_s`` [s]. Passage 2's row is run_one's ``_2`` results (Fig. 17).
@@ -300,15 +301,18 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
         raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
     t0 = time.perf_counter()
     params, lin, P_soft, (t, P_lin, _, _) = _reference(overrides, False)
-    rows, foundation, kept, status = [], None, None, 'ok'
+    # the linear run's shared set-up (its elastic run is the first passage's w_A)
+    rows, foundation, kept, status = [], None, getattr(lin, 'kept', None), 'ok'
     try:
         for n in range(passages):
+            start = time.perf_counter()
             sim = make_solver(params, track=lin.track, foundation=foundation, kept=kept)
             row = _passage(params, sim, t, P_lin, P_soft, False)
             yielded = sim.track.x[sim.w_pl < 0]
             rows.append({'passage': n + 1, **row,
                          'zone_from': float(yielded.min()) if yielded.size else math.nan,
-                         'zone_to': float(yielded.max()) if yielded.size else math.nan})
+                         'zone_to': float(yielded.max()) if yielded.size else math.nan,
+                         'wall_s': time.perf_counter() - start})
             foundation, kept, sim = sim.foundation, sim.kept, None
             gc.collect()    # the zone (a cycle through its solver) freed before the next one
     except PlasticAtBoundary:

@@ -225,7 +225,7 @@ class Numerics:
     same grid (its cost does not grow with the train); or 'auto' (the default),
     superposition for a single axle and stepping for a train. Both of the last two step at
     h = dt / ``substeps`` with dt the output step of the frequency grid; 0 (the default)
-    takes the method's own (superposition 2, stepping 8).
+    takes the method's own (superposition 2, stepping 16).
     """
 
     f_max: float = 0.0

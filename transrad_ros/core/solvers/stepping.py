@@ -11,13 +11,18 @@ so that, subtracting w_A's equation from the whole one (Eqs. 22-23, scaled by EI
 with the right-hand side non-zero only at the nodes off A. w_c starts at rest and is stepped
 on the same 9-point stencil (Eq. 79) by the average-acceleration Newmark rule at
 h = dt / ``numerics.substeps``, with w_A between its samples by cubic Hermite interpolation of
-(w_A, w_A_t). Every node of [0, L] follows the law after each step (law.Foundation), a peak
-on B located on the cubic Hermite interpolant of the step; no candidate set is chosen, none
-can be missed. Outside [0, L] the grid goes on ``EXTENSION`` metres with the end nodes'
-foundation, the outer ``SPONGE`` metres of it damped up to ``SPONGE_GAIN`` times the track's
-so that w_c leaves without reflection. The cost of a step is a banded solve of the extended
-grid (its Cholesky factor redone at each event), whatever the train: memory and time per
-simulated second are linear in the domain's length and independent of the axles.
+(w_A, w_A_t). Every node of [0, L] follows the law after each step (law.Foundation): a step
+whose end leaves a branch is solved again on the branches the law switches it to from the
+step's start, until they reproduce themselves (at most ``TRIES`` solves, as the superposition
+solver settles its steps), a peak on B located on the cubic Hermite interpolant of the step.
+Each step's end state then belongs to its branches, and A_pl converges at second order in h;
+no candidate set is chosen, none can be missed. Outside [0, L] the grid goes on
+``EXTENSION`` metres with the end nodes' foundation, the outer ``SPONGE`` metres of it damped
+up to ``SPONGE_GAIN`` times the track's so that w_c leaves without reflection. A step costs
+one banded solve of the extended grid; a change of branch refactors only the rows it
+reaches (banded.refactor), whatever the train: memory and time per simulated second are
+linear in the domain's length and independent of the axles. The steps of a frame run
+compiled (stepping_kernels.frame).
 """
 from __future__ import annotations
 
@@ -39,7 +44,7 @@ from .zone_kernels import ITERATIONS, ZoneFoundation, coefficients
 
 EXTENSION, SPONGE = 15.0, 12.0      # [m] of grid past each end; the absorbing part of it
 SPONGE_GAIN = 50.0                  # damping at the outer end over the track's
-SUBSTEPS = 8                        # steps per output step unless numerics.substeps says
+SUBSTEPS = 16                       # steps per output step unless numerics.substeps says
 TRIES = ITERATIONS                  # solves of a step while its branches settle, at most
 
 
