@@ -206,36 +206,41 @@ class _Sweep:
 
     ``R`` (m, 2 BAND + 1, n), a view that may run backwards, is reduced in place: pivot rows
     0..stop-1 are eliminated from the rows below them (up to the last row of ``R``), which
-    keep the updated Schur complement. The multipliers and the scaled rows of U are kept for
-    the substitutions, which work on a right-hand side viewed the same way as ``R``.
+    keep the updated Schur complement. The factors stay in ``R``, which the sweep keeps: each
+    multiplier in the entry it eliminates (below the diagonal, in a column < stop), the
+    pivot rows of U scaled by their inverse pivots ``dinv``. The substitutions work on a
+    right-hand side viewed the same way as ``R``.
     """
 
     def __init__(self, R: np.ndarray, stop: int):
         m = R.shape[0]
-        self.stop = stop
-        self.L = np.zeros((stop, BAND, R.shape[2]), dtype=complex)
-        s0, s1, s2 = R.strides
+        self.stop, self.R = stop, R
         with np.errstate(divide='ignore', invalid='ignore'):    # a zero pivot: see below
             for j in range(stop):
                 h = min(BAND, m - 1 - j)
                 if h == 0:
                     break
-                # rows j+1+a, a < h, hold Z[j+1+a, j] at d = BAND-1-a and Z[j+1+a, j+1+b] at
-                # d = BAND-a+b: both are regular strided views (one row down, one column left)
-                column = as_strided(R[j + 1, BAND - 1], (h, R.shape[2]), (s0 - s1, s2))
-                block = as_strided(R[j + 1, BAND], (h, BAND, R.shape[2]), (s0 - s1, s1, s2))
-                mult = column / R[j, BAND]
-                column[...] = 0.0
-                block -= mult[:, None] * R[j, BAND + 1:]
-                self.L[j, :h] = mult
+                column, block = self._column(j, h), self._block(j, h)
+                column /= R[j, BAND]                             # the multipliers, in place
+                block -= column[:, None] * R[j, BAND + 1:]
         pivot = R[:stop, BAND]
-        small = ~(np.abs(pivot) > 1e-12 * np.abs(R[:stop]).max(axis=1))     # or not finite
+        small = ~(np.abs(pivot) > 1e-12 * np.abs(R[:stop, BAND:]).max(axis=1))  # or not finite
         if np.any(small):
             j, f = np.argwhere(small)[0]
             raise np.linalg.LinAlgError(
                 f'beam operator singular without pivoting at row {j}, frequency index {f}')
         self.dinv = 1.0 / pivot
-        self.U = R[:stop, BAND + 1:] * self.dinv[:, None]
+        R[:stop, BAND + 1:] *= self.dinv[:, None]
+
+    def _column(self, j: int, h: int) -> np.ndarray:
+        """Rows j+1..j+h's entries in column j (h, n): each one row down, one diagonal left."""
+        s0, s1, s2 = self.R.strides
+        return as_strided(self.R[j + 1, BAND - 1], (h, self.R.shape[2]), (s0 - s1, s2))
+
+    def _block(self, j: int, h: int) -> np.ndarray:
+        """Rows j+1..j+h's entries in columns j+1..j+BAND (h, BAND, n)."""
+        s0, s1, s2 = self.R.strides
+        return as_strided(self.R[j + 1, BAND], (h, BAND, self.R.shape[2]), (s0 - s1, s1, s2))
 
     def forward(self, f: np.ndarray) -> None:
         """Apply L^-1 to f (m, ..., n) in place: eliminate the pivot rows from the rows below."""
@@ -243,17 +248,19 @@ class _Sweep:
         extra = (slice(None),) + (None,) * (f.ndim - 2)         # right-hand sides between
         for j in range(self.stop):
             h = min(BAND, m - 1 - j)
-            f[j + 1:j + 1 + h] -= self.L[j, :h][extra] * f[j]
+            if h:
+                f[j + 1:j + 1 + h] -= self._column(j, h)[extra] * f[j]
 
     def back(self, x: np.ndarray) -> None:
         """Solve the pivot rows of U in place, bottom up; the rows below them hold x already."""
         m = x.shape[0]
         extra = (slice(None),) + (None,) * (x.ndim - 2)
+        R = self.R
         for j in range(self.stop - 1, -1, -1):
             h = min(BAND, m - 1 - j)
             x[j] *= self.dinv[j]
             if h:
-                x[j] -= (self.U[j, :h][extra] * x[j + 1:j + 1 + h]).sum(axis=0)
+                x[j] -= (R[j, BAND + 1:BAND + 1 + h][extra] * x[j + 1:j + 1 + h]).sum(axis=0)
 
 
 class Factorised:
@@ -288,7 +295,11 @@ class Factorised:
         self.window = (a, b)
         self.top = _Sweep(R[:b + 1], a)
         self.bottom = _Sweep(R[::-1, ::-1][:M - a], M - 1 - b)
-        self._middle_ref = R[a:b + 1].copy()
+        # rows a..b: their Schur complement, less the multipliers the sweeps left in them
+        middle = R[a:b + 1].copy()
+        column = np.arange(a, b + 1)[:, None] - BAND + np.arange(2 * BAND + 1)
+        middle[(column < a) | (column > b)] = 0.0
+        self._middle_ref = middle
         self._middle_ck = None
 
     def _middle(self, c: np.ndarray, k: np.ndarray) -> _Sweep:
