@@ -100,6 +100,12 @@ def energy_balance(x, t, w, w_dot, x_load, F0, rho, coefficient_log, a, b,
     }
 
 
+def section_nodes(x, x_c) -> slice:
+    """Return the 9 nodes of x whose stencils give the flux through the node nearest x_c."""
+    j = int(np.clip(round((x_c - x[0]) / (x[1] - x[0])), 4, len(x) - 5))
+    return slice(j - 4, j + 5)
+
+
 def free_field_flux(x, w, w_dot, w_e, w_dot_e, x_c):
     """Free-field power flux S^f(t) through the node nearest x_c (Eq. 76, scaled by EI).
 
@@ -112,8 +118,7 @@ def free_field_flux(x, w, w_dot, w_e, w_dot_e, x_c):
     w^f_dot', from the 9-point central stencils.
     """
     dx = x[1] - x[0]
-    j = int(np.clip(round((x_c - x[0]) / dx), 4, len(x) - 5))
-    nodes = slice(j - 4, j + 5)
+    nodes = section_nodes(x, x_c)
     wf = w[:, nodes] - w_e[:, nodes]
     vf = w_dot[:, nodes] - w_dot_e[:, nodes]
     d1, d2, d3 = (fornberg(range(-4, 5), m) / dx ** m for m in (1, 2, 3))

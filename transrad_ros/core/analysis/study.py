@@ -26,7 +26,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .energy import free_field_flux, spectral_energy_density, spectral_integral, train_power
+from .energy import (free_field_flux, section_nodes, spectral_energy_density, spectral_integral,
+                     train_power)
 from ..model.params import Params, from_flat, to_flat, with_overrides
 from ..solvers.factory import NumericalInstability, PlasticAtBoundary, make_solver
 from ..solvers.sequential import Simulation
@@ -164,8 +165,9 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     for name, x_c, side, sign in (('left', x_tc - SECTION, 0, -1.0),
                                   ('right', x_tc + SECTION, 1, 1.0)):
         w_e, w_dot_e = grid_eigenfield(homogeneous(params, side, sim.track.grid), res.t)
-        S, parts = free_field_flux(res.x, res.w[window], res.w_dot[window], w_e[window],
-                                   w_dot_e[window], x_c)
+        at = section_nodes(res.x, x_c)          # the section's stencil, not the whole field
+        S, parts = free_field_flux(res.x[at], res.w[window, at], res.w_dot[window, at],
+                                   w_e[window, at], w_dot_e[window, at], x_c)
         scale = sign * params.beam.EI
         out[f'E_{name}'] = float(scale * S.sum() * dt)
         if spectra:

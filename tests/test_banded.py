@@ -1,0 +1,52 @@
+"""The banded Cholesky factor of the stepping solver's step matrix, against LAPACK."""
+import numpy as np
+import pytest
+from scipy.linalg import solveh_banded
+
+from transrad_ros.core.linear import banded
+from transrad_ros.core.linear.stencil import CENTRAL_D4
+
+
+def step_matrix(n, rng):
+    """A step matrix of the 9-point stencil (dx 0.04 m) with a diagonal varying by node."""
+    d4 = CENTRAL_D4[4:] / 0.04 ** 4
+    return d4, d4[0] + 2e5 * (1.0 + rng.random(n))
+
+
+def lapack(d4, diagonal, b):
+    ab = np.zeros((banded.BAND + 1, diagonal.size))
+    ab[banded.BAND] = diagonal
+    for d in range(1, banded.BAND + 1):
+        ab[banded.BAND - d, d:] = d4[d]
+    return solveh_banded(ab, b)
+
+
+@pytest.mark.parametrize('n', [12, 13, 2001, 2002])
+def test_the_factor_solves_as_lapack(n):
+    """Small and step-sized matrices: agreement to 1e-12."""
+    rng = np.random.default_rng(n)
+    d4, diagonal = step_matrix(n, rng)
+    b = rng.standard_normal(n)
+    x = banded.solve(banded.cholesky(diagonal, d4), b)
+    ref = lapack(d4, diagonal, b)
+    assert np.abs(x - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize('rows', [(3, 9), (990, 1010), (1998, 2000)])
+def test_a_refactor_is_the_factor_of_the_changed_matrix(rows):
+    """Rows changed at the start, inside, at the end: the updated factor solves as the
+    changed matrix (to round-off: the rows it leaves are those the change no longer
+    reaches, measured 27 rows past the last changed one)."""
+    rng = np.random.default_rng(7)
+    n = 2001
+    d4, diagonal = step_matrix(n, rng)
+    F = banded.cholesky(diagonal, d4)
+    first, last = rows
+    diagonal[first:last + 1] += 5e6 * rng.random(last + 1 - first)
+    stop = banded.refactor(diagonal, d4, F, first, last)
+    assert stop <= min(n - 1, last + 100)
+    b = rng.standard_normal(n)
+    ref = lapack(d4, diagonal, b)
+    assert np.abs(banded.solve(F, b) - ref).max() < 1e-12 * np.abs(ref).max()
+    assert np.abs(banded.solve(banded.cholesky(diagonal, d4), b) - ref).max() < \
+        1e-12 * np.abs(ref).max()
