@@ -1,7 +1,7 @@
 """transrad-study: the paper's parametric studies (Sects. 4.3-4.5) and the design query.
 
 ``transrad-study NAME`` runs the sweep of one figure on parallel Dask workers (a local
-cluster, or the scheduler given by --scheduler), caches every run under a hash of its full
+cluster, or the scheduler given by --scheduler; with --workers 1, in this process), caches
 parameters and of the core's source (an interrupted sweep resumes), and writes
 ``OUT/NAME/results.csv`` and ``OUT/NAME/NAME.png``/``.svg``. Runs use dx 0.04 m and f_max
 1000 Hz unless --set says otherwise: A_pl within 0.5 % of its converged value for Fig. 8,
@@ -139,7 +139,7 @@ def parse(argv=None):
                     help='existing Dask scheduler (default: a local cluster)')
     ap.add_argument('--workers', type=int, default=2,
                     help='local cluster workers (processes; a 1.05 c_min run at dx 0.04 m '
-                         'takes about 8 GB)')
+                         'takes about 8 GB); 1: the runs in this process, no cluster')
     ap.add_argument('--cache', default='out/study/cache', help='folder of cached runs')
     ap.add_argument('-o', '--output', default='out/study', help='results go to OUTPUT/NAME/')
     ap.add_argument('--bound', type=float, help='design: largest acceptable |A_pl| [m^2]')
@@ -172,6 +172,29 @@ def dask_compute(client):
         for future in tqdm(as_completed(futures), total=len(futures), unit='run'):
             yield index[id(future)], future.result()
     return compute
+
+
+def serial_compute(points, **options):
+    """Compute the runs one after another in this process (:func:`serial`), with progress."""
+    from tqdm import tqdm
+
+    from ..core.analysis.study import serial
+    yield from tqdm(serial(points, **options), total=len(points), unit='run')
+
+
+@contextmanager
+def open_compute(scheduler: str | None, workers: int):
+    """Yield the ``compute`` of the runs: in this process for one local worker, else Dask's.
+
+    One local worker is this process: no cluster to start, no worker to spawn and no
+    results to send (a settlement study's 10 passages on 150 m: 60 s, against 76-98 s on a
+    one-worker cluster).
+    """
+    if workers == 1 and not scheduler:
+        yield serial_compute
+        return
+    with open_client(scheduler, workers) as client:
+        yield dask_compute(client)
 
 
 @contextmanager
@@ -425,8 +448,7 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     cache = Cache(args.cache)
     t0 = time.perf_counter()
-    with open_client(args.scheduler, args.workers) as client:
-        compute = dask_compute(client)
+    with open_compute(args.scheduler, args.workers) as compute:
         if args.name == 'design':
             summary, computed = design(args, base, cache, compute, out)
         elif args.name == 'fig14':
