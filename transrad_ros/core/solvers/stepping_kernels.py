@@ -165,7 +165,7 @@ def _crossing(u1, ud1, branch, lower, upper):  # pragma: no cover (compiled)
 @numba.njit(cache=True, nogil=True)
 def _settle(state, saved, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, scale, rho, h,
             tries, changes):  # pragma: no cover (compiled)
-    """Settle a step whose end (u1, ud1) leaves its branches; return (active, changes).
+    """Settle a step whose end (u1, ud1) leaves its branches; return (moved, changes).
 
     Each try switches the nodes that cross the bounds of the step's starting branches
     (law._switch on them alone: the others keep their branch), from the starting state
@@ -245,7 +245,7 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
         if plastic:
             _settlement(state, start, w_A, v_A, u1, ud1)
             count = 0
-            leaves = False
+            leaves = False          # the test of _crossing, stopped at the first node
             for j in range(M):
                 if (u1[j] > branches.upper[j] or u1[j] < branches.lower[j]
                         or (zone.branch[j] == law.B and ud1[j] < 0.0)):
