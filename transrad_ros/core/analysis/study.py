@@ -303,8 +303,7 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
         raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
     t0 = time.perf_counter()
     params, lin, P_soft, (t, P_lin, _, _) = _reference(overrides, False)
-    # the linear run's shared set-up (its elastic run is the first passage's w_A)
-    rows, foundation, kept, status = [], None, getattr(lin, 'kept', None), 'ok'
+    rows, foundation, kept, status = [], None, None, 'ok'
     try:
         for n in range(passages):
             start = time.perf_counter()
