@@ -187,7 +187,7 @@ def open_compute(scheduler: str | None, workers: int):
     """Yield the ``compute`` of the runs: in this process for one local worker, else Dask's.
 
     One local worker is this process: no cluster to start, no worker to spawn and no
-    results to send (a settlement study's 10 passages on 150 m: 60 s, against 76-98 s on a
+    results to send (a settlement study's 10 passages on 150 m: 65 s, against 76-98 s on a
     one-worker cluster).
     """
     if workers == 1 and not scheduler:

@@ -23,20 +23,8 @@ def cholesky(diagonal: np.ndarray, off: np.ndarray) -> np.ndarray:  # pragma: no
     Returns L (BAND + 1, N), its diagonal stored as 1 / L[i, i] (a multiplication in the
     solve's dependent chain instead of a division). The matrix must be positive definite.
     """
-    n = diagonal.size
-    L = np.zeros((BAND + 1, n))
-    for i in range(n):
-        # row i of L: L[i, j] for j = i - d, from the farthest diagonal in
-        for d in range(min(BAND, i), 0, -1):
-            j = i - d
-            total = off[d]
-            for e in range(d + 1, min(BAND, i) + 1):       # m = i - e < j
-                total -= L[e, i] * L[e - d, j]
-            L[d, i] = total * L[0, j]
-        total = diagonal[i]
-        for d in range(1, min(BAND, i) + 1):
-            total -= L[d, i] * L[d, i]
-        L[0, i] = 1.0 / np.sqrt(total)
+    L = np.zeros((BAND + 1, diagonal.size))
+    refactor(diagonal, off, L, 0, diagonal.size - 1)    # every row: none is the old one
     return L
 
 

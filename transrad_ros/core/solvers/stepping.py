@@ -90,7 +90,7 @@ class Stepping(Solver):
         dk, dc = (np.r_[np.zeros(n), d, np.zeros(n)] for d in self._branches[:2])
         d4 = CENTRAL_D4[4:] / tr.dx ** 4         # D4's diagonal and off-diagonals
         rho = tr.sc.rho
-        diagonal = d4[0] + k_A - dk + 2.0 / h * (c_A - dc) + 4.0 * rho / h ** 2
+        diagonal = kernels.step_diagonal(d4[0], k_A, c_A, dk, dc, rho, h)
         self._matrix = kernels.StepMatrix(diagonal, banded.cholesky(diagonal, d4), d4, k_A,
                                           c_A, n)
         self._state = kernels.Correction(*(np.zeros(x.size) for _ in range(3)))

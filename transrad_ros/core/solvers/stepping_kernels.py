@@ -65,6 +65,15 @@ class Branches(NamedTuple):
 
 
 @numba.njit(cache=True, nogil=True)
+def step_diagonal(d4, k_A, c_A, dk, dc, rho, h):  # pragma: no cover (compiled)
+    """Return the step matrix's diagonal: D4's + k + 2 c / h + 4 rho / h^2.
+
+    k = k_A - dk and c = c_A - dc; scalars or arrays alike (the nodes' entries).
+    """
+    return d4 + k_A - dk + 2.0 / h * (c_A - dc) + 4.0 * rho / h ** 2
+
+
+@numba.njit(cache=True, nogil=True)
 def hermite(w0, v0, w1, v1, dt, th, w_A, v_A):  # pragma: no cover (compiled)
     """Write (w_A, w_A_t) at the fraction th of a sample step dt into ``w_A``, ``v_A``.
 
@@ -128,8 +137,8 @@ def _take(matrix, branches, zone, scale, rho, h):  # pragma: no cover (compiled)
         dc = zone.c_elastic[j] - (zone.c_S if b == law.S else zone.c[j])
         if dk != branches.dk[j] or dc != branches.dc[j]:
             i = matrix.start + j
-            matrix.diagonal[i] = (matrix.d4[0] + matrix.k_A[i] - dk
-                                  + 2.0 / h * (matrix.c_A[i] - dc) + 4.0 * rho / h ** 2)
+            matrix.diagonal[i] = step_diagonal(matrix.d4[0], matrix.k_A[i], matrix.c_A[i], dk,
+                                               dc, rho, h)
             first = i if first < 0 else first
             last = i
             changed = True
