@@ -101,10 +101,10 @@ def _analytic_eigenfield():
     from transrad_ros.core.analysis import study
     from transrad_ros.core.linear.track import Track
 
-    def analytic(params, t):
+    def analytic(params, grid, t, nodes):
         track = Track(params)
         field = track.train_field(track.eigen[0])
-        xi = track.x[None, :] - track.v * t[:, None]
+        xi = track.x[None, nodes] - track.v * t[:, None]
         return field(xi), field.velocity(xi)
     study.grid_eigenfield = analytic
 

@@ -7,12 +7,12 @@ from transrad_ros.cli.study import RADIATION, RADIATION_DEFAULTS
 from transrad_ros.config import load_params
 from transrad_ros.core.reference import newmark
 from transrad_ros.core.reference.benchmark import free_field_energy_for
-from transrad_ros.core.analysis.energy import (free_field_flux, spectral_energy_density,
-                                               spectral_integral)
+from transrad_ros.core.analysis.energy import (free_field_flux, section_nodes,
+                                               spectral_energy_density, spectral_integral)
 from transrad_ros.core.solvers.factory import make_solver
 from transrad_ros.core.solvers.sequential import Simulation
-from transrad_ros.core.analysis.study import (SECTION, _radiated, case, homogeneous,
-                                              radiation_start)
+from transrad_ros.core.analysis.study import (SECTION, _radiated, case, grid_eigenfield,
+                                              homogeneous, radiation_start)
 from transrad_ros.core.linear.track import Track
 
 SETS = ['domain.dx=0.1', 'numerics.f_max=500.0', 'foundation.damping=constant',
@@ -45,6 +45,22 @@ def test_flux_in_time_and_from_the_spectrum_agree():
     assert E_f < 0                                           # the free field runs left
     assert spectral_integral(omega, E_s, len(t)) == pytest.approx(E_f, rel=1e-6)
     assert np.all(np.isfinite(E_s))
+
+
+def test_section_eigenfield_is_the_homogeneous_run_at_its_nodes():
+    """grid_eigenfield inverts the section's nodes only, by the direct trapezoidal sum: the
+    homogeneous track's whole run (one FFT over every node) at those nodes, to 1e-13 of its
+    peak (9e-15 and 2e-14 measured); on another frequency grid it is refused."""
+    params = load_params(CONFIG / 'soft_to_stiff.yaml', MEASURED + SETS)
+    grid = Track(params).grid
+    medium = homogeneous(params, 1, grid)
+    run = Simulation(medium).run()
+    at = section_nodes(run.x, params.transition.x_tc + SECTION)
+    w, w_dot = grid_eigenfield(medium, grid, run.t[5:], at)
+    assert np.abs(w - run.w[5:, at]).max() < 1e-13 * np.abs(run.w).max()
+    assert np.abs(w_dot - run.w_dot[5:, at]).max() < 1e-13 * np.abs(run.w_dot).max()
+    with pytest.raises(ValueError, match='frequency grid is not the case'):
+        grid_eigenfield(homogeneous(params, 1), grid, run.t, at)
 
 
 @pytest.mark.parametrize('n', [512, 513])
@@ -82,7 +98,7 @@ def test_linear_radiated_energy_matches_the_exact_value_on_both_sides():
     """
     params = case(ABRUPT)
     sim = Simulation(params)
-    radiated = _radiated(params, sim, sim.run(), False)
+    radiated = _radiated(params, sim.track, sim.run(), False)
     x_tc = params.transition.x_tc
     assert radiated['E_left'] == pytest.approx(-free_field_energy_for(params, x_tc - SECTION),
                                                rel=2e-4)
@@ -117,5 +133,5 @@ def test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid():
     params = case({**RADIATION_DEFAULTS, **RADIATION, 'transition.l_t': 0.1,
                    'numerics.load': 'hat'})
     sim = make_solver(params)
-    radiated = _radiated(params, sim, sim.run(), False)
+    radiated = _radiated(params, sim.track, sim.run(), False)
     assert radiated['E_right'] == pytest.approx(newmark_radiated_right(params, 1e-5), rel=7e-3)

@@ -189,9 +189,9 @@ def test_a_bogies_steady_power_is_its_axles_on_the_steady_state(homogeneous_case
     inside = (res.x_load > 7.5) & (res.x_load < 17.5)
     field = sim.track.train_field(sim.track.eigen[0])
     steady = params.load.F0 * sim.track.v * field(-sim.track.offsets, 1)
-    assert soft_power(sim) == pytest.approx(steady.sum(), rel=1e-12)
+    assert soft_power(sim.track) == pytest.approx(steady.sum(), rel=1e-12)
     assert np.abs(np.nanmean(axles[inside], axis=0) - steady).max() < 2e-3 * steady.sum()
-    assert np.nanmean(total[inside]) == pytest.approx(soft_power(sim), rel=1e-3)
+    assert np.nanmean(total[inside]) == pytest.approx(soft_power(sim.track), rel=1e-3)
 
 
 @pytest.mark.parametrize('reference', ['train', 'axle'])

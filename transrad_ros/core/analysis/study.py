@@ -29,9 +29,12 @@ import numpy as np
 from .energy import (free_field_flux, section_nodes, spectral_energy_density, spectral_integral,
                      train_power)
 from ..model.params import Params, from_flat, to_flat, with_overrides
+from ..solvers.contract import Frames
 from ..solvers.factory import NumericalInstability, PlasticAtBoundary, make_solver
+from ..solvers.kept import Kept
 from ..solvers.sequential import Simulation
-from ..linear.track import check_resolution
+from ..linear.laplace import FrequencyGrid
+from ..linear.track import check_resolution, Track
 
 # A_pl by superposition with the impulses within 0.5 % of its converged value at Fig. 8,
 # zeta 0.20 and 1.05 c_min (-0.09, -0.28, +0.04 %; docs/convergence.md): dx 0.1 m is 3.5 % off
@@ -39,6 +42,7 @@ from ..linear.track import check_resolution
 # 4000 Hz. The passing check (Track.check_speed) then admits speeds down to about 0.16 c_min.
 STUDY_DEFAULTS = {'domain.dx': 0.04, 'numerics.f_max': 0.0}     # the method's own: 1000 Hz
 SCHEMA = 5          # bump when run_one's definitions change: old cache entries then miss
+EIGENFIELD_BLOCK = 256  # times the eigenfield's direct inversion sums at once (memory)
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
 
@@ -68,27 +72,26 @@ def cache_key(params: Params, passages: int = 1, spectra: bool = False,
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def soft_power(sim: Simulation) -> float:
-    """Steady-state power input on the soft side [W] (Fig. 16).
+def soft_power(tr: Track) -> float:
+    """Steady-state power input on the soft side of a track [W] (Fig. 16).
 
     P_soft = sum_j F_j v w'(x_j) over the axles, w the train's steady state there; one
     axle: F0 v w^e'(0).
     """
-    tr = sim.track
     soft = 0 if tr.params.transition.direction == 'soft_to_stiff' else 1
     slope = tr.train_field(tr.eigen[soft])(-tr.offsets, 1)
     return float(tr.v * np.dot(tr.params.axle_loads(), slope))
 
 
-def _power(params: Params, sim: Simulation,
+def _power(params: Params, track: Track, res: Frames,
            spectra: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
     """Return times [s], power input P^in [W] in all and per axle, and the radiation.
 
-    The power is :func:`~.energy.train_power`'s: NaN where no axle (or that axle) is inside.
+    ``res`` are a run's frames over ``track``. The power is :func:`~.energy.train_power`'s:
+    NaN where no axle (or that axle) is inside.
     """
-    res = sim.run()
-    return (res.t, *train_power(params, res.x, res.w_dot, res.x_load),
-            _radiated(params, sim, res, spectra))
+    return (res.t, *train_power(params, track.x, res.w_dot, res.x_load),
+            _radiated(params, track, res, spectra))
 
 
 def homogeneous(params: Params, side: int, grid=None) -> Params:
@@ -128,25 +131,33 @@ def radiation_start(track) -> float:
     return tr.x_tc - 0.5 * tr.l_t - track.lead(track.eigen[0])
 
 
-@functools.lru_cache(maxsize=2)       # a case's nonlinear run and its linear twin share them
-def _eigenfield_run(params: Params):
-    return Simulation(params).run()
+@functools.lru_cache(maxsize=2)       # a case's passages and its linear run share them
+def _eigenfield_interval(params: Params):
+    sim = Simulation(params)        # linear, one speed: one interval holds the whole run
+    return sim.track, sim.interval
 
 
-def grid_eigenfield(params: Params, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return w, w_dot (time, node) of the run of ``params`` at the times t of a case's run.
+def grid_eigenfield(params: Params, grid: FrequencyGrid, t: np.ndarray,
+                    nodes: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Return w, w_dot (time, node) of the run of ``params`` at times t [s] and ``nodes``.
 
-    ``params`` is a homogeneous track on the case's grid (:func:`homogeneous`): its run is
-    the eigenfield w^e of Eq. (76) as the grid carries it, not the analytic one.
+    ``params`` is a homogeneous track on the case's frequency grid ``grid`` (refused on
+    another: see :func:`homogeneous`): its run is the eigenfield w^e of Eq. (76) as the grid
+    carries it, not the analytic one. Only the nodes asked for are inverted, by the direct
+    sum of the trapezoidal rule (the run's FFT gives the same to round-off, 3e-14 of the
+    peak, over every node).
     """
-    res = _eigenfield_run(params)
-    if not np.array_equal(res.t, t):
-        raise ValueError('the homogeneous track\'s frames are not the case\'s: give it the '
-                         'case\'s frequency grid (homogeneous(..., grid))')
-    return res.w, res.w_dot
+    track, interval = _eigenfield_interval(params)
+    g = track.grid
+    if (g.n, g.domega, g.sigma) != (grid.n, grid.domega, grid.sigma):
+        raise ValueError('the homogeneous track\'s frequency grid is not the case\'s: give it '
+                         'the case\'s (homogeneous(..., grid))')
+    parts = [interval.state_at(track, t[i:i + EIGENFIELD_BLOCK], nodes)
+             for i in range(0, max(len(t), 1), EIGENFIELD_BLOCK)]
+    return np.concatenate([w for w, _ in parts]), np.concatenate([v for _, v in parts])
 
 
-def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
+def _radiated(params: Params, track: Track, res: Frames, spectra: bool) -> dict:
     """Free-field energy [J] through the cross-sections SECTION m left and right of x_tc.
 
     ``E_left`` is the energy running left (-x) at the left section, ``E_right`` the energy
@@ -159,15 +170,16 @@ def _radiated(params: Params, sim: Simulation, res, spectra: bool) -> dict:
     to ``E_left``, ``E_right``.
     """
     x_tc, dt = params.transition.x_tc, res.t[1] - res.t[0]
-    window = res.x_load >= radiation_start(sim.track)
+    window = res.x_load >= radiation_start(track)
     t = res.t[window]
     out = {}
     for name, x_c, side, sign in (('left', x_tc - SECTION, 0, -1.0),
                                   ('right', x_tc + SECTION, 1, 1.0)):
-        w_e, w_dot_e = grid_eigenfield(homogeneous(params, side, sim.track.grid), res.t)
-        at = section_nodes(res.x, x_c)          # the section's stencil, not the whole field
-        S, parts = free_field_flux(res.x[at], res.w[window, at], res.w_dot[window, at],
-                                   w_e[window, at], w_dot_e[window, at], x_c)
+        at = section_nodes(track.x, x_c)        # the section's stencil, not the whole field
+        w_e, w_dot_e = grid_eigenfield(homogeneous(params, side, track.grid), track.grid, t,
+                                       at)
+        S, parts = free_field_flux(track.x[at], res.w[window, at], res.w_dot[window, at],
+                                   w_e, w_dot_e, x_c)
         scale = sign * params.beam.EI
         out[f'E_{name}'] = float(scale * S.sum() * dt)
         if spectra:
@@ -184,9 +196,9 @@ def _energy(t, P) -> np.ndarray:
     return np.trapezoid(np.nan_to_num(P), t, axis=0)
 
 
-def _passage(params: Params, sim: Simulation, t, P_lin, P_soft, spectra: bool) -> dict:
-    """Results of one finished passage against the linear run's power input P_lin."""
-    _, P, P_axles, radiated = _power(params, sim, spectra)
+def _passage(params: Params, sim, t, P_lin, P_soft, spectra: bool) -> dict:
+    """Results of one passage (a solver, run here) against the linear run's power P_lin."""
+    _, P, P_axles, radiated = _power(params, sim.track, sim.run(), spectra)
     return {**radiated, 'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
@@ -196,11 +208,17 @@ def _passage(params: Params, sim: Simulation, t, P_lin, P_soft, spectra: bool) -
 
 
 def _reference(overrides: Mapping[str, Any], spectra: bool):
-    """Return the case, its linear run, P_soft and the linear run's :func:`_power`."""
+    """Return the case, the Kept of its passages, P_soft and the linear run's :func:`_power`.
+
+    The linear run is the elastic run that the passages share (:meth:`~.kept.Kept.elastic`,
+    the sequential method's linear interval): solved once, for it and for them.
+    """
     params = case(overrides)
-    linear = case({**overrides, 'foundation.plastic': False})
-    lin = make_solver(linear)
-    return params, lin, soft_power(lin), _power(linear, lin, spectra)
+    kept = Kept(Track(params))
+    elastic = kept.elastic(params)
+    n, s = elastic.samples_until(math.inf), elastic.samples     # the whole passage
+    linear = Frames(s.t[:n], s.w[:n], s.w_dot[:n], s.x_load[:n])
+    return params, kept, soft_power(kept.track), _power(params, kept.track, linear, spectra)
 
 
 def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = False) -> dict:
@@ -234,18 +252,19 @@ def run_one(overrides: Mapping[str, Any], passages: int = 1, spectra: bool = Fal
     if passages not in (1, 2):
         raise ValueError(f'passages must be 1 or 2, got {passages!r}')
     t0 = time.perf_counter()
-    params, lin, P_soft, (t, P_lin, P_lin_axles, radiated_lin) = _reference(overrides, spectra)
+    params, kept, P_soft, linear = _reference(overrides, spectra)
+    t, P_lin, P_lin_axles, radiated_lin = linear
     out = {'P_soft': P_soft, 'P_lin_max_norm': float(np.nanmax(P_lin) / P_soft),
            'E_in_lin': float(_energy(t, P_lin)),
            'E_in_axles_lin': _energy(t, P_lin_axles).tolist(),
            **{f'{k}_lin': v for k, v in radiated_lin.items()}}
     names = ('A_pl', 'w_pl_min', 'events', 'P_max_norm', 'E_in', 'dE_in', 'E_left', 'E_right')
     try:
-        first = make_solver(params, track=lin.track)      # the same case: reuse its operators
+        first = make_solver(params, track=kept.track, kept=kept)
         out.update(_passage(params, first, t, P_lin, P_soft, spectra))
         if passages == 2:
-            second = make_solver(params, track=first.track, foundation=first.foundation,
-                                 kept=first.kept)
+            second = make_solver(params, track=kept.track, foundation=first.foundation,
+                                 kept=kept)
             out.update({f'{k}_2': v for k, v in
                         _passage(params, second, t, P_lin, P_soft, spectra).items()})
         out['status'] = 'ok'
@@ -302,19 +321,19 @@ def run_settlement(overrides: Mapping[str, Any], passages: int = 100) -> dict:
     if not (isinstance(passages, int) and passages >= 1):
         raise ValueError(f'passages must be an integer >= 1, got {passages!r}')
     t0 = time.perf_counter()
-    params, lin, P_soft, (t, P_lin, _, _) = _reference(overrides, False)
-    rows, foundation, kept, status = [], None, None, 'ok'
+    params, kept, P_soft, (t, P_lin, _, _) = _reference(overrides, False)
+    rows, foundation, status = [], None, 'ok'
     try:
         for n in range(passages):
             start = time.perf_counter()
-            sim = make_solver(params, track=lin.track, foundation=foundation, kept=kept)
+            sim = make_solver(params, track=kept.track, foundation=foundation, kept=kept)
             row = _passage(params, sim, t, P_lin, P_soft, False)
             yielded = sim.track.x[sim.w_pl < 0]
             rows.append({'passage': n + 1, **row,
                          'zone_from': float(yielded.min()) if yielded.size else math.nan,
                          'zone_to': float(yielded.max()) if yielded.size else math.nan,
                          'wall_s': time.perf_counter() - start})
-            foundation, kept, sim = sim.foundation, sim.kept, None
+            foundation, sim = sim.foundation, None
             gc.collect()    # the zone (a cycle through its solver) freed before the next one
     except PlasticAtBoundary:
         status = 'plastic_at_boundary'
