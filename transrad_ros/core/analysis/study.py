@@ -145,16 +145,25 @@ def grid_eigenfield(params: Params, grid: FrequencyGrid, t: np.ndarray,
     another: see :func:`homogeneous`): its run is the eigenfield w^e of Eq. (76) as the grid
     carries it, not the analytic one. Only the nodes asked for are inverted, by the direct
     sum of the trapezoidal rule (the run's FFT gives the same to round-off, 3e-14 of the
-    peak, over every node).
+    peak, over every node). The arrays are read-only: the passages of a case share them.
     """
-    track, interval = _eigenfield_interval(params)
-    g = track.grid
+    g = _eigenfield_interval(params)[0].grid
     if (g.n, g.domega, g.sigma) != (grid.n, grid.domega, grid.sigma):
         raise ValueError('the homogeneous track\'s frequency grid is not the case\'s: give it '
                          'the case\'s (homogeneous(..., grid))')
+    t = np.ascontiguousarray(t, dtype=float)
+    return _eigenfield_at(params, t.tobytes(), nodes.start, nodes.stop)
+
+
+@functools.lru_cache(maxsize=4)   # both sections' for every passage (the same window)
+def _eigenfield_at(params: Params, times: bytes, start: int, stop: int):
+    track, interval = _eigenfield_interval(params)
+    t, nodes = np.frombuffer(times), slice(start, stop)
     parts = [interval.state_at(track, t[i:i + EIGENFIELD_BLOCK], nodes)
              for i in range(0, max(len(t), 1), EIGENFIELD_BLOCK)]
-    return np.concatenate([w for w, _ in parts]), np.concatenate([v for _, v in parts])
+    w, w_dot = (np.concatenate([part[i] for part in parts]) for i in (0, 1))
+    w.flags.writeable = w_dot.flags.writeable = False
+    return w, w_dot
 
 
 def _radiated(params: Params, track: Track, res: Frames, spectra: bool) -> dict:
