@@ -101,6 +101,50 @@ def test_second_passage_agrees_with_the_superposition_solver(fig8, kept):
     assert abs(plastic_area(second) / plastic_area(sup2) - 1) < 5e-4
 
 
+def second_passages(params):
+    """A_pl's increments in a second passage over the foundation Newmark's first one left
+    (dt 5e-6 s), by stepping and by Newmark; also the first passage's A_pl by each."""
+    track = Track(params)
+    x_end = track.v * track.duration                    # the leading axle at the passage's end
+    first = newmark.passage(params, 5e-6, x_end)
+    second = newmark.passage(params, 5e-6, x_end, foundation=first.foundation)
+    one = Stepping(params, track=track)
+    one.run()
+    two = Stepping(params, track=track, foundation=first.foundation, kept=one.kept)
+    two.run()
+    return ((plastic_area(one), first.A_pl),
+            (plastic_area(two) - first.A_pl, second.A_pl - first.A_pl))
+
+
+@pytest.mark.slow
+def test_a_second_passage_matches_newmark():
+    """Fig. 8 (dx 0.1 m, 2000 Hz, hat load, 16 steps a sample), a second passage over the
+    foundation Newmark's first one left: A_pl grows by -1.05477e-5 against Newmark's
+    -1.05787e-5 m^2, 2.9e-3 apart (the first passage 1.0e-4). Handed on nothing (the virgin
+    track) the second passage would add the first one's -7.36e-5."""
+    params = load_params(CASE, MEASURED + ['numerics.load=hat', 'numerics.method=stepping',
+                                           'numerics.substeps=16'])
+    (first, first_newmark), (added, added_newmark) = second_passages(params)
+    assert abs(first / first_newmark - 1) < 2e-4
+    assert abs(added / added_newmark - 1) < 4e-3
+
+
+@pytest.mark.slow
+def test_a_cars_second_passage_is_within_two_percent_of_newmark():
+    """The car (dx 0.1 m, 2000 Hz, hat load), the same: A_pl grows by -1.25851e-3 against
+    Newmark's -1.23908e-3 m^2, 1.6 % apart, where the first passage is 1.1e-3 apart. Each
+    is converged in its own step (16 or 32 steps a sample: 1e-4; dt 5e-6 or 2.5e-6 s: 1e-5)
+    and the stepping in f_max (3000 and 3900 Hz: 2e-6); the superposition solver gives
+    -1.25977e-3. The car's second passage digs new dips about 2.5 m apart, where a node
+    yields in one solution and not in the other (docs/trains.md: how well it is
+    determined)."""
+    params = load_params(CAR, MEASURED + ['numerics.load=hat', 'numerics.method=stepping',
+                                          'numerics.substeps=16'])
+    (first, first_newmark), (added, added_newmark) = second_passages(params)
+    assert abs(first / first_newmark - 1) < 1.5e-3
+    assert abs(added / added_newmark - 1) < 0.02
+
+
 @pytest.mark.slow
 def test_a_car_a_pl_matches_newmark():
     """The four-axle car (u_el from its own steady state), hat load, at the shipped dx 0.04 m,

@@ -26,6 +26,7 @@ from ..linear.track import Track
 
 EXTENSION, SPONGE = 40.0, 25.0      # [m] added at each end; the absorbing part of it
 BETA, GAMMA = 0.25, 0.5             # average acceleration: unconditionally stable, no damping
+STATE = ('branch', 'u_m', 'R_m')    # a node's foundation state, which passages hand on
 
 
 @dataclass
@@ -33,9 +34,10 @@ class Passage:
     """A Newmark passage over [0, L]: plastic deformation and when each node first yielded.
 
     ``w_pl`` [m] (M,) on the track's nodes; ``first_yield`` [s] (M,): the end of the step in
-    which the node left branch A (NaN: never); ``switches``: branch changes in all; ``t``
-    [s] (K,): the start and the step ends, and ``w``, ``w_dot`` [m, m/s] (K, P) then at the
-    probed nodes.
+    which the node left branch A (NaN: never, or before this passage); ``switches``: branch
+    changes in all; ``t`` [s] (K,): the start and the step ends, and ``w``, ``w_dot`` [m,
+    m/s] (K, P) then at the probed nodes; ``foundation``: the state of [0, L] at the end,
+    which a next passage may start from.
     """
 
     x: np.ndarray
@@ -45,6 +47,7 @@ class Passage:
     t: np.ndarray
     w: np.ndarray
     w_dot: np.ndarray
+    foundation: Foundation
 
     @property
     def A_pl(self) -> float:
@@ -57,12 +60,15 @@ def plastic_area(params: Params, dt: float, x_end: float = 60.0) -> float:
     return passage(params, dt, x_end).A_pl
 
 
-def passage(params: Params, dt: float, x_end: float = 60.0, probes=()) -> Passage:
+def passage(params: Params, dt: float, x_end: float = 60.0, probes=(),
+            foundation: Foundation | None = None) -> Passage:
     """Run the train's leading axle from x = 0 to ``x_end`` [m] in steps dt [s].
 
     ``probes`` are indices of the track's nodes whose w and w_dot the passage records at
     every step. Past x = L the domain extends with the run, so that the load stays
-    EXTENSION - SPONGE ahead of the sponge.
+    EXTENSION - SPONGE ahead of the sponge. ``foundation`` is the state of [0, L] that an
+    earlier passage left (its ``foundation``, or a solver's); None: the virgin track. The
+    beam starts from the train's eigenfield either way, as the solvers' passages do.
     """
     tr, sc = Track(params), scaled(params)
     # the axles behind the leading one start left of x = 0: the extension takes them in ahead
@@ -78,6 +84,10 @@ def passage(params: Params, dt: float, x_end: float = 60.0, probes=()) -> Passag
     fnd = Foundation(k={h: extended(tr.k[h]) for h in 'ABCD'},
                      c=extended(tr.c) * (1.0 + 200.0 * outer ** 2), c_S=sc.c_S,
                      u_el=tr.u_el, switch_ratio=params.foundation.switch_ratio)
+    inside = slice(n_left, n_left + tr.M)
+    if foundation is not None:
+        for name in STATE:
+            getattr(fnd, name)[inside] = getattr(foundation, name)
     offsets = np.arange(-4, 5)
     D4 = sp.diags([np.full(x.size - abs(o), CENTRAL_D4[o + 4]) for o in offsets], offsets,
                   format='csc') / dx ** 4
@@ -125,7 +135,9 @@ def passage(params: Params, dt: float, x_end: float = 60.0, probes=()) -> Passag
             first_yield[left_a] = t
             lu, k, c, R_h = branch_operator()
             w_ddot = (load(t) - D4 @ w - k * w + R_h - c * w_dot) / rho    # the new force
-    inside = (x >= 0.0) & (x <= tr.L)
+    end = tr.virgin_foundation(params.foundation.switch_ratio)
+    for name in STATE:
+        getattr(end, name)[:] = getattr(fnd, name)[inside]
     return Passage(x=x[inside], w_pl=fnd.w_pl[inside], first_yield=first_yield[inside],
                    switches=switches, t=np.arange(steps + 1) * dt, w=w_probed,
-                   w_dot=w_dot_probed)
+                   w_dot=w_dot_probed, foundation=end)
