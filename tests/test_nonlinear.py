@@ -4,12 +4,15 @@ A coarse grid (dx = 0.1 m, f_max = 500 Hz) keeps these fast; the runs at the res
 which A_pl converges (2000 Hz) and the Newmark check are marked slow. The convergence of A_pl
 is measured by benchmarks/convergence.py (`make convergence`) and reported in the README.
 """
+import gc
+
 import numpy as np
 import pytest
 
 from tools import CONFIG, MEASURED
 from transrad_ros.config import load_params
 from transrad_ros.core.model import law
+from transrad_ros.core.linear.interval import Interval
 from transrad_ros.core.solvers.events import NumericalInstability, PlasticAtBoundary
 from transrad_ros.core.solvers.sequential import Simulation
 
@@ -281,3 +284,30 @@ def test_hat_load_agrees_with_newmark_on_the_same_grid(converged_hat, newmark):
     (0.27 % before the displacement's w0_ddot/s^3 term)."""
     sim, _ = converged_hat
     assert abs(sim.w_pl.sum() * sim.track.dx / newmark[0] - 1.0) < 1.5e-3
+
+
+def test_a_restart_frees_the_interval_it_ends():
+    """Each event is located by brentq, which wraps the node's function in a closure that
+    refers to itself: only the cyclic collector frees it. The function holds the node's
+    spectrum and not the interval, so that with the collector off 40 restarts leave three
+    intervals alive at most (the current one, those a restart may look back at, and one
+    being replaced), not 41. Measured on the
+    car (dx 0.1 m, 3000 Hz), before: 18 GB resident within three minutes; after: 1.0 GB."""
+    params = load_params(CONFIG / 'soft_to_stiff.yaml', COARSE)
+
+    def intervals():
+        return sum(isinstance(o, Interval) for o in gc.get_objects())
+
+    gc.collect()
+    gc.disable()
+    try:
+        before = intervals()                # those other tests' fixtures hold
+        sim = Simulation(params)
+        t = 0.0
+        while len(sim.restarts) < 40:
+            t += 0.002
+            sim.advance(t)
+        alive = intervals() - before
+    finally:
+        gc.enable()
+    assert alive <= 3

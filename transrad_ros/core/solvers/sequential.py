@@ -211,17 +211,24 @@ class Simulation(Solver):
         return min(times), peaks
 
     def _node_fn(self, n, kind, offset=0.0):
-        """Settlement (kind 'w') minus offset, or settlement rate ('v'), of node n at time t."""
-        iv, tr = self.interval, self.track
+        """Settlement (kind 'w') minus offset, or settlement rate ('v'), of node n at time t.
+
+        The function holds node n's spectrum (a copy) and never the interval: brentq wraps
+        it in a closure that refers to itself, which only the cyclic collector frees, so
+        that an interval held there would keep its spectra (M x n each, 22 MB at dx 0.1 m,
+        3000 Hz) alive after the restart: 18 GB within minutes for a car.
+        """
+        iv, grid = self.interval, self.track.grid
         spectrum = iv.W[:, [n]] if kind == 'w' else iv.V[:, [n]]
         a0, a1, a2 = (iv.w0[n], iv.v0[n], iv.a0[n]) if kind == 'w' else (iv.v0[n], iv.a0[n], 0.0)
+        start = iv.T
 
         def fn(t):
-            tl = np.array([t - iv.T])
+            tl = np.array([t - start])
             if abs(tl[0]) < 1e-12:       # the transform gives the mean of the jump there
                 return -a0 - offset
-            Ia, Ib, Ic = tr.grid.correction(tl)
-            value = tr.grid.inverse_at(spectrum, tl)[0, 0] + Ia[0] * a0 + Ib[0] * a1 + Ic[0] * a2
+            Ia, Ib, Ic = grid.correction(tl)
+            value = grid.inverse_at(spectrum, tl)[0, 0] + Ia[0] * a0 + Ib[0] * a1 + Ic[0] * a2
             return -value - offset
         return fn
 
