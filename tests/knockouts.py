@@ -134,6 +134,24 @@ def _zone_holds_its_passage():
     superposition.weakref = SimpleNamespace(WeakMethod=lambda method: lambda: method)
 
 
+def _root_function_holds_its_interval():
+    """Let an event's root function hold the interval, as it did: a cycle through brentq."""
+    from transrad_ros.core.solvers.sequential import Simulation
+    node_fn = Simulation._node_fn
+
+    def holding(self, n, kind, offset=0.0):
+        fn, interval = node_fn(self, n, kind, offset), self.interval
+        return lambda t: fn(t) + 0.0 * interval.T
+    Simulation._node_fn = holding
+
+
+def _newmark_forgets_the_foundation():
+    """Start every Newmark passage on the virgin track, whatever foundation it is given."""
+    from transrad_ros.core.reference import newmark
+    passage = newmark.passage
+    newmark.passage = lambda *args, foundation=None, **kwargs: passage(*args, **kwargs)
+
+
 def _elastic_samples_a_step_late():
     """Give the frames and the zone the elastic run's samples one step late."""
     from transrad_ros.core.solvers.contract import Frames
@@ -202,6 +220,10 @@ KNOCKOUTS = {
         f'{SUPERPOSITION}::test_w_a_at_y_from_the_samples_equals_its_spectral_sum']),
     'kept_candidate_set': (_no_kept_candidate_set, [
         f'{SUPERPOSITION}::test_a_later_passage_starts_from_the_set_the_last_one_grew_to']),
+    'restart_frees_its_interval': (_root_function_holds_its_interval, [
+        f'{NONLINEAR}::test_a_restart_frees_the_interval_it_ends']),
+    'newmark_foundation': (_newmark_forgets_the_foundation, [
+        f'{STEPPING}::test_a_second_passage_matches_newmark']),
     'stepping_event_location': (_stepping_events_at_step_ends, [
         f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls']),
     'stepping_sponge': (_stepping_without_sponge, [

@@ -126,7 +126,7 @@ def test_a_second_passage_matches_newmark():
                                            'numerics.substeps=16'])
     (first, first_newmark), (added, added_newmark) = second_passages(params)
     assert abs(first / first_newmark - 1) < 2e-4
-    assert abs(added / added_newmark - 1) < 4e-3
+    assert abs(added - added_newmark) < 4e-3 * abs(added_newmark)
 
 
 @pytest.mark.slow
@@ -142,7 +142,7 @@ def test_a_cars_second_passage_is_within_two_percent_of_newmark():
                                           'numerics.substeps=16'])
     (first, first_newmark), (added, added_newmark) = second_passages(params)
     assert abs(first / first_newmark - 1) < 1.5e-3
-    assert abs(added / added_newmark - 1) < 0.02
+    assert abs(added - added_newmark) < 0.02 * abs(added_newmark)
 
 
 @pytest.mark.slow
