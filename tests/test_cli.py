@@ -59,6 +59,26 @@ def test_a_zone_too_large_is_refused_in_one_line(capsys, tmp_path, monkeypatch):
     assert 'numerics.method=stepping' in err[0]
 
 
+def test_the_sequential_method_is_told_its_cost_before_it_runs(capsys, tmp_path, monkeypatch):
+    """The stepping solver runs first on the sequential run's grid: its events foretell the
+    restarts, each an interval of the whole domain. Above FORESIGHT_S (here 0 s) the run says
+    so before it starts, in one line with the way out; summary.json holds the estimate."""
+    import json
+    from transrad_ros.core.analysis import crosscheck
+
+    monkeypatch.setattr(crosscheck, 'FORESIGHT_S', 0.0)
+    code = simulate.main([str(shipped_config('soft_to_stiff.yaml')), '--set', 'domain.dx=0.1',
+                          '--set', 'numerics.f_max=500', '--set', 'numerics.method=sequential',
+                          '-o', str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 0 and len(err) == 2, err
+    assert err[0].startswith('transrad-simulate: note: numerics.method=sequential solves the '
+                             'whole domain again at every event')
+    assert 'numerics.method=auto gives A_pl' in err[0]
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['sequential_foreseen_s'] > 0
+
+
 def test_the_sequential_method_is_told_its_error_in_one_line(capsys, tmp_path):
     """Fig. 8 at dx 0.1 m, 500 Hz by the paper's method: 6.0 % short of the stepping solver on
     its grid (docs/convergence.md); the run says so in one line naming the resolution, and

@@ -32,13 +32,21 @@ def parse(argv=None):
     return ap.parse_args(argv)
 
 
-def run_case(params, artificial_events: int = 0):
-    """Run a case; returns (Result, seconds of set-up and run, the solver)."""
+def run_case(params, artificial_events: int = 0, before=None):
+    """Run a case; returns (Result, seconds of set-up and run, the solver).
+
+    ``before(solver)`` is called once the solver is set up and before it runs (its time is
+    not counted).
+    """
     t0 = time.perf_counter()
     sim = method.make_solver(params, restarts=artificial_events > 0)
+    set_up = time.perf_counter() - t0
+    if before is not None:
+        before(sim)
+    t0 = time.perf_counter()
     times = np.linspace(0.0, sim.track.duration, artificial_events + 2)[1:-1]
     res = sim.run(restarts=times)
-    return res, time.perf_counter() - t0, sim
+    return res, set_up + time.perf_counter() - t0, sim
 
 
 def outputs(params, res) -> tuple[dict, dict]:
@@ -74,7 +82,17 @@ def main(argv=None) -> int:
 def simulate(args) -> int:
     """Run the case of parsed arguments and write its outputs."""
     params = load_params(args.case, args.set)
-    res, wall, sim = run_case(params, args.artificial_events)
+    checked = params.numerics.method == 'sequential' and params.foundation.plastic
+    refs = []
+
+    def foresee(sim):
+        """The stepping solver's run first: the sequential run's cost told before it starts."""
+        refs.append(crosscheck.reference(params, sim.track))
+        if crosscheck.foreseen_seconds(refs[0], sim.interval_s) > crosscheck.FORESIGHT_S:
+            print('transrad-simulate: note: '
+                  + crosscheck.foresight(params, refs[0], sim.interval_s),
+                  file=sys.stderr, flush=True)
+    res, wall, sim = run_case(params, args.artificial_events, foresee if checked else None)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
     arrays, numbers = outputs(params, res)
@@ -84,10 +102,12 @@ def simulate(args) -> int:
                'restarts': res.restarts, 'wall_time_s': wall,
                'simulated_time_s': float(res.t[-1]), 'nodes': int(len(res.x)),
                'time_samples': int(len(res.t))}
-    if params.numerics.method == 'sequential' and params.foundation.plastic:
-        reference, error = crosscheck.sequential_error(params, sim.track,
-                                                       numbers['A_pl_m2'])
-        summary.update(A_pl_stepping_m2=reference, sequential_error_estimate=error)
+    if checked:
+        reference = crosscheck.plastic_area(refs[0])
+        error = crosscheck.relative_error(numbers['A_pl_m2'], reference)
+        summary.update(A_pl_stepping_m2=reference, sequential_error_estimate=error,
+                       sequential_foreseen_s=crosscheck.foreseen_seconds(refs[0],
+                                                                         sim.interval_s))
         if abs(error) > crosscheck.LIMIT:
             print(f'transrad-simulate: warning: {crosscheck.warning(params, error)}',
                   file=sys.stderr)

@@ -12,6 +12,7 @@ history at both ends.
 from __future__ import annotations
 
 import copy
+import time
 
 import numpy as np
 
@@ -73,7 +74,10 @@ class Simulation(Solver):
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
         if first is not None and first.T != self.T:
             raise ValueError(f'the first interval starts at {first.T} s, not at {self.T} s')
+        started = time.perf_counter()
         self.interval = self._solve() if first is None else first
+        # [s] what the first interval took to solve (None if given): each restart's part
+        self.interval_s = None if first is not None else time.perf_counter() - started
 
     def _coefficients(self) -> Coefficients:
         k, c, R_h = self.foundation.coefficients()
