@@ -145,6 +145,12 @@ def _root_function_holds_its_interval():
     Simulation._node_fn = holding
 
 
+def _no_clustering_check():
+    """Let restarts pile up their intervals whatever memory they hold."""
+    from transrad_ros.core.solvers.sequential import Simulation
+    Simulation._check_clustering = lambda self, t, h: None
+
+
 def _newmark_forgets_the_foundation():
     """Start every Newmark passage on the virgin track, whatever foundation it is given."""
     from transrad_ros.core.reference import newmark
@@ -222,6 +228,8 @@ KNOCKOUTS = {
         f'{SUPERPOSITION}::test_a_later_passage_starts_from_the_set_the_last_one_grew_to']),
     'restart_frees_its_interval': (_root_function_holds_its_interval, [
         f'{NONLINEAR}::test_a_restart_frees_the_interval_it_ends']),
+    'restart_clustering': (_no_clustering_check, [
+        f'{NONLINEAR}::test_clustering_restarts_are_refused_before_they_fill_the_memory']),
     'newmark_foundation': (_newmark_forgets_the_foundation, [
         f'{STEPPING}::test_a_second_passage_matches_newmark']),
     'stepping_event_location': (_stepping_events_at_step_ends, [

@@ -18,4 +18,4 @@ def test_every_knockout_fails_its_guards():
     run = subprocess.run([sys.executable, str(ROOT / 'tests' / 'knockouts.py')], cwd=ROOT,
                          capture_output=True, text=True, timeout=1200)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert run.stdout.count(": fails\n") >= 17
+    assert run.stdout.count(": fails\n") >= 18

@@ -311,3 +311,17 @@ def test_a_restart_frees_the_interval_it_ends():
     finally:
         gc.enable()
     assert alive <= 3
+
+
+def test_clustering_restarts_are_refused_before_they_fill_the_memory(monkeypatch):
+    """Restarts keep the intervals their look-back may reach; events that chatter pile them
+    up (the car at dx 0.1 m, 2000 Hz: 213 within 50 us, 6.3 GB when refused after 97 s; it
+    was killed at 24 GB). With the share of memory they may hold set to nothing, the first
+    restart is refused, in one line that names the method to use."""
+    from transrad_ros.core.solvers import sequential
+
+    monkeypatch.setattr(sequential, 'RECENT_MEMORY_SHARE', 1e-12)
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', COARSE))
+    with pytest.raises(NumericalInstability, match='restarts cluster: .* numerics.method=auto'):
+        sim.run()
+    assert sim.restarts == []                                   # at the first one

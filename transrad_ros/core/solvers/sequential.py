@@ -12,6 +12,7 @@ history at both ends.
 from __future__ import annotations
 
 import copy
+import os
 import time
 
 import numpy as np
@@ -32,6 +33,7 @@ EVENT_XTOL = 1e-9       # [s] tolerance of an event's location
 END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the largest |w_dot|
 LOAD_NEAR = 1.0         # [m] and 2 bending wavelengths at f_max: the load's cut impulses' reach
 H_ACCELERATION = 0.1    # the step of w_ddot0's central difference, in band-limit periods
+RECENT_MEMORY_SHARE = 0.25  # of the machine's memory the intervals looked back at may hold
 
 
 class Simulation(Solver):
@@ -255,6 +257,7 @@ class Simulation(Solver):
         self.interval.drop_samples()            # from here on it is only looked back at
         self._recent = [iv for iv in self._recent + [self.interval] if iv.T > t - h
                         or iv is (earlier[-1] if earlier else None)]
+        self._check_clustering(t, h)
         self.w, self.w_dot = w[-1], v[-1]
         self.T = t
         self.restarts.append(t)
@@ -270,6 +273,27 @@ class Simulation(Solver):
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self.interval = self._solve()
         self._check_continuity(old, t)
+
+    def _check_clustering(self, t: float, h: float) -> None:
+        """Refuse restarts that cluster until their intervals would fill the memory.
+
+        A restart looks back h (its w_ddot0) into every interval started since; events that
+        chatter (a node at a peak of B switching to C and back, 2 EVENT_XTOL apart: the car
+        at dx 0.1 m, 2000 Hz restarted 123 times within h = 50 us at one node) each leave one,
+        its spectra M x n_f twice (28 MB there). Left to run, such a burst filled 24 GB within
+        one slice of 2 ms; this refuses it, in one line, once the intervals held pass
+        RECENT_MEMORY_SHARE of the machine's memory.
+        """
+        held = sum(iv.W.nbytes + iv.V.nbytes for iv in self._recent)
+        have = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+        if held > RECENT_MEMORY_SHARE * have:
+            last = self.events[-1].moves if self.events else 'none'
+            raise NumericalInstability(
+                f'restarts cluster: {len(self._recent)} within {h * 1e6:.0f} us before t = '
+                f'{t:.6f} s (the last event: {last}) hold {held / 1e9:.1f} GB, over '
+                f'{RECENT_MEMORY_SHARE:.0%} of this machine\'s {have / 1e9:.0f} GB: events '
+                'that chatter, which the sequential method follows one restart at a time; '
+                'use numerics.method=auto')
 
     def _check_continuity(self, old: Interval, t: float) -> None:
         """Refuse a restart after which w_dot at an end node jumps by END_JUMP_MAX or more.
