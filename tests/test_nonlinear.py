@@ -296,7 +296,7 @@ def test_a_restart_frees_the_interval_it_ends():
     params = load_params(CONFIG / 'soft_to_stiff.yaml', COARSE)
 
     def intervals():
-        return sum(isinstance(o, Interval) for o in gc.get_objects())
+        return sum(type(o) is Interval for o in gc.get_objects())     # (proxies: no deref)
 
     gc.collect()
     gc.disable()

@@ -86,7 +86,7 @@ def simulate(args) -> int:
     refs = []
 
     def foresee(sim):
-        """The stepping solver's run first: the sequential run's cost told before it starts."""
+        """Run the stepping solver first: tell the sequential run its cost before it starts."""
         refs.append(crosscheck.reference(params, sim.track))
         if crosscheck.foreseen_seconds(refs[0], sim.interval_s) > crosscheck.FORESIGHT_S:
             print('transrad-simulate: note: '
