@@ -781,3 +781,20 @@ def test_the_axles_rates_give_the_power_of_the_whole_field():
     assert np.array_equal(np.isfinite(P_axles), inside)
     scale = np.abs(P_every[inside]).max()
     assert np.abs(P_axles[inside] - P_every[inside]).max() <= 2.5e-8 * scale
+
+
+def test_many_substeps_reach_the_passages_end():
+    """The zone holds the steps up to the last frame's sample: at 16 steps a sample (the car
+    preset's) the passage used to fail at its end (IndexError, the steps counted from the
+    duration fell short of the last frame). Fig. 8 at dx 0.1 m, 500 Hz: the same frames as
+    at 1 step a sample, and A_pl -7.547172e-5 against -7.546939e-5 m^2 at 4 (3.1e-5)."""
+    base = ['domain.dx=0.1', 'numerics.f_max=500.0', 'numerics.method=superposition']
+    track = Track(load_params(CASE, base))
+    kept = Kept(track)
+    runs = {}
+    for substeps in (1, 4, 16):
+        sim = Superposition(load_params(CASE, base + [f'numerics.substeps={substeps}']),
+                            track=track, kept=kept)
+        runs[substeps] = (sim.run(), float(sim.w_pl.sum() * track.dx))
+    assert np.array_equal(runs[16][0].t, runs[1][0].t)
+    assert abs(runs[16][1] / runs[4][1] - 1) < 1e-4

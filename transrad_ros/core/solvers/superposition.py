@@ -90,7 +90,9 @@ class Superposition(Solver):
         self.substeps = params.numerics.substeps or SUBSTEPS
         self.h = tr.grid.dt / self.substeps
         self._window = max(1, int(round(WINDOW / tr.grid.dt)))      # frames per window
-        self.steps = int(np.ceil(tr.duration / self.h)) + 2
+        # the steps up to the last frame's sample (the first past the duration) and 2 more:
+        # ceil(duration / h) fell short of it by up to a sample at substeps > 2
+        self.steps = (int(np.ceil(tr.duration / tr.grid.dt)) + 2) * self.substeps
         self.level = (tr.u_steady + tr.u_el) / 2.0      # chosen into Y from the elastic run
         self.limit = (tr.u_steady + 3.0 * tr.u_el) / 4.0  # grows Y, reached off it
         self.green = self.kept.green()
