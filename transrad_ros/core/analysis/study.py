@@ -131,12 +131,6 @@ def radiation_start(track) -> float:
     return tr.x_tc - 0.5 * tr.l_t - track.lead(track.eigen[0])
 
 
-@functools.lru_cache(maxsize=2)       # a case's passages and its linear run share them
-def _eigenfield_interval(params: Params):
-    sim = Simulation(params)        # linear, one speed: one interval holds the whole run
-    return sim.track, sim.interval
-
-
 def grid_eigenfield(params: Params, grid: FrequencyGrid, t: np.ndarray,
                     nodes: slice) -> tuple[np.ndarray, np.ndarray]:
     """Return w, w_dot (time, node) of the run of ``params`` at times t [s] and ``nodes``.
@@ -145,21 +139,23 @@ def grid_eigenfield(params: Params, grid: FrequencyGrid, t: np.ndarray,
     another: see :func:`homogeneous`): its run is the eigenfield w^e of Eq. (76) as the grid
     carries it, not the analytic one. Only the nodes asked for are inverted, by the direct
     sum of the trapezoidal rule (the run's FFT gives the same to round-off, 3e-14 of the
-    peak, over every node). The arrays are read-only: the passages of a case share them.
+    peak, over every node). The arrays are read-only: the passages of a case, which ask for
+    the same times, share them; the homogeneous track is not kept.
     """
-    g = _eigenfield_interval(params)[0].grid
-    if (g.n, g.domega, g.sigma) != (grid.n, grid.domega, grid.sigma):
+    t = np.ascontiguousarray(t, dtype=float)
+    return _eigenfield_at(params, (grid.n, grid.domega, grid.sigma), t.tobytes(),
+                          nodes.start, nodes.stop)
+
+
+@functools.lru_cache(maxsize=4)   # both sections' for a case's passages and its linear run
+def _eigenfield_at(params: Params, grid: tuple, times: bytes, start: int, stop: int):
+    sim = Simulation(params)        # linear, one speed: one interval holds the whole run
+    g = sim.track.grid
+    if (g.n, g.domega, g.sigma) != grid:
         raise ValueError('the homogeneous track\'s frequency grid is not the case\'s: give it '
                          'the case\'s (homogeneous(..., grid))')
-    t = np.ascontiguousarray(t, dtype=float)
-    return _eigenfield_at(params, t.tobytes(), nodes.start, nodes.stop)
-
-
-@functools.lru_cache(maxsize=4)   # both sections' for every passage (the same window)
-def _eigenfield_at(params: Params, times: bytes, start: int, stop: int):
-    track, interval = _eigenfield_interval(params)
     t, nodes = np.frombuffer(times), slice(start, stop)
-    parts = [interval.state_at(track, t[i:i + EIGENFIELD_BLOCK], nodes)
+    parts = [sim.interval.state_at(sim.track, t[i:i + EIGENFIELD_BLOCK], nodes)
              for i in range(0, max(len(t), 1), EIGENFIELD_BLOCK)]
     w, w_dot = (np.concatenate([part[i] for part in parts]) for i in (0, 1))
     w.flags.writeable = w_dot.flags.writeable = False
