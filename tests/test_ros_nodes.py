@@ -820,7 +820,9 @@ def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path
     v = 200.0
     publish_ramp(publisher, 200, -1.0, v)
     wait_until(lambda: ros.status().get('passages_done') == 1, 60, 'a passage')
-    frames = ros.status()['frames_published']
+    status = ros.status()
+    frames, received = status['frames_published'], status['odometry_received']
+    assert received + status['odometry_lost'] == 200          # every message accounted for
 
     def on_disk():
         try:
@@ -828,16 +830,16 @@ def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path
         except TruncatedRecording as error:
             run = error.run
         except ValueError:   # nothing complete yet
-            return 0
-        return len(run.get('/track/displacement', []))
+            return 0, 0
+        return len(run.get('/track/displacement', [])), len(run.get('/train/odometry', []))
 
-    wait_until(lambda: on_disk() == frames, 30, 'the frames on disk')
+    wait_until(lambda: on_disk() == (frames, received), 30, 'the frames and odometry on disk')
     node.kill()
     node.wait(timeout=30)
     assert replay.main([str(mcap.parent), '-o', str(tmp_path / 'replay')]) == 2
     assert 'truncated' in capsys.readouterr().err
     summary = json.loads((tmp_path / 'replay' / 'killed_summary.json').read_text())
-    assert summary['frames'] == frames and summary['odometry_messages'] == 200
+    assert summary['frames'] == frames and summary['odometry_messages'] == received
 
 
 def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
