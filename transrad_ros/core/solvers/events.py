@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+import os
 
 import numpy as np
 
@@ -44,6 +45,11 @@ class ZoneExceeded(RuntimeError):
 
 class ZoneTooLarge(MemoryError):
     """The candidate set's Green's functions would not fit in this machine's memory."""
+
+
+def machine_memory() -> int:
+    """Return this machine's physical memory [bytes], which the memory refusals measure."""
+    return os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
 
 
 def yielded_at_boundary(x, L: float) -> PlasticAtBoundary:

@@ -12,7 +12,6 @@ history at both ends.
 from __future__ import annotations
 
 import copy
-import os
 import time
 
 import numpy as np
@@ -25,7 +24,8 @@ from ..model.eigenfield import Eigenfield
 from ..linear.interval import Coefficients, Interval, solve_interval
 from ..model.params import Params
 from .contract import Frames, Solver
-from .events import EDGE_NODES, Event, NumericalInstability, yielded_at_boundary
+from .events import (EDGE_NODES, Event, machine_memory, NumericalInstability,
+                     yielded_at_boundary)
 from ..linear.track import Track
 
 CHUNK, MAX_CHUNK = 2, 4096  # samples scanned for events at once: after a restart, at most
@@ -285,7 +285,7 @@ class Simulation(Solver):
         RECENT_MEMORY_SHARE of the machine's memory.
         """
         held = sum(iv.W.nbytes + iv.V.nbytes for iv in self._recent)
-        have = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+        have = machine_memory()
         if held > RECENT_MEMORY_SHARE * have:
             last = self.events[-1].moves if self.events else 'none'
             raise NumericalInstability(

@@ -39,7 +39,6 @@ It is a :class:`~.contract.Solver`, as the sequential :class:`~.sequential.Simul
 from __future__ import annotations
 
 import copy
-import os
 import weakref
 
 import numpy as np
@@ -50,7 +49,7 @@ from .green import FIELD_DTYPE
 from ..linear.interval import Coefficients
 from ..model.params import Params
 from .contract import Frames, Solver
-from .events import ZoneExceeded, ZoneTooLarge
+from .events import machine_memory, ZoneExceeded, ZoneTooLarge
 from .kept import Kept, kept_for
 from ..linear.track import Track
 from .threads import Lookahead, one_blas_thread
@@ -150,7 +149,7 @@ class Superposition(Solver):
         # G among Y, the columns while it and the exterior factors are made, the weights
         # (6 arrays of BLOCK lags): 11.6 GB for the car's Y 399 at 2000 Hz, 11.3 measured
         need = 16.0 * tr.grid.n * len(nodes) * (len(nodes) + tr.M) + 48.0 * BLOCK * len(nodes) ** 2
-        have = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+        have = machine_memory()
         if need > MEMORY_SHARE * have:
             x = tr.x[nodes]
             raise ZoneTooLarge(
