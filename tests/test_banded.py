@@ -1,4 +1,4 @@
-"""The banded Cholesky factor of the stepping solver's step matrix, against LAPACK."""
+"""The twisted banded factor of the stepping solver's step matrix, against LAPACK."""
 import numpy as np
 import pytest
 from scipy.linalg import solveh_banded
@@ -21,32 +21,51 @@ def lapack(d4, diagonal, b):
     return solveh_banded(ab, b)
 
 
-@pytest.mark.parametrize('n', [12, 13, 2001, 2002])
+@pytest.mark.parametrize('n', [12, 13, 14, 15, 2001, 2002])
 def test_the_factor_solves_as_lapack(n):
-    """Small and step-sized matrices: agreement to 1e-12."""
+    """Small and step-sized matrices, both halves equal or the bottom one row longer:
+    agreement to 1e-12 (measured 3e-15)."""
     rng = np.random.default_rng(n)
     d4, diagonal = step_matrix(n, rng)
     b = rng.standard_normal(n)
-    x = banded.solve(banded.cholesky(diagonal, d4), b)
+    x = banded.solve(banded.factor(diagonal, d4), d4, b)
     ref = lapack(d4, diagonal, b)
     assert np.abs(x - ref).max() < 1e-12 * np.abs(ref).max()
 
 
-@pytest.mark.parametrize('rows', [(3, 9), (990, 1010), (1998, 2000)])
+def test_a_solve_may_overwrite_its_right_hand_side():
+    """solve_into with x = b gives the solution (the stepping solver's step does so)."""
+    rng = np.random.default_rng(3)
+    d4, diagonal = step_matrix(101, rng)
+    b = rng.standard_normal(101)
+    ref = lapack(d4, diagonal, b)
+    banded.solve_into(banded.factor(diagonal, d4), d4, b, b)
+    assert np.abs(b - ref).max() < 1e-12 * np.abs(ref).max()
+
+
+def test_too_small_a_matrix_is_refused():
+    """Fewer than 3 BAND rows leave no room for the two halves and the middle."""
+    d4, diagonal = step_matrix(banded.SMALLEST - 1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match='3 BAND'):
+        banded.factor(diagonal, d4)
+
+
+@pytest.mark.parametrize('rows', [(3, 9), (990, 1010), (995, 1003), (998, 1001), (1998, 2000),
+                                  (0, 2000)])
 def test_a_refactor_is_the_factor_of_the_changed_matrix(rows):
-    """Rows changed at the start, inside, at the end: the updated factor solves as the
-    changed matrix (to round-off: the rows it leaves are those the change no longer
-    reaches, measured 27 rows past the last changed one)."""
+    """Rows changed at the start, across and inside the middle, at the end, everywhere: the
+    updated factor solves as the changed matrix (to round-off: the rows it leaves are those
+    the change no longer reaches, measured some 30 rows past the last changed one)."""
     rng = np.random.default_rng(7)
     n = 2001
     d4, diagonal = step_matrix(n, rng)
-    F = banded.cholesky(diagonal, d4)
+    F = banded.factor(diagonal, d4)
     first, last = rows
     diagonal[first:last + 1] += 5e6 * rng.random(last + 1 - first)
-    stop = banded.refactor(diagonal, d4, F, first, last)
-    assert stop <= min(n - 1, last + 100)
+    recomputed = banded.refactor(diagonal, d4, F, first, last)
+    assert recomputed <= min(n, last + 1 - first + 100)
     b = rng.standard_normal(n)
     ref = lapack(d4, diagonal, b)
-    assert np.abs(banded.solve(F, b) - ref).max() < 1e-12 * np.abs(ref).max()
-    assert np.abs(banded.solve(banded.cholesky(diagonal, d4), b) - ref).max() < \
+    assert np.abs(banded.solve(F, d4, b) - ref).max() < 1e-12 * np.abs(ref).max()
+    assert np.abs(banded.solve(banded.factor(diagonal, d4), d4, b) - ref).max() < \
         1e-12 * np.abs(ref).max()

@@ -91,7 +91,7 @@ class Stepping(Solver):
         d4 = CENTRAL_D4[4:] / tr.dx ** 4         # D4's diagonal and off-diagonals
         rho = tr.sc.rho
         diagonal = kernels.step_diagonal(d4[0], k_A, c_A, dk, dc, rho, h)
-        self._matrix = kernels.StepMatrix(diagonal, banded.cholesky(diagonal, d4), d4, k_A,
+        self._matrix = kernels.StepMatrix(diagonal, banded.factor(diagonal, d4), d4, k_A,
                                           c_A, n)
         self._state = kernels.Correction(*(np.zeros(x.size) for _ in range(3)))
         self._active = bool(np.any(self._branches.dk) or np.any(self._branches.dc)

@@ -7,7 +7,9 @@ acceleration Newmark step of w_c (:func:`newmark`, BETA = 1/4, GAMMA = 1/2) and 
 track's nodes against the bounds of their branches. A step whose end leaves a branch is
 settled as the superposition solver settles its steps (zone_kernels.settle): switched from
 the step's starting state (law._switch), the changed rows of the factor updated
-(banded.refactor) and the step solved again, until its branches reproduce themselves.
+(banded.refactor) and the step solved again, until its branches reproduce themselves. A
+step reads w_c's state from one buffer and writes the next into another, so that the
+starting state it may be solved again from is kept without a copy.
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ class StepMatrix(NamedTuple):
     """The step's matrix on the extended grid and what it is made of.
 
     ``diagonal`` (N,) = D4's diagonal + k + 2 c / h + 4 rho / h^2 with ``factor`` its
-    banded Cholesky factor (banded.cholesky); ``d4`` (BAND + 1,) the stencil over dx^4;
+    banded factor (banded.factor); ``d4`` (BAND + 1,) the stencil over dx^4;
     ``k_A``, ``c_A`` (N,) branch A's stiffness and damping (the sponge included); the track's
     nodes start at index ``start``.
     """
@@ -89,16 +91,16 @@ def hermite(w0, v0, w1, v1, dt, th, w_A, v_A):  # pragma: no cover (compiled)
 
 
 @numba.njit(cache=True, nogil=True)
-def newmark(state, matrix, branches, w_A, v_A, rho, h):  # pragma: no cover (compiled)
-    """Advance w_c's ``state`` (a :class:`Correction`) by one step h in place.
+def newmark(state, out, matrix, branches, w_A, v_A, rho, h):  # pragma: no cover (compiled)
+    """Write w_c's state one step h after ``state`` into ``out`` (:class:`Correction` each).
 
     ``matrix`` is the :class:`StepMatrix` for this h, ``branches`` the :class:`Branches`;
     w_A, v_A (M,) at the step's end. The forcing at the track's nodes is
     dk w_A + dc v_A + R_h (stepping.py's module doc).
     """
     w, v, a = state
+    x = out.w                               # the right-hand side, then the solution
     n = w.size
-    x = np.empty(n)
     b1, b2 = 4.0 / h ** 2, 4.0 / h          # 1 / (BETA h^2), 1 / (BETA h)
     g1 = 2.0 / h                            # GAMMA / (BETA h); GAMMA / BETA - 1 = 1
     c_A, start = matrix.c_A, matrix.start
@@ -108,12 +110,12 @@ def newmark(state, matrix, branches, w_A, v_A, rho, h):  # pragma: no cover (com
     for j in range(R_h.size):
         i = start + j
         x[i] += dk[j] * w_A[j] + dc[j] * v_A[j] + R_h[j] - dc[j] * (g1 * w[i] + v[i])
-    x = banded.solve(matrix.factor, x)      # L L^T x = rhs
+    banded.solve_into(matrix.factor, matrix.d4, x, x)
+    v_out, a_out = out.v, out.a
     for i in range(n):
         a_new = b1 * (x[i] - w[i]) - b2 * v[i] - a[i]
-        v[i] += 0.5 * h * (a[i] + a_new)
-        a[i] = a_new
-        w[i] = x[i]
+        v_out[i] = v[i] + 0.5 * h * (a[i] + a_new)
+        a_out[i] = a_new
 
 
 @numba.njit(cache=True, nogil=True)
@@ -172,18 +174,18 @@ def _crossing(u1, ud1, branch, lower, upper):  # pragma: no cover (compiled)
 
 
 @numba.njit(cache=True, nogil=True)
-def _settle(state, saved, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, scale, rho, h,
+def _settle(saved, state, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, scale, rho, h,
             tries, changes):  # pragma: no cover (compiled)
     """Settle a step whose end (u1, ud1) leaves its branches; return (moved, changes).
 
     Each try switches the nodes that cross the bounds of the step's starting branches
     (law._switch on them alone: the others keep their branch), from the starting state
     (``saved``, the zone as it is on entry), a peak on B located on the Hermite cubic of
-    (u0, ud0) and (u1, ud1), and solves the step again on the branches it led to, until they
-    reproduce themselves (at most ``tries`` solves; with none, the nodes switch at the step's
-    end and the step stands as solved). Writes the changes (node, from,
-    to) into ``changes``; the state ends solved on the branches it ends on. ``moved``: the
-    step was solved again (the branches' coefficients changed).
+    (u0, ud0) and (u1, ud1), and solves the step from ``saved`` into ``state`` again on the
+    branches it led to, until they reproduce themselves (at most ``tries`` solves; with
+    none, the nodes switch at the step's end and the step stands as solved). Writes the
+    changes (node, from, to) into ``changes``; ``state`` ends solved on the branches it
+    ends on. ``moved``: the step was solved again (the branches' coefficients changed).
     """
     lower, upper = branches.lower.copy(), branches.upper.copy()
     branch, u_m, R_m = zone.branch.copy(), zone.u_m.copy(), zone.R_m.copy()
@@ -212,10 +214,7 @@ def _settle(state, saved, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, sc
         moved = True
         if attempt == tries:
             break
-        state.w[:] = saved.w
-        state.v[:] = saved.v
-        state.a[:] = saved.a
-        newmark(state, matrix, branches, w_A, v_A, rho, h)
+        newmark(saved, state, matrix, branches, w_A, v_A, rho, h)
         _settlement(state, matrix.start, w_A, v_A, u1, ud1)
     return moved, count
 
@@ -241,18 +240,17 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
     u0, ud0, u1, ud1 = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
     w_A0[:] = w0
     v_A0[:] = v0
-    saved = Correction(state.w.copy(), state.v.copy(), state.a.copy())
+    n = state.w.size
+    now, spare = state, Correction(np.empty(n), np.empty(n), np.empty(n))
+    swapped = False                         # now is the spare buffer, not state
     found, row = 0, 0
     for s in range(substeps):
         hermite(w0, v0, w1, v1, dt, (s + 1) / substeps, w_A, v_A)
-        if plastic and active:
-            saved.w[:] = state.w
-            saved.v[:] = state.v
-            saved.a[:] = state.a
+        stepped = active                    # the step's end is in spare, else in now
         if active:
-            newmark(state, matrix, branches, w_A, v_A, rho, h)
+            newmark(now, spare, matrix, branches, w_A, v_A, rho, h)
         if plastic:
-            _settlement(state, start, w_A, v_A, u1, ud1)
+            _settlement(spare if stepped else now, start, w_A, v_A, u1, ud1)
             count = 0
             leaves = False          # the test of _crossing, stopped at the first node
             for j in range(M):
@@ -261,14 +259,22 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
                     leaves = True
                     break
             if leaves:
-                _settlement(saved, start, w_A0, v_A0, u0, ud0)
-                moved, count = _settle(state, saved, matrix, branches, zone, w_A, v_A, u0,
+                _settlement(now, start, w_A0, v_A0, u0, ud0)
+                moved, count = _settle(now, spare, matrix, branches, zone, w_A, v_A, u0,
                                        ud0, u1, ud1, scale, rho, h, tries, changes[row:])
+                stepped = stepped or moved
                 active = active or moved
             if count:
                 events[found, 0], events[found, 1], events[found, 2] = s, row, count
                 found += 1
                 row += count
-        w_A0[:] = w_A
-        v_A0[:] = v_A
+        if stepped:
+            now, spare = spare, now
+            swapped = not swapped
+        w_A0, w_A = w_A, w_A0
+        v_A0, v_A = v_A, v_A0
+    if swapped:
+        state.w[:] = now.w
+        state.v[:] = now.v
+        state.a[:] = now.a
     return active, found
