@@ -277,4 +277,4 @@ def test_branch_changes_are_one_line_a_slice_in_simulation_time():
     assert 0 < len(summaries) <= slices and len(lines) <= slices + 3
     assert len(details) == sum(int(text.split()[0]) for _, text in summaries) > len(summaries)
     assert all(follower.t_entry <= t <= follower.t_end for t, _ in summaries + details)
-    assert all('->' in text and 't=' not in text for _, text in details)
+    assert all('->' in e.moves and 't=' not in e.moves for _, e in details)

@@ -243,7 +243,7 @@ class Follower:
         self._spare = self._simulation(params.velocity())
         self._foreseen = None      # the next passage's, on the running one's foreseen end state
         self._events = []
-        self._details = []                  # branch changes, one (t, text) per solver event
+        self._details = []                  # branch changes, one (t, Event) per solver event
         self._seen = 0
 
     def _simulation(self, v, track=None, foundation=None, kept=None):
@@ -274,7 +274,10 @@ class Follower:
         return events
 
     def drain_details(self):
-        """Return the (t, text) branch changes since the last call, one per solver event."""
+        """Return the (t, event) branch changes since the last call, one per solver event.
+
+        t is the simulation time [s]; the event's ``moves`` gives them as text.
+        """
         details, self._details = self._details, []
         return details
 
@@ -290,7 +293,7 @@ class Follower:
         nodes = len({n for e in events for n in e.nodes})
         self._events.append((t0, f'{len(events)} events, {changes} branch changes at {nodes} '
                                  f'nodes, t = {t0:.6f}..{t1:.6f} s'))
-        self._details.extend((self.t_entry + e.t, e.moves) for e in events)
+        self._details.extend((self.t_entry + e.t, e) for e in events)
 
     def follow(self, sample):
         """Bring the output up to a sample's stamp by slices, yielding batches as computed.

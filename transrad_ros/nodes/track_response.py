@@ -219,7 +219,7 @@ class TrackResponse(Node):
         if events:          # one line per report: rclpy's logger reads its caller's source
             logger.info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
         if details and logger.is_enabled_for(LoggingSeverity.DEBUG):
-            logger.debug('\n'.join(f't = {t:.6f} s: {text}' for t, text in details))
+            logger.debug('\n'.join(f't = {t:.6f} s: {e.moves}' for t, e in details))
         if self._rerun is not None:
             self._rerun.log_events([t for t, _ in events], [text for _, text in events])
         if events:

@@ -135,12 +135,15 @@ class Stepping(Solver):
             self._zone, self._changes, self._log)
         if not found:
             return
-        for step, row, count in self._log[:found]:
-            rows = [tuple(int(x) for x in r) for r in self._changes[row:row + count]]
-            self.events.append(Event((k + (step + 1) / self.substeps) * self.track.grid.dt,
+        log = self._log[:found].tolist()
+        changes = self._changes[:log[-1][1] + log[-1][2]].tolist()
+        dt = self.track.grid.dt
+        for step, row, count in log:
+            rows = [tuple(r) for r in changes[row:row + count]]
+            self.events.append(Event((k + (step + 1) / self.substeps) * dt,
                                      sorted({r[0] for r in rows}), rows))
         branch, M = self.foundation.branch, self.track.M
-        if np.any(branch[:EDGE_NODES] != law.A) or np.any(branch[M - EDGE_NODES:] != law.A):
+        if (branch[:EDGE_NODES] != law.A).any() or (branch[M - EDGE_NODES:] != law.A).any():
             raise yielded_at_boundary(self.track.x[np.flatnonzero(branch != law.A)],
                                       self.track.L)
 

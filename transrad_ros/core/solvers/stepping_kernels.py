@@ -91,43 +91,52 @@ def hermite(w0, v0, w1, v1, dt, th, w_A, v_A):  # pragma: no cover (compiled)
 
 
 @numba.njit(cache=True, nogil=True)
-def newmark(state, out, matrix, branches, w_A, v_A, rho, h):  # pragma: no cover (compiled)
+def newmark(state, out, matrix, branches, w_A, v_A, rho, h, u,
+            u_dot):  # pragma: no cover (compiled)
     """Write w_c's state one step h after ``state`` into ``out`` (:class:`Correction` each).
 
     ``matrix`` is the :class:`StepMatrix` for this h, ``branches`` the :class:`Branches`;
     w_A, v_A (M,) at the step's end. The forcing at the track's nodes is
-    dk w_A + dc v_A + R_h (stepping.py's module doc).
+    dk w_A + dc v_A + R_h (stepping.py's module doc). Writes the track's settlement at the
+    step's end and its rate into ``u``, ``u_dot`` (M,) (:func:`_settlement`).
     """
     w, v, a = state
     x = out.w                               # the right-hand side, then the solution
-    n = w.size
+    n, M = w.size, w_A.size
     b1, b2 = 4.0 / h ** 2, 4.0 / h          # 1 / (BETA h^2), 1 / (BETA h)
     g1 = 2.0 / h                            # GAMMA / (BETA h); GAMMA / BETA - 1 = 1
     c_A, start = matrix.c_A, matrix.start
-    for i in range(n):
-        x[i] = rho * (b1 * w[i] + b2 * v[i] + a[i]) + c_A[i] * (g1 * w[i] + v[i])
     dk, dc, R_h = branches.dk, branches.dc, branches.R_h
-    for j in range(R_h.size):
+    for i in range(start):
+        x[i] = rho * (b1 * w[i] + b2 * v[i] + a[i]) + c_A[i] * (g1 * w[i] + v[i])
+    for j in range(M):
         i = start + j
-        x[i] += dk[j] * w_A[j] + dc[j] * v_A[j] + R_h[j] - dc[j] * (g1 * w[i] + v[i])
+        x[i] = (rho * (b1 * w[i] + b2 * v[i] + a[i]) + (c_A[i] - dc[j]) * (g1 * w[i] + v[i])
+                + dk[j] * w_A[j] + dc[j] * v_A[j] + R_h[j])
+    for i in range(start + M, n):
+        x[i] = rho * (b1 * w[i] + b2 * v[i] + a[i]) + c_A[i] * (g1 * w[i] + v[i])
     banded.solve_into(matrix.factor, matrix.d4, x, x)
     v_out, a_out = out.v, out.a
     for i in range(n):
         a_new = b1 * (x[i] - w[i]) - b2 * v[i] - a[i]
         v_out[i] = v[i] + 0.5 * h * (a[i] + a_new)
         a_out[i] = a_new
+    for j in range(M):
+        u[j] = -(w_A[j] + x[start + j])
+        u_dot[j] = -(v_A[j] + v_out[start + j])
 
 
 @numba.njit(cache=True, nogil=True)
-def _take(matrix, branches, zone, scale, rho, h):  # pragma: no cover (compiled)
-    """Take the zone's branches into ``branches`` and the matrix; return whether they changed.
+def _take(matrix, branches, zone, nodes, scale, rho, h):  # pragma: no cover (compiled)
+    """Take the zone's branches at ``nodes`` into ``branches`` and the matrix.
 
-    Only the nodes whose foundation state differs from the one ``branches`` holds are
-    taken again; rows whose stiffness or damping changed are refactored (banded.refactor).
-    A change of R_h alone within ``scale`` (a peak settling) is no change.
+    Returns whether they changed. Only the nodes whose foundation state differs from the
+    one ``branches`` holds are taken again; rows whose stiffness or damping changed are
+    refactored (banded.refactor). A change of R_h alone within ``scale`` (a peak settling)
+    is no change.
     """
     first, last, changed = -1, -1, False
-    for j in range(zone.branch.size):
+    for j in nodes:
         b = zone.branch[j]
         if b == branches.branch[j] and zone.u_m[j] == branches.u_m[j] and \
                 zone.R_m[j] == branches.R_m[j]:
@@ -141,8 +150,8 @@ def _take(matrix, branches, zone, scale, rho, h):  # pragma: no cover (compiled)
             i = matrix.start + j
             matrix.diagonal[i] = step_diagonal(matrix.d4[0], matrix.k_A[i], matrix.c_A[i], dk,
                                                dc, rho, h)
-            first = i if first < 0 else first
-            last = i
+            first = i if first < 0 else min(first, i)
+            last = max(last, i)
             changed = True
         elif abs(R_h - branches.R_h[j]) > scale:
             changed = True
@@ -162,18 +171,6 @@ def _settlement(state, start, w_A, v_A, u, u_dot):  # pragma: no cover (compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _crossing(u1, ud1, branch, lower, upper):  # pragma: no cover (compiled)
-    """Return the nodes whose (u1, ud1) leave their branch: past a bound or a peak on B."""
-    out = np.empty(u1.size, dtype=np.int64)
-    count = 0
-    for j in range(u1.size):
-        if u1[j] > upper[j] or u1[j] < lower[j] or (branch[j] == law.B and ud1[j] < 0.0):
-            out[count] = j
-            count += 1
-    return out[:count]
-
-
-@numba.njit(cache=True, nogil=True)
 def _settle(saved, state, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, scale, rho, h,
             tries, changes):  # pragma: no cover (compiled)
     """Settle a step whose end (u1, ud1) leaves its branches; return (moved, changes).
@@ -186,36 +183,55 @@ def _settle(saved, state, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, sc
     none, the nodes switch at the step's end and the step stands as solved). Writes the
     changes (node, from, to) into ``changes``; ``state`` ends solved on the branches it
     ends on. ``moved``: the step was solved again (the branches' coefficients changed).
+    Only the nodes a try switches are touched: their starting state is kept, and each try
+    puts them back to it before it switches.
     """
-    lower, upper = branches.lower.copy(), branches.upper.copy()
-    branch, u_m, R_m = zone.branch.copy(), zone.u_m.copy(), zone.R_m.copy()
-    count, moved = 0, False
+    M = u1.size
+    touched = np.empty(M, dtype=np.int64)   # the nodes switched by any try, in order
+    seen = np.zeros(M, dtype=np.bool_)
+    start_branch, start_u_m, start_R_m = np.empty_like(zone.branch), np.empty(M), np.empty(M)
+    lower, upper = np.empty(M), np.empty(M)     # their starting branches' bounds
+    n_touched, count, moved = 0, 0, False
     for attempt in range(max(tries, 1)):
-        zone.branch[:] = branch
-        zone.u_m[:] = u_m
-        zone.R_m[:] = R_m
-        nodes = _crossing(u1, ud1, branch, lower, upper)
+        for a in range(n_touched):
+            j = touched[a]
+            zone.branch[j], zone.u_m[j], zone.R_m[j] = start_branch[j], start_u_m[j], \
+                start_R_m[j]
+        n = 0
+        nodes = np.empty(M, dtype=np.int64)
+        for j in range(M):
+            lo, up = (lower[j], upper[j]) if seen[j] else (branches.lower[j], branches.upper[j])
+            if u1[j] > up or u1[j] < lo or (zone.branch[j] == law.B and ud1[j] < 0.0):
+                nodes[n] = j
+                n += 1
+                if not seen[j]:
+                    seen[j] = True
+                    touched[n_touched] = j
+                    n_touched += 1
+                    start_branch[j], start_u_m[j], start_R_m[j] = zone.branch[j], \
+                        zone.u_m[j], zone.R_m[j]
+                    lower[j], upper[j] = branches.lower[j], branches.upper[j]
+        nodes = nodes[:n]
         count = 0
-        if nodes.size:
+        if n:
             peaks = u1[nodes]
-            for a in range(nodes.size):
+            for a in range(n):
                 j = nodes[a]
-                if branch[j] == law.B and ud1[j] < 0.0 and ud0[j] >= 0.0:
+                if zone.branch[j] == law.B and ud1[j] < 0.0 and ud0[j] >= 0.0:
                     peaks[a] = hermite_peak(u0[j], u1[j], ud0[j], ud1[j], h)
-            b, um, Rm = branch[nodes], u_m[nodes], R_m[nodes]
+            b, um, Rm = zone.branch[nodes], zone.u_m[nodes], zone.R_m[nodes]
             count = law._switch(b, um, Rm, zone.k_A[nodes], zone.k_B[nodes], zone.k_C[nodes],
                                 zone.k_D[nodes], zone.u_el, zone.switch_ratio, u1[nodes],
                                 ud1[nodes], peaks, changes)
             zone.branch[nodes], zone.u_m[nodes], zone.R_m[nodes] = b, um, Rm
             for r in range(count):
                 changes[r, 0] = nodes[changes[r, 0]]
-        if not _take(matrix, branches, zone, scale, rho, h):
+        if not _take(matrix, branches, zone, touched[:n_touched], scale, rho, h):
             break
         moved = True
         if attempt == tries:
             break
-        newmark(saved, state, matrix, branches, w_A, v_A, rho, h)
-        _settlement(state, matrix.start, w_A, v_A, u1, ud1)
+        newmark(saved, state, matrix, branches, w_A, v_A, rho, h, u1, ud1)
     return moved, count
 
 
@@ -248,11 +264,12 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
         hermite(w0, v0, w1, v1, dt, (s + 1) / substeps, w_A, v_A)
         stepped = active                    # the step's end is in spare, else in now
         if active:
-            newmark(now, spare, matrix, branches, w_A, v_A, rho, h)
+            newmark(now, spare, matrix, branches, w_A, v_A, rho, h, u1, ud1)
+        elif plastic:
+            _settlement(now, start, w_A, v_A, u1, ud1)
         if plastic:
-            _settlement(spare if stepped else now, start, w_A, v_A, u1, ud1)
             count = 0
-            leaves = False          # the test of _crossing, stopped at the first node
+            leaves = False          # _settle's test of a crossing, stopped at the first node
             for j in range(M):
                 if (u1[j] > branches.upper[j] or u1[j] < branches.lower[j]
                         or (zone.branch[j] == law.B and ud1[j] < 0.0)):
