@@ -190,6 +190,20 @@ def _stepping_without_sponge():
     stepping.SPONGE_GAIN = 0.0
 
 
+def _throttled_from_one_line():
+    """Log every level of the node's throttled messages from one line (rclpy refuses that)."""
+    from transrad_ros.nodes import runner
+    import math
+    import time
+
+    def one_line(self, level, kind, text):
+        now = time.monotonic()
+        if now - self._logged.get(kind, -math.inf) >= self.period:
+            self._logged[kind] = now
+            getattr(self.logger, level)(text)
+    runner.Throttled.__call__ = one_line
+
+
 NONLINEAR, NO_REFLECTION = 'tests/test_nonlinear.py', 'tests/test_no_reflection.py'
 ENERGY, SUPERPOSITION = 'tests/test_energy.py', 'tests/test_superposition.py'
 RADIATED_LINEAR = f'{ENERGY}::test_linear_radiated_energy_matches_the_exact_value_on_both_sides'
@@ -236,6 +250,8 @@ KNOCKOUTS = {
         f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls']),
     'stepping_sponge': (_stepping_without_sponge, [
         f'{STEPPING}::test_the_sponge_leaves_no_reflection']),
+    'throttled_levels': (_throttled_from_one_line, [
+        'tests/test_ros_nodes.py::test_the_throttled_log_takes_every_level_in_turn']),
 }
 
 

@@ -258,6 +258,23 @@ def sent_odometry():
                                  TRAIN['passages'], TRAIN['pause'], 0.0))
 
 
+def test_the_throttled_log_takes_every_level_in_turn():
+    """A warning, then an error, then an info through one Throttled: each goes out.
+
+    rclpy fixes a calling line's severity at its first call; from one line for all levels,
+    the error after a warning raised ValueError and ended the node's solver thread (a
+    passage refused at the boundary after a lag warning)."""
+    from transrad_ros.nodes.runner import Throttled
+    log = Throttled(rclpy.logging.get_logger('test_throttled_levels'), 0.0)
+    refused = []
+    for level in ('warning', 'error', 'info', 'warning'):
+        try:
+            log(level, level, f'a {level}')
+        except ValueError as error:
+            refused.append(f'{level}: {error}')
+    assert refused == []
+
+
 def test_the_stamped_cloud_is_the_serialized_message():
     """The track node's point cloud, patched into one CDR template, reads as the message.
 

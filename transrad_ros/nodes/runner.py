@@ -15,18 +15,25 @@ class Throttled:
 
     The first of each kind always goes out. (rclpy's ``throttle_duration_sec`` finds its
     caller's source line before it decides: a fraction of a millisecond a call, even when
-    it then says nothing.)
+    it then says nothing.) Each level is logged from a line of its own: rclpy fixes the
+    severity of each calling line at its first call and raises ValueError on another.
     """
 
     def __init__(self, logger, period: float):
         self.logger, self.period, self._logged = logger, period, {}
 
     def __call__(self, level: str, kind: str, text: str) -> None:
-        """Log ``text`` at ``level`` unless ``kind`` was logged less than a period ago."""
+        """Log ``text`` at ``level`` (info, warning, error) unless ``kind`` was just logged."""
         now = time.monotonic()
-        if now - self._logged.get(kind, -math.inf) >= self.period:
-            self._logged[kind] = now
-            getattr(self.logger, level)(text)
+        if now - self._logged.get(kind, -math.inf) < self.period:
+            return
+        self._logged[kind] = now
+        if level == 'error':
+            self.logger.error(text)
+        elif level == 'warning':
+            self.logger.warning(text)
+        else:
+            self.logger.info(text)
 
 
 def usage(name: str, summary: str, settings: dict) -> str:
