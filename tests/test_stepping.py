@@ -76,6 +76,53 @@ def test_a_pl_converges_at_second_order_as_the_step_falls():
     assert changes[1] < 2e-4 and changes[1] < 0.2 * changes[0]
 
 
+def _solved_again(sim, nodes, reach, small):
+    """A step of ``sim`` solved, then again with ``nodes`` stiffer by k_A / 2: the re-solve
+    of a few rows (stepping_kernels._resolve) and that of the whole grid, (w, v, a) each."""
+    from transrad_ros.core.linear import banded
+    kernels = stepping.kernels
+    work, matrix, branches = sim._work, sim._matrix, sim._branches
+    w_A, v_A, _ = sim._elastic(sim._next)
+    w_A, v_A = np.ascontiguousarray(w_A), np.ascontiguousarray(v_A)
+    saved = sim._state
+    solved = kernels.Correction(*(np.empty_like(a) for a in saved))
+    kernels.newmark(saved, solved, matrix, branches, w_A, v_A, sim.track.sc.rho, sim.h,
+                    work.u1, work.ud1)
+    work.touched[:nodes.size] = nodes
+    for name in ('dk', 'dc', 'R_h'):
+        getattr(work, f'old_{name}')[nodes] = getattr(branches, name)[nodes]
+    branches.dk[nodes] -= 0.5 * sim.track.k['A'][nodes]
+    rows = matrix.start + nodes
+    matrix.diagonal[rows] += 0.5 * sim.track.k['A'][nodes]
+    banded.refactor(matrix.diagonal, matrix.d4, matrix.factor, rows.min(), rows.max())
+    local = kernels.Correction(*(a.copy() for a in solved))
+    assert kernels._resolve(saved, local, matrix, branches, work, nodes.size, w_A, v_A,
+                            sim.track.sc.rho, sim.h, reach, small)
+    whole = kernels.Correction(*(np.empty_like(a) for a in saved))
+    kernels.newmark(saved, whole, matrix, branches, w_A, v_A, sim.track.sc.rho, sim.h,
+                    work.u1, work.ud1)
+    return local, whole
+
+
+def test_a_step_solved_again_on_a_few_rows_is_the_whole_grids_solve(fig8, kept):
+    """After a change of branch a step is solved again on the rows near the changed ones:
+    the same (w, v, a) as a solve of the whole grid, to 1e-14, 1e-12 and 1e-10 of each
+    (measured 6e-16, 4e-14, 3e-12: a solve's round-off, which v and a take through 2 / h
+    and 4 / h^2; the change is 3 % of max abs w). From a reach of 1 row it widens until the
+    change has decayed at its ends; without that test (small = inf) it is far off."""
+    params = load_params(CASE, MEASURED + ['numerics.load=hat', 'numerics.substeps=2',
+                                           'numerics.method=stepping'])
+    sim = Stepping(params, track=fig8, kept=kept)
+    sim.advance(0.75 * sim.track.duration)      # past the transition: w_c acts
+    assert sim._active and sim.events
+    nodes = np.array(sim.events[-1].nodes[:3])
+    for reach, small, holds in ((48, 1e-16, True), (1, 1e-16, True), (1, np.inf, False)):
+        local, whole = _solved_again(sim, nodes, reach, small)
+        apart = [np.abs(a - b).max() / np.abs(b).max() for a, b in zip(local, whole)]
+        assert all(d < tol for d, tol in zip(apart, (1e-14, 1e-12, 1e-10))) == holds, \
+            (reach, small, apart)
+
+
 def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
     """The grid's extension, 15 m or 50 m past each end: the same frames to 1e-6 of max|w|
     (measured 8.3e-7).

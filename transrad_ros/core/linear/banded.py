@@ -263,3 +263,29 @@ def solve(F: Factor, off: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: n
     x = np.empty(b.size)
     solve_into(F, off, b, x)
     return x
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_alone(diagonal: np.ndarray, off: np.ndarray, F: np.ndarray,
+                x: np.ndarray) -> None:  # pragma: no cover (compiled)
+    """Solve in place, in ``x``, with the matrix of these rows alone (zero outside them).
+
+    Factors the rows' matrix (``diagonal`` (n,), ``off`` as :func:`factor`) into the work
+    array ``F`` (at least (BAND + 2, n + BAND)) as one L D L^T and substitutes once. For a
+    few rows of a larger matrix whose right-hand side is zero near their ends: the solution
+    then decays towards them as the whole matrix's Green's function does.
+    """
+    n = x.size
+    F[:, :n + BAND] = 0.0
+    _ldl(diagonal, off, F, 0, n - 1)
+    T0, T1, T2, T3, T4 = F[0], F[1], F[2], F[3], F[4]
+    t1 = t2 = t3 = t4 = 0.0
+    for i in range(n):
+        y = x[i] - T4[i] * t4 - T3[i] * t3 - T2[i] * t2 - T1[i] * t1
+        x[i] = y * T0[i]
+        t4, t3, t2, t1 = t3, t2, t1, y
+    t1 = t2 = t3 = t4 = 0.0
+    for i in range(n - 1, -1, -1):
+        y = x[i] - T4[i + 4] * t4 - T3[i + 3] * t3 - T2[i + 2] * t2 - T1[i + 1] * t1
+        x[i] = y
+        t4, t3, t2, t1 = t3, t2, t1, y

@@ -97,6 +97,7 @@ class Stepping(Solver):
         self._active = bool(np.any(self._branches.dk) or np.any(self._branches.dc)
                             or np.any(self._branches.R_h))    # w_c is zero until then
         self._scale = TOLERANCE * float(np.max(tr.k['A'])) * fd.u_el
+        self._work = kernels.workspace(tr.M, x.size, fd.branch.dtype)
         self._changes = np.zeros((4 * tr.M * self.substeps, 3), dtype=np.int64)
         self._log = np.zeros((self.substeps, 3), dtype=np.int64)
 
@@ -132,7 +133,7 @@ class Stepping(Solver):
         self._active, found = kernels.frame(
             samples, self.track.grid.dt, self.substeps, self.track.sc.rho, self._scale,
             self._active, self.plastic, TRIES, self._state, self._matrix, self._branches,
-            self._zone, self._changes, self._log)
+            self._zone, self._work, self._changes, self._log)
         if not found:
             return
         log = self._log[:found].tolist()

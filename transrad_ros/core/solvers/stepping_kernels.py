@@ -66,6 +66,51 @@ class Branches(NamedTuple):
     R_m: np.ndarray
 
 
+class Workspace(NamedTuple):
+    """Scratch arrays of a frame's steps, made once a passage (M nodes, N rows of the grid).
+
+    (w_A0, v_A0), (w_A, v_A): w_A at a step's start and end; (u0, ud0), (u1, ud1): the
+    settlement; ``spare``: the :class:`Correction` a step writes into. For :func:`_settle`:
+    the nodes it switches (``touched``, ``seen``: all False between calls, ``nodes``), their
+    starting state and bounds, their coefficients before a try (``old_*``), and for a
+    re-solve of a few rows (banded.solve_alone) ``factor`` (BAND + 2, N + BAND), ``rhs``.
+    """
+
+    w_A0: np.ndarray
+    v_A0: np.ndarray
+    w_A: np.ndarray
+    v_A: np.ndarray
+    u0: np.ndarray
+    ud0: np.ndarray
+    u1: np.ndarray
+    ud1: np.ndarray
+    spare: Correction
+    touched: np.ndarray
+    seen: np.ndarray
+    nodes: np.ndarray
+    start_branch: np.ndarray
+    start_u_m: np.ndarray
+    start_R_m: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    old_dk: np.ndarray
+    old_dc: np.ndarray
+    old_R_h: np.ndarray
+    factor: np.ndarray
+    rhs: np.ndarray
+
+
+def workspace(M: int, N: int, branch_dtype) -> Workspace:
+    """Return a :class:`Workspace` for M track nodes on a grid of N rows."""
+    def empty(dtype=float):
+        return np.empty(M, dtype=dtype)
+    return Workspace(*(empty() for _ in range(8)),
+                     Correction(np.empty(N), np.empty(N), np.empty(N)),
+                     empty(np.int64), np.zeros(M, dtype=np.bool_), empty(np.int64),
+                     empty(branch_dtype), *(empty() for _ in range(7)),
+                     np.zeros((banded.BAND + 2, N + banded.BAND)), np.empty(N))
+
+
 @numba.njit(cache=True, nogil=True)
 def step_diagonal(d4, k_A, c_A, dk, dc, rho, h):  # pragma: no cover (compiled)
     """Return the step matrix's diagonal: D4's + k + 2 c / h + 4 rho / h^2.
@@ -170,48 +215,113 @@ def _settlement(state, start, w_A, v_A, u, u_dot):  # pragma: no cover (compiled
         u_dot[j] = -(v_A[j] + state.v[start + j])
 
 
+REACH = 48                  # rows past the changed ones a re-solve of a few rows starts with
+SMALL = 1e-16               # at its ends the change is below this share of its largest
+
+
 @numba.njit(cache=True, nogil=True)
-def _settle(saved, state, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, scale, rho, h,
-            tries, changes):  # pragma: no cover (compiled)
+def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, reach,
+             small):  # pragma: no cover (compiled)
+    """Solve the step again after some nodes changed their coefficients; return True.
+
+    ``state`` holds the step solved from ``saved`` on the coefficients ``work.old_*`` had
+    at the touched nodes; ``branches`` and the matrix hold the new ones. The change of the
+    solution solves the new matrix against a right-hand side non-zero at the changed rows
+    only, and decays away from them at the rate of the step's Green's function (the
+    factor's 30 rows to round-off, banded.refactor): it is solved on the rows within
+    ``reach`` of them alone (banded.solve_alone), twice as far while it has not fallen
+    below ``small`` of itself at the ends, and on the whole grid once that is over half of
+    it (returns False: nothing done). The new state and (u1, ud1) follow in those rows.
+    """
+    n, start = state.w.size, matrix.start
+    g1, b1, b2 = 2.0 / h, 4.0 / h ** 2, 4.0 / h
+    lo, hi = n, -1
+    for a in range(n_touched):
+        j = work.touched[a]
+        if (branches.dk[j] != work.old_dk[j] or branches.dc[j] != work.old_dc[j]
+                or branches.R_h[j] != work.old_R_h[j]):
+            lo, hi = min(lo, start + j), max(hi, start + j)
+    if hi < 0:
+        return True
+    while True:
+        first, last = max(0, lo - reach), min(n - 1, hi + reach)
+        if 2 * (last + 1 - first) > n:
+            return False
+        r = work.rhs[:last + 1 - first]
+        r[:] = 0.0
+        for a in range(n_touched):
+            j = work.touched[a]
+            i = start + j
+            if i < lo or i > hi:                # unchanged
+                continue
+            d_k, d_c = branches.dk[j] - work.old_dk[j], branches.dc[j] - work.old_dc[j]
+            r[i - first] = (d_k * w_A[j] + d_c * v_A[j] + branches.R_h[j] - work.old_R_h[j]
+                            - d_c * (g1 * saved.w[i] + saved.v[i])
+                            + (d_k + g1 * d_c) * state.w[i])
+        banded.solve_alone(matrix.diagonal[first:last + 1], matrix.d4, work.factor, r)
+        big = np.abs(r).max()
+        ends = 0.0
+        if first > 0:
+            ends = max(ends, np.abs(r[:banded.BAND]).max())
+        if last < n - 1:
+            ends = max(ends, np.abs(r[-banded.BAND:]).max())
+        if ends <= small * big:
+            break
+        reach *= 2
+    w, v, a_ = saved
+    for i in range(first, last + 1):
+        x = state.w[i] + r[i - first]
+        a_new = b1 * (x - w[i]) - b2 * v[i] - a_[i]
+        state.v[i] = v[i] + 0.5 * h * (a_[i] + a_new)
+        state.a[i] = a_new
+        state.w[i] = x
+    for i in range(max(first, start), min(last + 1, start + w_A.size)):
+        j = i - start
+        work.u1[j] = -(w_A[j] + state.w[i])
+        work.ud1[j] = -(v_A[j] + state.v[i])
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _settle(saved, state, solved, matrix, branches, zone, work, scale, rho, h, tries,
+            changes):  # pragma: no cover (compiled)
     """Settle a step whose end (u1, ud1) leaves its branches; return (moved, changes).
 
     Each try switches the nodes that cross the bounds of the step's starting branches
     (law._switch on them alone: the others keep their branch), from the starting state
     (``saved``, the zone as it is on entry), a peak on B located on the Hermite cubic of
-    (u0, ud0) and (u1, ud1), and solves the step from ``saved`` into ``state`` again on the
-    branches it led to, until they reproduce themselves (at most ``tries`` solves; with
-    none, the nodes switch at the step's end and the step stands as solved). Writes the
-    changes (node, from, to) into ``changes``; ``state`` ends solved on the branches it
-    ends on. ``moved``: the step was solved again (the branches' coefficients changed).
-    Only the nodes a try switches are touched: their starting state is kept, and each try
-    puts them back to it before it switches.
+    (u0, ud0) and (u1, ud1) (``work``'s), and solves the step from ``saved`` into ``state``
+    again on the branches it led to, until they reproduce themselves (at most ``tries``
+    solves; with none, the nodes switch at the step's end and the step stands as solved).
+    ``solved``: ``state`` holds the step solved from ``saved``, so that a new solve is
+    that of its change (:func:`_resolve`). Writes the changes (node, from, to) into
+    ``changes``; ``state`` ends solved on the branches it ends on. ``moved``: the step was
+    solved again (the branches' coefficients changed). Only the nodes a try switches are
+    touched: their starting state is kept, and each try puts them back to it first.
     """
-    M = u1.size
-    touched = np.empty(M, dtype=np.int64)   # the nodes switched by any try, in order
-    seen = np.zeros(M, dtype=np.bool_)
-    start_branch, start_u_m, start_R_m = np.empty_like(zone.branch), np.empty(M), np.empty(M)
-    lower, upper = np.empty(M), np.empty(M)     # their starting branches' bounds
+    M = work.u1.size
+    u0, ud0, u1, ud1 = work.u0, work.ud0, work.u1, work.ud1
+    touched, seen, lower, upper = work.touched, work.seen, work.lower, work.upper
     n_touched, count, moved = 0, 0, False
     for attempt in range(max(tries, 1)):
         for a in range(n_touched):
             j = touched[a]
-            zone.branch[j], zone.u_m[j], zone.R_m[j] = start_branch[j], start_u_m[j], \
-                start_R_m[j]
+            zone.branch[j], zone.u_m[j], zone.R_m[j] = work.start_branch[j], \
+                work.start_u_m[j], work.start_R_m[j]
         n = 0
-        nodes = np.empty(M, dtype=np.int64)
         for j in range(M):
             lo, up = (lower[j], upper[j]) if seen[j] else (branches.lower[j], branches.upper[j])
             if u1[j] > up or u1[j] < lo or (zone.branch[j] == law.B and ud1[j] < 0.0):
-                nodes[n] = j
+                work.nodes[n] = j
                 n += 1
                 if not seen[j]:
                     seen[j] = True
                     touched[n_touched] = j
                     n_touched += 1
-                    start_branch[j], start_u_m[j], start_R_m[j] = zone.branch[j], \
-                        zone.u_m[j], zone.R_m[j]
+                    work.start_branch[j], work.start_u_m[j], work.start_R_m[j] = \
+                        zone.branch[j], zone.u_m[j], zone.R_m[j]
                     lower[j], upper[j] = branches.lower[j], branches.upper[j]
-        nodes = nodes[:n]
+        nodes = work.nodes[:n]
         count = 0
         if n:
             peaks = u1[nodes]
@@ -226,38 +336,47 @@ def _settle(saved, state, matrix, branches, zone, w_A, v_A, u0, ud0, u1, ud1, sc
             zone.branch[nodes], zone.u_m[nodes], zone.R_m[nodes] = b, um, Rm
             for r in range(count):
                 changes[r, 0] = nodes[changes[r, 0]]
+        for a in range(n_touched):
+            j = touched[a]
+            work.old_dk[j], work.old_dc[j], work.old_R_h[j] = branches.dk[j], \
+                branches.dc[j], branches.R_h[j]
         if not _take(matrix, branches, zone, touched[:n_touched], scale, rho, h):
             break
         moved = True
         if attempt == tries:
             break
-        newmark(saved, state, matrix, branches, w_A, v_A, rho, h, u1, ud1)
+        if not (solved and _resolve(saved, state, matrix, branches, work, n_touched,
+                                    work.w_A, work.v_A, rho, h, REACH, SMALL)):
+            newmark(saved, state, matrix, branches, work.w_A, work.v_A, rho, h, u1, ud1)
+        solved = True
+    for a in range(n_touched):
+        seen[touched[a]] = False
     return moved, count
 
 
 @numba.njit(cache=True, nogil=True)
 def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matrix, branches,
-          zone, changes, events):  # pragma: no cover (compiled)
+          zone, work, changes, events):  # pragma: no cover (compiled)
     """Step w_c over one frame, from sample (w0, v0) to (w1, v1) (``samples``), in place.
 
     ``substeps`` steps of h = dt / substeps; ``state`` a :class:`Correction`, ``matrix`` a
     :class:`StepMatrix` for that h, ``branches`` a :class:`Branches`, ``zone`` the track's
-    nodes as a zone_kernels.ZoneFoundation (switched in place). w_c and its forcing are
-    zero while not ``active``; without ``plastic`` no node leaves its branch. A step that
-    leaves its branches is solved again up to ``tries`` times (:func:`_settle`). A step with
-    branch changes is an event: ``events[e]`` = (step, first row, count) of its rows (node,
-    from, to) in ``changes``. Returns (active, number of events).
+    nodes as a zone_kernels.ZoneFoundation (switched in place), ``work`` a
+    :class:`Workspace`. w_c and its forcing are zero while not ``active``; without
+    ``plastic`` no node leaves its branch. A step that leaves its branches is solved again
+    up to ``tries`` times (:func:`_settle`). A step with branch changes is an event:
+    ``events[e]`` = (step, first row, count) of its rows (node, from, to) in ``changes``.
+    Returns (active, number of events).
     """
     w0, v0, w1, v1 = samples
     M = w0.size
     h = dt / substeps
     start = matrix.start
-    w_A0, v_A0, w_A, v_A = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
-    u0, ud0, u1, ud1 = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
+    w_A0, v_A0, w_A, v_A = work.w_A0, work.v_A0, work.w_A, work.v_A
+    u0, ud0, u1, ud1 = work.u0, work.ud0, work.u1, work.ud1
     w_A0[:] = w0
     v_A0[:] = v0
-    n = state.w.size
-    now, spare = state, Correction(np.empty(n), np.empty(n), np.empty(n))
+    now, spare = state, work.spare
     swapped = False                         # now is the spare buffer, not state
     found, row = 0, 0
     for s in range(substeps):
@@ -277,8 +396,9 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
                     break
             if leaves:
                 _settlement(now, start, w_A0, v_A0, u0, ud0)
-                moved, count = _settle(now, spare, matrix, branches, zone, w_A, v_A, u0,
-                                       ud0, u1, ud1, scale, rho, h, tries, changes[row:])
+                work_now = Workspace(w_A0, v_A0, w_A, v_A, *work[4:])
+                moved, count = _settle(now, spare, stepped, matrix, branches, zone, work_now,
+                                       scale, rho, h, tries, changes[row:])
                 stepped = stepped or moved
                 active = active or moved
             if count:
