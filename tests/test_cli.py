@@ -79,6 +79,31 @@ def test_the_sequential_method_is_told_its_cost_before_it_runs(capsys, tmp_path,
     assert summary['sequential_foreseen_s'] > 0
 
 
+def test_a_sequential_study_is_told_its_error_in_one_line(capsys, tmp_path):
+    """A study by the paper's method (Fig. 8's single axle, dx 0.1 m, 1000 Hz, two passages):
+    each passage also gets the stepping solver's A_pl from the same foundation, results.csv
+    the relative difference (measured -2.3 and -6.0 %), and the case one warning line naming
+    the passage, the resolution and what to set. (It was silent.)"""
+    import csv
+
+    code = study.main(['settlement', '--passages', '2', '--workers', '1',
+                       '--axis', 'train.axle_offsets=[0.0]', '--axis', 'transition.l_t=0.1',
+                       '--axis', 'foundation.zeta=0.05', '--set', 'numerics.method=sequential',
+                       '--set', 'domain.dx=0.1', '--set', 'numerics.f_max=1000',
+                       '--output', str(tmp_path / 'out'), '--cache', str(tmp_path / 'cache')])
+    warned = [line for line in capsys.readouterr().err.splitlines() if 'warning' in line]
+    assert code == 0 and len(warned) == 1, warned
+    assert warned[0].startswith('transrad-study: warning: 1 axle(s), transition.l_t 0.1')
+    assert 'passage 2: A_pl by numerics.method=sequential is -6.0 %' in warned[0]
+    assert 'domain.dx 0.1 m, numerics.f_max 1000 Hz' in warned[0]
+    with open(tmp_path / 'out' / 'settlement' / 'results.csv') as fh:
+        rows = list(csv.DictReader(fh))
+    apart = [float(r['A_pl_apart']) for r in rows]
+    assert -0.03 < apart[0] < -0.02 and -0.07 < apart[1] < -0.05
+    for r, e in zip(rows, apart):
+        assert float(r['A_pl']) == pytest.approx((1 + e) * float(r['A_pl_stepping']), rel=1e-12)
+
+
 def test_the_sequential_method_is_told_its_error_in_one_line(capsys, tmp_path):
     """Fig. 8 at dx 0.1 m, 500 Hz by the paper's method: 6.0 % short of the stepping solver on
     its grid (docs/convergence.md); the run says so in one line naming the resolution, and

@@ -32,6 +32,7 @@ import yaml
 
 from ..config import load_params, parameter_help
 from ..core.model.params import ParameterError, to_flat
+from ..core.analysis import crosscheck
 from ..core.analysis.study import (CODE_VERSION, SECTION, STUDY_DEFAULTS, Cache, case, grid,
                                    run_sweep, shortest_transition)
 from . import refusing
@@ -333,8 +334,26 @@ def sweep(study: Study, axes: dict, base: dict, cache: Cache, compute, out: Path
                                   passages=study.passages)
     write_csv(out / 'results.csv', list(axes), points, results)
     plot(study, points, results, out / out.name)
+    for p, r in zip(points, results):
+        warn_apart({**base, **p}, [r.get('A_pl_apart'), r.get('A_pl_apart_2')])
     return {'runs': len(points),
             'plastic_at_boundary': sum(r['status'] != 'ok' for r in results)}, computed
+
+
+def warn_apart(point: dict, apart: list) -> None:
+    """Warn in one line where a run's A_pl is over crosscheck.LIMIT from the stepping solver's.
+
+    ``apart`` holds the relative differences of its passages (``A_pl_apart``: the sequential
+    method's, None for the other methods); the warning names the largest and its passage.
+    """
+    seen = [(abs(e), n) for n, e in enumerate(apart, 1) if e is not None and math.isfinite(e)]
+    if not seen or max(seen)[0] <= crosscheck.LIMIT:
+        return
+    _, n = max(seen)
+    where = ', '.join([f'{len(point[TRAIN])} axle(s)'] * (TRAIN in point)
+                      + [f'{k} {point[k]}' for k in (LT, V, ZETA) if k in point])
+    print(f'transrad-study: warning: {where}, passage {n}: '
+          f'{crosscheck.warning(case(point), apart[n - 1])}', file=sys.stderr)
 
 
 def spectra(base: dict, cache: Cache, compute, out: Path) -> tuple:
@@ -414,6 +433,7 @@ def settlement(axes: dict, passages: int, base: dict, cache: Cache, compute,
                          'shakedown': c['shakedown'], 'growth_last': c['growth_last'],
                          'rate_last_m2': c['rate_last']})
         print(f"{len(p[TRAIN])} axle(s), l_t {p[LT]:g} m, zeta {p[ZETA]:g}: {verdict(c)}")
+        warn_apart({**base, **p}, [r.get('A_pl_apart') for r in c['rows']])
     return {'passages': passages, 'cases': verdicts}, computed
 
 

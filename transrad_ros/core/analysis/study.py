@@ -33,6 +33,7 @@ from ..solvers.contract import Frames
 from ..solvers.factory import NumericalInstability, PlasticAtBoundary, make_solver
 from ..solvers.kept import Kept
 from ..solvers.sequential import Simulation
+from . import crosscheck
 from ..linear.laplace import FrequencyGrid
 from ..linear.track import check_resolution, Track
 
@@ -41,7 +42,7 @@ from ..linear.track import check_resolution, Track
 # at zeta 0.20, dx 0.05 m 1.5 % at 1.05 c_min; f_max moves A_pl by 0.07 % at most from 1000 to
 # 4000 Hz. The passing check (Track.check_speed) then admits speeds down to about 0.16 c_min.
 STUDY_DEFAULTS = {'domain.dx': 0.04, 'numerics.f_max': 0.0}     # the method's own: 1000 Hz
-SCHEMA = 5          # bump when run_one's definitions change: old cache entries then miss
+SCHEMA = 6          # bump when run_one's definitions change: old cache entries then miss
 EIGENFIELD_BLOCK = 256  # times the eigenfield's direct inversion sums at once (memory)
 SECTION = 10.0      # [m] cross-sections of the radiated energy, either side of x_tc (Sect. 4.4)
 
@@ -202,9 +203,21 @@ def _energy(t, P) -> np.ndarray:
 
 
 def _passage(params: Params, sim, t, P_lin, P_soft, spectra: bool) -> dict:
-    """Results of one passage (a solver, run here) against the linear run's power P_lin."""
+    """Results of one passage (a solver, run here) against the linear run's power P_lin.
+
+    A passage by the sequential method also gets the stepping solver's A_pl over the same
+    track from the same foundation (``A_pl_stepping``, crosscheck.reference) and the
+    relative difference from it (``A_pl_apart``): the sequential run's error, estimated.
+    """
+    checked = {}
+    if isinstance(sim, Simulation):
+        ref = crosscheck.reference(params, sim.track, foundation=sim.foundation)
+        checked = {'A_pl_stepping': float(np.trapezoid(ref.w_pl, ref.track.x))}
     _, P, P_axles, radiated = _power(params, sim.track, sim.run(), spectra)
-    return {**radiated, 'A_pl': float(np.trapezoid(sim.w_pl, sim.track.x)),
+    A_pl = float(np.trapezoid(sim.w_pl, sim.track.x))
+    if checked:
+        checked['A_pl_apart'] = crosscheck.relative_error(A_pl, checked['A_pl_stepping'])
+    return {**radiated, 'A_pl': A_pl, **checked,
             'w_pl_min': float(sim.w_pl.min()),
             'events': len(sim.events),
             'P_max_norm': float(np.nanmax(P) / P_soft),
