@@ -278,3 +278,19 @@ def test_branch_changes_are_one_line_a_slice_in_simulation_time():
     assert len(details) == sum(int(text.split()[0]) for _, text in summaries) > len(summaries)
     assert all(follower.t_entry <= t <= follower.t_end for t, _ in summaries + details)
     assert all('->' in e.moves and 't=' not in e.moves for _, e in details)
+
+
+def test_a_sequential_passage_is_told_its_error():
+    """A passage by the paper's method (Fig. 8 at dx 0.1 m, 1000 Hz) is checked at its end
+    against the stepping solver's A_pl from the same foundation: 2.3 % short, one warning
+    that names the resolution. (The node logged nothing.)"""
+    case = load_params(CONFIG / 'soft_to_stiff.yaml',
+                       ['domain.dx=0.1', 'numerics.f_max=1000', 'numerics.method=sequential'])
+    follower = Follower(case, 0.02)
+    for s in _passage(1, case.velocity(), 0.0, case.domain.L):
+        list(follower.follow(s))
+    assert follower.state == 'done'
+    warnings = follower.drain_warnings()
+    assert len(warnings) == 1 and follower.drain_warnings() == []
+    assert 'passage 1: A_pl by numerics.method=sequential is -2.3 %' in warnings[0][1]
+    assert 'domain.dx 0.1 m, numerics.f_max 1000 Hz' in warnings[0][1]

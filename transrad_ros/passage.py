@@ -23,10 +23,12 @@ import math
 
 import numpy as np
 
+from transrad_ros.core.analysis import crosscheck
 from transrad_ros.core.analysis.energy import train_power
 from transrad_ros.core.model.params import ParameterError, with_overrides
 from transrad_ros.core.solvers.factory import make_solver
 from transrad_ros.core.solvers.contract import SLICE
+from transrad_ros.core.solvers.sequential import Simulation
 
 
 @dataclass(frozen=True)
@@ -244,6 +246,7 @@ class Follower:
         self._foreseen = None      # the next passage's, on the running one's foreseen end state
         self._events = []
         self._details = []                  # branch changes, one (t, Event) per solver event
+        self._warnings = []                 # (t, text) of results estimated off (crosscheck)
         self._seen = 0
 
     def _simulation(self, v, track=None, foundation=None, kept=None):
@@ -453,12 +456,34 @@ class Follower:
                 self.completed += 1
                 self.t_end = self.reached
                 self._events.append((self.reached, f'passage {self.passages} done'))
+                if isinstance(sim, Simulation) and self.velocity == self.entry_velocity:
+                    self._check_sequential(sim)
                 self._foundation = sim.foundation
                 self._spare = self._next_solver(sim)
                 self.sim = self.velocity = self._frames = None
             elif self._foreseen is None and (end := sim.foreseen()) is not None:
                 self._foreseen = self._simulation(sim.v, track=sim.track, foundation=end,
                                                   kept=sim.kept)
+
+    def _check_sequential(self, sim):
+        """Estimate a finished sequential passage's error by the stepping solver's A_pl.
+
+        The stepping solver runs the passage again on its track from the foundation it
+        started from (crosscheck.reference; seconds, where the sequential run took minutes),
+        for a passage at one speed; beyond crosscheck.LIMIT the difference is a warning
+        (:meth:`drain_warnings`).
+        """
+        ref = crosscheck.reference(sim.track.params, sim.track, foundation=self._foundation)
+        error = crosscheck.relative_error(crosscheck.plastic_area(sim),
+                                          crosscheck.plastic_area(ref))
+        if abs(error) > crosscheck.LIMIT:
+            self._warnings.append((self.reached, f'passage {self.passages}: '
+                                                 f'{crosscheck.warning(sim.track.params, error)}'))
+
+    def drain_warnings(self):
+        """Return the (t, text) warnings since the last call, t the simulation time [s]."""
+        warnings, self._warnings = self._warnings, []
+        return warnings
 
     def _next_solver(self, sim):
         """Return the next passage's solver: the foreseen one if the passage ended so."""

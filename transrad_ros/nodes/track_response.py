@@ -218,6 +218,8 @@ class TrackResponse(Node):
         logger = self.get_logger()
         if events:          # one line per report: rclpy's logger reads its caller's source
             logger.info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
+        for t, text in follower.drain_warnings():
+            logger.warning(f't = {t:.6f} s: {text}')
         if details and logger.is_enabled_for(LoggingSeverity.DEBUG):
             logger.debug('\n'.join(f't = {t:.6f} s: {e.moves}' for t, e in details))
         if self._rerun is not None:
