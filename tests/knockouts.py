@@ -190,6 +190,12 @@ def _stepping_without_sponge():
     stepping.SPONGE_GAIN = 0.0
 
 
+def _no_chatter_check():
+    """Let a node change branch any number of times within the sequential look-back."""
+    from transrad_ros.core.solvers.sequential import Simulation
+    Simulation._check_chattering = lambda self, t, h, changes: None
+
+
 def _throttled_from_one_line():
     """Log every level of the node's throttled messages from one line (rclpy refuses that)."""
     from transrad_ros.nodes import runner
@@ -250,6 +256,8 @@ KNOCKOUTS = {
         f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls']),
     'stepping_sponge': (_stepping_without_sponge, [
         f'{STEPPING}::test_the_sponge_leaves_no_reflection']),
+    'restart_chattering': (_no_chatter_check, [
+        f'{NONLINEAR}::test_a_node_that_chatters_is_refused_at_its_first_sign']),
     'throttled_levels': (_throttled_from_one_line, [
         'tests/test_ros_nodes.py::test_the_throttled_log_takes_every_level_in_turn']),
 }

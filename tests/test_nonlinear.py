@@ -313,6 +313,34 @@ def test_a_restart_frees_the_interval_it_ends():
     assert alive <= 3
 
 
+def test_a_node_that_chatters_is_refused_at_its_first_sign(monkeypatch):
+    """A node that changes branch more than CHATTER times within one look-back is refused in
+    one line that names it and the method to use; with CHATTER at 0, at the first event."""
+    from transrad_ros.core.solvers import sequential
+
+    monkeypatch.setattr(sequential, 'CHATTER', 0)
+    sim = Simulation(load_params(CONFIG / 'soft_to_stiff.yaml', COARSE))
+    with pytest.raises(NumericalInstability,
+                       match=r'restarts chatter: node \d+ \(x = .* m\) changed branch 1 times'
+                             r'.* numerics.method=auto'):
+        sim.run()
+    assert len(sim.events) == 1
+
+
+@pytest.mark.slow
+def test_the_cars_chattering_restarts_are_refused_within_a_minute():
+    """The car at dx 0.1 m, 2000 Hz by the paper's method: node 327 (x = 32.7 m) switches
+    B -> C -> B ... restarts EVENT_XTOL apart. Refused by the chatter check after 172 events
+    (measured 43 s, 0.94 GB); it was refused after 97 s at 6.9 GB when its intervals filled a
+    quarter of the memory, and killed at 24 GB before that."""
+    params = load_params(CONFIG / 'train_car.yaml', ['domain.dx=0.1', 'numerics.f_max=2000',
+                                                     'numerics.method=sequential'])
+    sim = Simulation(params)
+    with pytest.raises(NumericalInstability, match='restarts chatter: node 327'):
+        sim.run()
+    assert len(sim.events) < 200
+
+
 def test_clustering_restarts_are_refused_before_they_fill_the_memory(monkeypatch):
     """Restarts keep the intervals their look-back may reach; events that chatter pile them
     up (the car at dx 0.1 m, 2000 Hz: 213 within 50 us, 6.3 GB when refused after 97 s; it

@@ -11,6 +11,7 @@ history at both ends.
 """
 from __future__ import annotations
 
+from collections import Counter
 import copy
 import time
 
@@ -34,6 +35,7 @@ END_JUMP_MAX = 0.02     # w_dot jump at an end node across a restart, of the lar
 LOAD_NEAR = 1.0         # [m] and 2 bending wavelengths at f_max: the load's cut impulses' reach
 H_ACCELERATION = 0.1    # the step of w_ddot0's central difference, in band-limit periods
 RECENT_MEMORY_SHARE = 0.25  # of the machine's memory the intervals looked back at may hold
+CHATTER = 8             # changes of branch of one node within one look-back that are chatter
 
 
 class Simulation(Solver):
@@ -74,6 +76,7 @@ class Simulation(Solver):
         self._last_t, self._last_w_dot = self.T, self.w_dot
         self._w_dot_max = np.abs(self.w_dot).max()      # the largest |w_dot| output so far
         self._recent: list[Interval] = []      # earlier intervals a restart may reach
+        self._switches: list[tuple] = []        # (t, node) of the changes within a look-back
         if first is not None and first.T != self.T:
             raise ValueError(f'the first interval starts at {first.T} s, not at {self.T} s')
         started = time.perf_counter()
@@ -268,6 +271,7 @@ class Simulation(Solver):
                 self.events.append(Event(t=t, nodes=sorted({c[0] for c in changes}),
                                          changes=changes))
                 self._check_edges()
+                self._check_chattering(t, h, changes)
             self.coef = self._coefficients()
             self.coefficient_log.append((t, self.coef))
         self._last_t, self._last_w_dot = self.T, self.w_dot
@@ -294,6 +298,24 @@ class Simulation(Solver):
                 f'{RECENT_MEMORY_SHARE:.0%} of this machine\'s {have / 1e9:.0f} GB: events '
                 'that chatter, which the sequential method follows one restart at a time; '
                 'use numerics.method=auto')
+
+    def _check_chattering(self, t: float, h: float, changes: list) -> None:
+        """Refuse a node that changes branch more than CHATTER times within one look-back h.
+
+        The first sign of events that chatter: at the peak of a node on B the law switches
+        it to C, the restart's state takes it back to B, and so on, restarts EVENT_XTOL
+        apart (the car at dx 0.1 m, 2000 Hz: 123 restarts within h = 50 us at one node).
+        Motion band-limited to f_max cannot turn a node that often within h = 0.1 / f_max.
+        """
+        self._switches = [(s, n) for s, n in self._switches if s > t - h]
+        self._switches += [(t, c[0]) for c in changes]
+        node, count = Counter(n for _, n in self._switches).most_common(1)[0]
+        if count > CHATTER:
+            raise NumericalInstability(
+                f'restarts chatter: node {node} (x = {self.track.x[node]:.2f} m) changed '
+                f'branch {count} times within {h * 1e6:.0f} us before t = {t:.6f} s (the last '
+                f'event: {self.events[-1].moves}), which the sequential method follows one '
+                'restart at a time; use numerics.method=auto')
 
     def _check_continuity(self, old: Interval, t: float) -> None:
         """Refuse a restart after which w_dot at an end node jumps by END_JUMP_MAX or more.
