@@ -20,7 +20,8 @@ no candidate set is chosen, none can be missed. Outside [0, L] the grid goes on
 ``EXTENSION`` metres with the end nodes' foundation, the outer ``SPONGE`` metres of it damped
 up to ``SPONGE_GAIN`` times the track's so that w_c leaves without reflection. A step costs
 one banded solve of the extended grid; a change of branch refactors only the rows it
-reaches (banded.refactor), whatever the train: memory and time per simulated second are
+reaches (banded.refactor) and solves the step again for the change on the rows near it,
+whatever the train: memory and time per simulated second are
 linear in the domain's length and independent of the axles. The steps of a frame run
 compiled (stepping_kernels.frame).
 """

@@ -7,9 +7,11 @@ acceleration Newmark step of w_c (:func:`newmark`, BETA = 1/4, GAMMA = 1/2) and 
 track's nodes against the bounds of their branches. A step whose end leaves a branch is
 settled as the superposition solver settles its steps (zone_kernels.settle): switched from
 the step's starting state (law._switch), the changed rows of the factor updated
-(banded.refactor) and the step solved again, until its branches reproduce themselves. A
-step reads w_c's state from one buffer and writes the next into another, so that the
-starting state it may be solved again from is kept without a copy.
+(banded.refactor) and the step solved again, until its branches reproduce themselves; a
+step solved again solves the change only, on the rows near the changed ones
+(:func:`_resolve`). A step reads w_c's state from one buffer and writes the next into
+another, so that the starting state it may be solved again from is kept without a copy;
+the scratch arrays are a passage's (:class:`Workspace`).
 """
 from __future__ import annotations
 
