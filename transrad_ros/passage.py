@@ -28,7 +28,6 @@ from transrad_ros.core.analysis.energy import train_power
 from transrad_ros.core.model.params import ParameterError, with_overrides
 from transrad_ros.core.solvers.factory import make_solver
 from transrad_ros.core.solvers.contract import SLICE
-from transrad_ros.core.solvers.sequential import Simulation
 
 
 @dataclass(frozen=True)
@@ -456,7 +455,7 @@ class Follower:
                 self.completed += 1
                 self.t_end = self.reached
                 self._events.append((self.reached, f'passage {self.passages} done'))
-                if isinstance(sim, Simulation) and self.velocity == self.entry_velocity:
+                if crosscheck.applies(sim.track.params) and self.velocity == self.entry_velocity:
                     self._check_sequential(sim)
                 self._foundation = sim.foundation
                 self._spare = self._next_solver(sim)

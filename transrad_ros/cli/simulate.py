@@ -82,7 +82,7 @@ def main(argv=None) -> int:
 def simulate(args) -> int:
     """Run the case of parsed arguments and write its outputs."""
     params = load_params(args.case, args.set)
-    checked = params.numerics.method == 'sequential' and params.foundation.plastic
+    checked = crosscheck.applies(params)
     refs = []
 
     def foresee(sim):

@@ -20,6 +20,11 @@ LIMIT = 0.01                # relative difference in A_pl above which a run is w
 FORESIGHT_S = 60.0          # [s] foreseen sequential run time above which a run is told
 
 
+def applies(params: Params) -> bool:
+    """Whether a run of ``params`` is cross-checked: the sequential method, yielding."""
+    return params.numerics.method == 'sequential' and params.foundation.plastic
+
+
 def reference(params: Params, track: Track, foundation: Foundation | None = None) -> Stepping:
     """Return the stepping solver's passage of the case over ``track``, run to its end.
 

@@ -210,7 +210,7 @@ def _passage(params: Params, sim, t, P_lin, P_soft, spectra: bool) -> dict:
     relative difference from it (``A_pl_apart``): the sequential run's error, estimated.
     """
     checked = {}
-    if isinstance(sim, Simulation):
+    if crosscheck.applies(params):
         ref = crosscheck.reference(params, sim.track, foundation=sim.foundation)
         checked = {'A_pl_stepping': float(np.trapezoid(ref.w_pl, ref.track.x))}
     _, P, P_axles, radiated = _power(params, sim.track, sim.run(), spectra)
