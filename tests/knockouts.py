@@ -13,6 +13,7 @@ mechanism on and off.
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import os
 import subprocess
 import sys
@@ -270,29 +271,33 @@ def apply(name: str) -> None:
     KNOCKOUTS[name][0]()
 
 
+def _verdict(root: Path, name: str, test: str) -> tuple[bool, str]:
+    """Run one guard with knockout ``name``; return (caught, its line of the report)."""
+    run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
+                          test], cwd=root, env={**os.environ, ENV: name},
+                         capture_output=True, text=True)
+    reason = next((line for line in run.stdout.splitlines() if line.startswith('E ')),
+                  run.stdout.strip().splitlines()[-1] if run.stdout.strip() else '')
+    # 1: tests failed; 2-4: pytest broke. A failure that is neither an assertion's (or
+    # pytest.raises') nor one of the code's own refusals (NumericalInstability, ...) is the
+    # knockout breaking the code, not the guard catching it
+    word = (reason.split()[1:2] or [''])[0]
+    guarded = word in ('assert', 'AssertionError:', 'Failed:') or word.startswith(
+        'transrad_ros.')
+    caught = run.returncode == 1 and guarded
+    verdict = 'fails' if caught else 'BROKE THE CODE' if run.returncode == 1 else 'NOT CAUGHT'
+    return caught, f'{name}: {test}: {verdict}\n    {reason}'
+
+
 def main(names) -> int:
+    """Run every guard of the knockouts ``names`` (default: all), one per core at a time."""
     root = Path(__file__).resolve().parents[1]
-    survived = []
-    for name in names or KNOCKOUTS:
-        for test in KNOCKOUTS[name][1]:
-            run = subprocess.run([sys.executable, '-m', 'pytest', '-q', '-p', 'no:cacheprovider',
-                                  test], cwd=root, env={**os.environ, ENV: name},
-                                 capture_output=True, text=True)
-            reason = next((line for line in run.stdout.splitlines() if line.startswith('E ')),
-                          run.stdout.strip().splitlines()[-1] if run.stdout.strip() else '')
-            # 1: tests failed; 2-4: pytest broke. A failure that is neither an assertion's
-            # (or pytest.raises') nor one of the code's own refusals (NumericalInstability,
-            # ...) is the knockout breaking the code, not the guard catching it
-            word = (reason.split()[1:2] or [''])[0]
-            guarded = word in ('assert', 'AssertionError:', 'Failed:') or word.startswith(
-                'transrad_ros.')
-            caught = run.returncode == 1 and guarded
-            verdict = 'fails' if caught else 'BROKE THE CODE' if run.returncode == 1 else \
-                'NOT CAUGHT'
-            print(f'{name}: {test}: {verdict}\n    {reason}')
-            if not caught:
-                survived.append((name, test))
-    return 1 if survived else 0
+    runs = [(name, test) for name in names or KNOCKOUTS for test in KNOCKOUTS[name][1]]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        verdicts = list(pool.map(lambda run: _verdict(root, *run), runs))
+    for _, line in verdicts:
+        print(line)
+    return 0 if all(caught for caught, _ in verdicts) else 1
 
 
 if __name__ == '__main__':
