@@ -168,9 +168,7 @@ def newmark(state, out, matrix, branches, w_A, v_A, rho, h, u,
         a_new = b1 * (x[i] - w[i]) - b2 * v[i] - a[i]
         v_out[i] = v[i] + 0.5 * h * (a[i] + a_new)
         a_out[i] = a_new
-    for j in range(M):
-        u[j] = -(w_A[j] + x[start + j])
-        u_dot[j] = -(v_A[j] + v_out[start + j])
+    _settlement(out, start, w_A, v_A, u, u_dot)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -285,16 +283,17 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
 
 
 @numba.njit(cache=True, nogil=True)
-def _settle(saved, state, solved, matrix, branches, zone, work, scale, rho, h, tries,
-            changes):  # pragma: no cover (compiled)
+def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale, rho, h,
+            tries, changes):  # pragma: no cover (compiled)
     """Settle a step whose end (u1, ud1) leaves its branches; return (moved, changes).
 
     Each try switches the nodes that cross the bounds of the step's starting branches
     (law._switch on them alone: the others keep their branch), from the starting state
     (``saved``, the zone as it is on entry), a peak on B located on the Hermite cubic of
-    (u0, ud0) and (u1, ud1) (``work``'s), and solves the step from ``saved`` into ``state``
-    again on the branches it led to, until they reproduce themselves (at most ``tries``
-    solves; with none, the nodes switch at the step's end and the step stands as solved).
+    (u0, ud0) and (u1, ud1) (``work``'s; w_A, v_A at the step's end), and solves the step
+    from ``saved`` into ``state`` again on the branches it led to, until they reproduce
+    themselves (at most ``tries`` solves; with none, the nodes switch at the step's end and
+    the step stands as solved).
     ``solved``: ``state`` holds the step solved from ``saved``, so that a new solve is
     that of its change (:func:`_resolve`). Writes the changes (node, from, to) into
     ``changes``; ``state`` ends solved on the branches it ends on. ``moved``: the step was
@@ -347,9 +346,9 @@ def _settle(saved, state, solved, matrix, branches, zone, work, scale, rho, h, t
         moved = True
         if attempt == tries:
             break
-        if not (solved and _resolve(saved, state, matrix, branches, work, n_touched,
-                                    work.w_A, work.v_A, rho, h, REACH, SMALL)):
-            newmark(saved, state, matrix, branches, work.w_A, work.v_A, rho, h, u1, ud1)
+        if not (solved and _resolve(saved, state, matrix, branches, work, n_touched, w_A,
+                                    v_A, rho, h, REACH, SMALL)):
+            newmark(saved, state, matrix, branches, w_A, v_A, rho, h, u1, ud1)
         solved = True
     for a in range(n_touched):
         seen[touched[a]] = False
@@ -398,9 +397,8 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
                     break
             if leaves:
                 _settlement(now, start, w_A0, v_A0, u0, ud0)
-                work_now = Workspace(w_A0, v_A0, w_A, v_A, *work[4:])
-                moved, count = _settle(now, spare, stepped, matrix, branches, zone, work_now,
-                                       scale, rho, h, tries, changes[row:])
+                moved, count = _settle(now, spare, stepped, matrix, branches, zone, work, w_A,
+                                       v_A, scale, rho, h, tries, changes[row:])
                 stepped = stepped or moved
                 active = active or moved
             if count:
