@@ -123,6 +123,30 @@ def test_a_step_solved_again_on_a_few_rows_is_the_whole_grids_solve(fig8, kept):
             (reach, small, apart)
 
 
+def test_frames_stepped_in_pieces_are_the_frames_stepped_at_once(fig8, kept):
+    """The kernel steps the frames of a call together (stepping_kernels.frames), and stops
+    early when its log of changes could not hold another frame's: advanced in uneven pieces
+    with a stride, and with logs that hold one frame's changes, the frames, the events and
+    A_pl are those of one call, bit for bit."""
+    params = load_params(CASE, MEASURED + ['numerics.load=hat', 'numerics.substeps=2',
+                                           'numerics.method=stepping'])
+    whole = Stepping(params, track=fig8, kept=kept)
+    want = whole.advance(whole.track.duration, stride=3)
+    pieces = Stepping(params, track=fig8, kept=kept)
+    M, substeps = pieces.track.M, pieces.substeps
+    pieces._changes = np.zeros((4 * M * substeps, 3), dtype=np.int64)
+    pieces._log = np.zeros((substeps, 4), dtype=np.int64)
+    ends = np.r_[np.linspace(0.0, 1.0, 8) ** 2 * whole.track.duration, whole.track.duration]
+    got = [pieces.advance(t, stride=3) for t in ends]
+    assert len(whole.events) > 20 and sum(f.t.size for f in got) == want.t.size
+    for name in ('t', 'w', 'w_dot', 'x_load'):
+        assert np.array_equal(np.concatenate([getattr(f, name) for f in got]),
+                              getattr(want, name)), name
+    assert [(e.t, e.nodes, e.moves) for e in pieces.events] == \
+        [(e.t, e.nodes, e.moves) for e in whole.events]
+    assert plastic_area(pieces) == plastic_area(whole)
+
+
 def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
     """The grid's extension, 15 m or 50 m past each end: the same frames to 1e-6 of max|w|
     (measured 8.3e-7).

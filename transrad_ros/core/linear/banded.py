@@ -53,8 +53,27 @@ def _ldl(diagonal, off, F, first, last):  # pragma: no cover (compiled)
     """
     n = diagonal.size
     quiet = 0
-    D = F[BAND + 1]
+    F0, F1, F2, F3, F4, D = F[0], F[1], F[2], F[3], F[4], F[BAND + 1]
+    off1, off2, off3, off4 = off[1], off[2], off[3], off[4]
     for i in range(first, n):
+        if i >= BAND:                       # the loops below written out, in their order
+            l4 = off4 * F0[i - 4]
+            l3 = (off3 - l4 * F1[i - 3] * D[i - 4]) * F0[i - 3]
+            l2 = (off2 - l3 * F1[i - 2] * D[i - 3] - l4 * F2[i - 2] * D[i - 4]) * F0[i - 2]
+            l1 = (off1 - l2 * F1[i - 1] * D[i - 2] - l3 * F2[i - 1] * D[i - 3]
+                  - l4 * F3[i - 1] * D[i - 4]) * F0[i - 1]
+            total = (diagonal[i] - l1 * l1 * D[i - 1] - l2 * l2 * D[i - 2]
+                     - l3 * l3 * D[i - 3] - l4 * l4 * D[i - 4])
+            same = (abs(l4 - F4[i]) <= SETTLED * abs(l4) and abs(l3 - F3[i]) <= SETTLED * abs(l3)
+                    and abs(l2 - F2[i]) <= SETTLED * abs(l2)
+                    and abs(l1 - F1[i]) <= SETTLED * abs(l1)
+                    and abs(total - D[i]) <= SETTLED * abs(total))
+            F4[i], F3[i], F2[i], F1[i], D[i], F0[i] = l4, l3, l2, l1, total, 1.0 / total
+            if i > last:
+                quiet = quiet + 1 if same else 0
+                if quiet == BAND:
+                    return i + 1 - first
+            continue
         same = True
         for d in range(min(BAND, i), 0, -1):
             j = i - d
@@ -102,11 +121,35 @@ def _corner(F, m):  # pragma: no cover (compiled)
 
 
 @numba.njit(cache=True, nogil=True)
-def _schur(diagonal, off, top, bottom):  # pragma: no cover (compiled)
-    """Return the inverse of the middle rows' Schur complement (:class:`Factor`'s middle).
+def _invert(S, out):  # pragma: no cover (compiled)
+    """Write the inverse of the symmetric positive definite (BAND, BAND) ``S`` into ``out``.
 
-    Middle row m + a couples to top row m - BAND + b by off[BAND + a - b] (b >= a), and to
-    bottom row m + BAND + b (reversed index nB - 1 - b) by off[BAND + b - a] (b <= a).
+    Gauss-Jordan elimination without pivoting (stable for such a matrix), ``S`` overwritten:
+    at this size, without LAPACK's call and copies, a tenth of np.linalg.inv's time.
+    """
+    for a in range(BAND):
+        for b in range(BAND):
+            out[a, b] = 1.0 if a == b else 0.0
+    for p in range(BAND):
+        r = 1.0 / S[p, p]
+        for b in range(BAND):
+            S[p, b] *= r
+            out[p, b] *= r
+        for a in range(BAND):
+            if a != p:
+                f = S[a, p]
+                for b in range(BAND):
+                    S[a, b] -= f * S[p, b]
+                    out[a, b] -= f * out[p, b]
+
+
+@numba.njit(cache=True, nogil=True)
+def _schur(diagonal, off, top, bottom, out):  # pragma: no cover (compiled)
+    """Write the inverse of the middle rows' Schur complement into ``out`` (BAND, BAND).
+
+    It is :class:`Factor`'s middle. Middle row m + a couples to top row m - BAND + b by
+    off[BAND + a - b] (b >= a), and to bottom row m + BAND + b (reversed index nB - 1 - b) by
+    off[BAND + b - a] (b <= a).
     """
     m, nB = top.shape[1] - BAND, bottom.shape[1] - BAND
     S = np.empty((BAND, BAND))
@@ -127,7 +170,7 @@ def _schur(diagonal, off, top, bottom):  # pragma: no cover (compiled)
                     total += (off[BAND + p - a] * C_bottom[BAND - 1 - p, BAND - 1 - q]
                               * off[BAND + q - b])
             S[a, b] -= total
-    return np.linalg.inv(S)
+    _invert(S, out)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -145,7 +188,9 @@ def factor(diagonal: np.ndarray, off: np.ndarray) -> Factor:  # pragma: no cover
     top, bottom = np.zeros((BAND + 2, m + BAND)), np.zeros((BAND + 2, nB + BAND))
     _ldl(diagonal[:m], off, top, 0, m - 1)          # every row: none is the old one
     _ldl(diagonal[::-1][:nB], off, bottom, 0, nB - 1)
-    return Factor(top, bottom, _schur(diagonal, off, top, bottom))
+    middle = np.empty((BAND, BAND))
+    _schur(diagonal, off, top, bottom, middle)
+    return Factor(top, bottom, middle)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -166,7 +211,7 @@ def refactor(diagonal: np.ndarray, off: np.ndarray, F: Factor, first: int,
     if last >= m + BAND:
         rows += _ldl(diagonal[::-1][:nB], off, bottom, n - 1 - last,
                      n - 1 - max(first, m + BAND))
-    F.middle[:] = _schur(diagonal, off, top, bottom)
+    _schur(diagonal, off, top, bottom, F.middle)
     return rows
 
 

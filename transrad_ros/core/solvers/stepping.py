@@ -47,6 +47,7 @@ EXTENSION, SPONGE = 15.0, 12.0      # [m] of grid past each end; the absorbing p
 SPONGE_GAIN = 50.0                  # damping at the outer end over the track's
 SUBSTEPS = 16                       # steps per output step unless numerics.substeps says
 TRIES = ITERATIONS                  # solves of a step while its branches settle, at most
+BATCH = 64                          # frames a call of the kernel steps, at most
 
 
 class Stepping(Solver):
@@ -99,8 +100,8 @@ class Stepping(Solver):
                             or np.any(self._branches.R_h))    # w_c is zero until then
         self._scale = TOLERANCE * float(np.max(tr.k['A'])) * fd.u_el
         self._work = kernels.workspace(tr.M, x.size, fd.branch.dtype)
-        self._changes = np.zeros((4 * tr.M * self.substeps, 3), dtype=np.int64)
-        self._log = np.zeros((self.substeps, 3), dtype=np.int64)
+        self._changes = np.zeros((8 * tr.M * self.substeps, 3), dtype=np.int64)
+        self._log = np.zeros((BATCH * self.substeps, 4), dtype=np.int64)
 
     # -- the elastic part -----------------------------------------------------------------------
     def _elastic(self, k: int) -> tuple[np.ndarray, np.ndarray, float]:
@@ -119,35 +120,44 @@ class Stepping(Solver):
         return self._feed[k]
 
     # -- stepping ---------------------------------------------------------------------------
-    def _step_frame(self, k: int) -> None:
-        """Step w_c from frame k to k + 1 (stepping_kernels.frame) and log its events.
+    def _step_frames(self, k: int, w: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Step w_c from frame k over the elastic samples w, v (F + 1, M) from frame k on.
 
-        At k = 0 w_c is at rest, its acceleration that of its forcing (a foundation left
-        off branch A by an earlier passage).
+        Returns w_c and its rate at the track's nodes after each frame (2, F, M), and logs
+        the events (stepping_kernels.frames). At k = 0 w_c is at rest, its acceleration
+        that of its forcing (a foundation left off branch A by an earlier passage).
         """
-        w0, v0, _ = self._elastic(k)
-        w1, v1, _ = self._elastic(k + 1)
         inside, (dk, dc, R_h) = self._inside, self._branches[:3]
         if k == 0:
-            self._state.a[inside] = (dk * w0 + dc * v0 + R_h) / self.track.sc.rho
-        samples = tuple(np.ascontiguousarray(a, dtype=float) for a in (w0, v0, w1, v1))
-        self._active, found = kernels.frame(
-            samples, self.track.grid.dt, self.substeps, self.track.sc.rho, self._scale,
-            self._active, self.plastic, TRIES, self._state, self._matrix, self._branches,
-            self._zone, self._work, self._changes, self._log)
+            self._state.a[inside] = (dk * w[0] + dc * v[0] + R_h) / self.track.sc.rho
+        count = w.shape[0] - 1
+        out = np.empty((2, count, self.track.M))
+        done = 0
+        while done < count:
+            self._active, stepped, found = kernels.frames(
+                w[done:], v[done:], self.track.grid.dt, self.substeps, self.track.sc.rho,
+                self._scale, self._active, self.plastic, TRIES, self._state, self._matrix,
+                self._branches, self._zone, self._work, self._changes, self._log,
+                EDGE_NODES, out[0, done:], out[1, done:])
+            self._log_events(k + done, found)
+            done += stepped
+            branch, M = self.foundation.branch, self.track.M
+            if (branch[:EDGE_NODES] != law.A).any() or (branch[M - EDGE_NODES:] != law.A).any():
+                raise yielded_at_boundary(self.track.x[np.flatnonzero(branch != law.A)],
+                                          self.track.L)
+        return out
+
+    def _log_events(self, k: int, found: int) -> None:
+        """Append the kernel's ``found`` events from frame k on to :attr:`events`."""
         if not found:
             return
         log = self._log[:found].tolist()
-        changes = self._changes[:log[-1][1] + log[-1][2]].tolist()
-        dt = self.track.grid.dt
-        for step, row, count in log:
+        changes = self._changes[:log[-1][2] + log[-1][3]].tolist()
+        dt, substeps = self.track.grid.dt, self.substeps
+        for f, step, row, count in log:
             rows = [tuple(r) for r in changes[row:row + count]]
-            self.events.append(Event((k + (step + 1) / self.substeps) * dt,
+            self.events.append(Event((k + f + (step + 1) / substeps) * dt,
                                      sorted({r[0] for r in rows}), rows))
-        branch, M = self.foundation.branch, self.track.M
-        if (branch[:EDGE_NODES] != law.A).any() or (branch[M - EDGE_NODES:] != law.A).any():
-            raise yielded_at_boundary(self.track.x[np.flatnonzero(branch != law.A)],
-                                      self.track.L)
 
     # -- the contract -------------------------------------------------------------------------
     @property
@@ -195,19 +205,20 @@ class Stepping(Solver):
         With ``stride`` only the frames of index k % stride == 0; ``rates`` is accepted for
         the contract, w_dot comes at every node.
         """
-        g, tr = self.track.grid, self.track
+        g, M = self.track.grid, self.track.M
         last = self.elastic.samples_until(t) - 1     # the frames the other solvers give
-        t_out, w_out, v_out, x_out = [], [], [], []
-        for k in range(self._next, last + 1):
-            if k > 0:
-                self._step_frame(k - 1)
-            if k % stride == 0:
-                w_A, v_A, x = self._elastic(k)
-                t_out.append(k * g.dt)
-                w_out.append(w_A + self._state.w[self._inside])
-                v_out.append(v_A + self._state.v[self._inside])
-                x_out.append(x)
-        self._next = max(self._next, last + 1)
-        M = tr.M
-        return Frames(np.array(t_out), np.array(w_out).reshape(-1, M),
-                      np.array(v_out).reshape(-1, M), np.array(x_out))
+        first = self._next
+        k0 = max(first - 1, 0)                       # w_c stands at frame k0
+        index = np.arange(k0, last + 1)
+        if index.size == 0:
+            return Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))
+        samples = [self._elastic(k) for k in index]
+        w_A, v_A, x = (np.array([s[i] for s in samples]) for i in range(3))
+        w_c = np.empty((2, index.size, M))
+        w_c[0, :1], w_c[1, :1] = self._state.w[self._inside], self._state.v[self._inside]
+        if index.size > 1:
+            w_c[:, 1:] = self._step_frames(k0, w_A, v_A)
+        self._next = max(first, last + 1)
+        keep = (index >= first) & (index % stride == 0)
+        return Frames(index[keep] * g.dt, w_A[keep] + w_c[0, keep], v_A[keep] + w_c[1, keep],
+                      x[keep])

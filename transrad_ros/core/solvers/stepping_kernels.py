@@ -1,8 +1,9 @@
 """The stepping solver's compiled kernels (numba): the steps of one frame of w_c.
 
-stepping.py's :class:`~.stepping.Stepping` owns the state and calls :func:`frame` once an
-output step; its module doc gives the scheme. A frame's steps take w_A between the two
-elastic samples by cubic Hermite interpolation (:func:`hermite`), solve the average-
+stepping.py's :class:`~.stepping.Stepping` owns the state and calls :func:`frames` once for
+the output steps it advances over (a call's arguments cost some 30 us: not one a frame); its
+module doc gives the scheme. A frame's steps take w_A between the two elastic samples by
+cubic Hermite interpolation (:func:`hermite`), solve the average-
 acceleration Newmark step of w_c (:func:`newmark`, BETA = 1/4, GAMMA = 1/2) and check the
 track's nodes against the bounds of their branches. A step whose end leaves a branch is
 settled as the superposition solver settles its steps (zone_kernels.settle): switched from
@@ -154,14 +155,11 @@ def newmark(state, out, matrix, branches, w_A, v_A, rho, h, u,
     g1 = 2.0 / h                            # GAMMA / (BETA h); GAMMA / BETA - 1 = 1
     c_A, start = matrix.c_A, matrix.start
     dk, dc, R_h = branches.dk, branches.dc, branches.R_h
-    for i in range(start):
+    for i in range(n):                      # two loops of few arrays each: both vectorise
         x[i] = rho * (b1 * w[i] + b2 * v[i] + a[i]) + c_A[i] * (g1 * w[i] + v[i])
+    x_t, w_t, v_t = x[start:start + M], w[start:start + M], v[start:start + M]
     for j in range(M):
-        i = start + j
-        x[i] = (rho * (b1 * w[i] + b2 * v[i] + a[i]) + (c_A[i] - dc[j]) * (g1 * w[i] + v[i])
-                + dk[j] * w_A[j] + dc[j] * v_A[j] + R_h[j])
-    for i in range(start + M, n):
-        x[i] = rho * (b1 * w[i] + b2 * v[i] + a[i]) + c_A[i] * (g1 * w[i] + v[i])
+        x_t[j] += dk[j] * w_A[j] + dc[j] * (v_A[j] - g1 * w_t[j] - v_t[j]) + R_h[j]
     banded.solve_into(matrix.factor, matrix.d4, x, x)
     v_out, a_out = out.v, out.a
     for i in range(n):
@@ -213,6 +211,21 @@ def _settlement(state, start, w_A, v_A, u, u_dot):  # pragma: no cover (compiled
     for j in range(u.size):
         u[j] = -(w_A[j] + state.w[start + j])
         u_dot[j] = -(v_A[j] + state.v[start + j])
+
+
+@numba.njit(cache=True, nogil=True)
+def _leaves(u, u_dot, branches):  # pragma: no cover (compiled)
+    """Whether a node's settlement u, rate u_dot (M,) leaves the bounds of its branch.
+
+    _settle's test of a crossing, for all nodes at once: without a branch in the loop, it
+    vectorises.
+    """
+    lower, upper, branch = branches.lower, branches.upper, branches.branch
+    crossed = 0
+    for j in range(u.size):
+        on_B_down = (branch[j] == law.B) & (u_dot[j] < 0.0)
+        crossed += (u[j] > upper[j]) | (u[j] < lower[j]) | on_B_down
+    return crossed > 0
 
 
 REACH = 48                  # rows past the changed ones a re-solve of a few rows starts with
@@ -356,9 +369,42 @@ def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale,
 
 
 @numba.njit(cache=True, nogil=True)
-def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matrix, branches,
-          zone, work, changes, events):  # pragma: no cover (compiled)
-    """Step w_c over one frame, from sample (w0, v0) to (w1, v1) (``samples``), in place.
+def frames(w, v, dt, substeps, rho, scale, active, plastic, tries, state, matrix, branches,
+           zone, work, changes, events, edge, w_c, v_c):  # pragma: no cover (compiled)
+    """Step w_c over the frames between the elastic samples ``w``, ``v`` (F + 1, M), in place.
+
+    Frame f goes from sample f to f + 1 (:func:`frame`, the arguments as there); after it
+    w_c and its rate at the track's nodes are written into ``w_c[f]``, ``v_c[f]`` (F, M).
+    A step with branch changes is an event: ``events[e]`` = (frame, step, first row, count)
+    of its rows (node, from, to) in ``changes``. The frames stop early after one whose
+    foundation has left branch A within ``edge`` nodes of an end, or when ``changes`` or
+    ``events`` could not hold another frame's. Returns (active, frames stepped, events).
+    """
+    M, inside = w.shape[1], matrix.start
+    frame_rows = 4 * M * substeps               # the changes of a frame, at most
+    found, row = 0, 0
+    for f in range(w.shape[0] - 1):
+        if row + frame_rows > changes.shape[0] or found + substeps > events.shape[0]:
+            return active, f, found
+        active, count, rows = frame(w[f], v[f], w[f + 1], v[f + 1], dt, substeps, rho, scale,
+                                    active, plastic, tries, state, matrix, branches, zone,
+                                    work, changes[row:], events[found:])
+        for e in range(found, found + count):
+            events[e, 0] = f
+            events[e, 2] += row
+        found, row = found + count, row + rows
+        w_c[f] = state.w[inside:inside + M]
+        v_c[f] = state.v[inside:inside + M]
+        for j in range(edge):
+            if zone.branch[j] != law.A or zone.branch[M - 1 - j] != law.A:
+                return active, f + 1, found
+    return active, w.shape[0] - 1, found
+
+
+@numba.njit(cache=True, nogil=True)
+def frame(w0, v0, w1, v1, dt, substeps, rho, scale, active, plastic, tries, state, matrix,
+          branches, zone, work, changes, events):  # pragma: no cover (compiled)
+    """Step w_c over one frame, from sample (w0, v0) to (w1, v1), in place.
 
     ``substeps`` steps of h = dt / substeps; ``state`` a :class:`Correction`, ``matrix`` a
     :class:`StepMatrix` for that h, ``branches`` a :class:`Branches`, ``zone`` the track's
@@ -366,11 +412,9 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
     :class:`Workspace`. w_c and its forcing are zero while not ``active``; without
     ``plastic`` no node leaves its branch. A step that leaves its branches is solved again
     up to ``tries`` times (:func:`_settle`). A step with branch changes is an event:
-    ``events[e]`` = (step, first row, count) of its rows (node, from, to) in ``changes``.
-    Returns (active, number of events).
+    ``events[e, 1:]`` = (step, first row, count) of its rows (node, from, to) in ``changes``.
+    Returns (active, number of events, rows of changes).
     """
-    w0, v0, w1, v1 = samples
-    M = w0.size
     h = dt / substeps
     start = matrix.start
     w_A0, v_A0, w_A, v_A = work.w_A0, work.v_A0, work.w_A, work.v_A
@@ -389,20 +433,14 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
             _settlement(now, start, w_A, v_A, u1, ud1)
         if plastic:
             count = 0
-            leaves = False          # _settle's test of a crossing, stopped at the first node
-            for j in range(M):
-                if (u1[j] > branches.upper[j] or u1[j] < branches.lower[j]
-                        or (zone.branch[j] == law.B and ud1[j] < 0.0)):
-                    leaves = True
-                    break
-            if leaves:
+            if _leaves(u1, ud1, branches):
                 _settlement(now, start, w_A0, v_A0, u0, ud0)
                 moved, count = _settle(now, spare, stepped, matrix, branches, zone, work, w_A,
                                        v_A, scale, rho, h, tries, changes[row:])
                 stepped = stepped or moved
                 active = active or moved
             if count:
-                events[found, 0], events[found, 1], events[found, 2] = s, row, count
+                events[found, 1], events[found, 2], events[found, 3] = s, row, count
                 found += 1
                 row += count
         if stepped:
@@ -414,4 +452,4 @@ def frame(samples, dt, substeps, rho, scale, active, plastic, tries, state, matr
         state.w[:] = now.w
         state.v[:] = now.v
         state.a[:] = now.a
-    return active, found
+    return active, found, row
