@@ -21,9 +21,9 @@ no candidate set is chosen, none can be missed. Outside [0, L] the grid goes on
 up to ``SPONGE_GAIN`` times the track's so that w_c leaves without reflection. A step costs
 one banded solve of the extended grid; a change of branch refactors only the rows it
 reaches (banded.refactor) and solves the step again for the change on the rows near it,
-whatever the train: memory and time per simulated second are
-linear in the domain's length and independent of the axles. The steps of a frame run
-compiled (stepping_kernels.frame).
+whatever the train: memory and time per simulated second are linear in the domain's length
+and independent of the axles. The steps of the frames an advance covers run compiled, in
+one call (stepping_kernels.frames).
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ EXTENSION, SPONGE = 15.0, 12.0      # [m] of grid past each end; the absorbing p
 SPONGE_GAIN = 50.0                  # damping at the outer end over the track's
 SUBSTEPS = 16                       # steps per output step unless numerics.substeps says
 TRIES = ITERATIONS                  # solves of a step while its branches settle, at most
-BATCH = 64                          # frames a call of the kernel steps, at most
+BATCH = 64                          # frames of events (one a step) the kernel's log holds
 
 
 class Stepping(Solver):

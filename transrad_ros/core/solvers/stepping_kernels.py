@@ -1,18 +1,18 @@
-"""The stepping solver's compiled kernels (numba): the steps of one frame of w_c.
+"""The stepping solver's compiled kernels (numba): the steps of w_c over a run of frames.
 
 stepping.py's :class:`~.stepping.Stepping` owns the state and calls :func:`frames` once for
 the output steps it advances over (a call's arguments cost some 30 us: not one a frame); its
 module doc gives the scheme. A frame's steps take w_A between the two elastic samples by
-cubic Hermite interpolation (:func:`hermite`), solve the average-
-acceleration Newmark step of w_c (:func:`newmark`, BETA = 1/4, GAMMA = 1/2) and check the
-track's nodes against the bounds of their branches. A step whose end leaves a branch is
-settled as the superposition solver settles its steps (zone_kernels.settle): switched from
-the step's starting state (law._switch), the changed rows of the factor updated
-(banded.refactor) and the step solved again, until its branches reproduce themselves; a
-step solved again solves the change only, on the rows near the changed ones
-(:func:`_resolve`). A step reads w_c's state from one buffer and writes the next into
-another, so that the starting state it may be solved again from is kept without a copy;
-the scratch arrays are a passage's (:class:`Workspace`).
+cubic Hermite interpolation (:func:`hermite`), solve the average-acceleration Newmark step
+of w_c (:func:`newmark`, BETA = 1/4, GAMMA = 1/2) and check the track's nodes against the
+bounds of their branches. A step whose end leaves a branch is settled as the superposition
+solver settles its steps (zone_kernels.settle): switched from the step's starting state
+(law._switch), the changed rows of the factor updated (banded.refactor) and the step
+solved again, until its branches reproduce themselves; a step solved again solves the
+change only, on the rows near the changed ones (:func:`_resolve`). A step reads w_c's
+state from one buffer and writes the next into another, so that the starting state it may
+be solved again from is kept without a copy; the scratch arrays are a passage's
+(:class:`Workspace`).
 """
 from __future__ import annotations
 
@@ -215,7 +215,7 @@ def _settlement(state, start, w_A, v_A, u, u_dot):  # pragma: no cover (compiled
 
 @numba.njit(cache=True, nogil=True)
 def _leaves(u, u_dot, branches):  # pragma: no cover (compiled)
-    """Whether a node's settlement u, rate u_dot (M,) leaves the bounds of its branch.
+    """Whether any node's settlement u, rate u_dot (M,) leaves the bounds of its branch.
 
     _settle's test of a crossing, for all nodes at once: without a branch in the loop, it
     vectorises.
