@@ -151,13 +151,12 @@ class Stepping(Solver):
         """Append the kernel's ``found`` events from frame k on to :attr:`events`."""
         if not found:
             return
-        log = self._log[:found].tolist()
-        changes = self._changes[:log[-1][2] + log[-1][3]].tolist()
-        dt, substeps = self.track.grid.dt, self.substeps
-        for f, step, row, count in log:
-            rows = [tuple(r) for r in changes[row:row + count]]
-            self.events.append(Event((k + f + (step + 1) / substeps) * dt,
-                                     sorted({r[0] for r in rows}), rows))
+        log = self._log[:found]
+        changes = list(map(tuple, self._changes[:log[-1, 2] + log[-1, 3]].tolist()))
+        t = (k + log[:, 0] + (log[:, 1] + 1) / self.substeps) * self.track.grid.dt
+        for t_e, row, count in zip(t.tolist(), log[:, 2].tolist(), log[:, 3].tolist()):
+            rows = changes[row:row + count]
+            self.events.append(Event(t_e, sorted({r[0] for r in rows}), rows))
 
     # -- the contract -------------------------------------------------------------------------
     @property
