@@ -134,15 +134,15 @@ class Stepping(Solver):
         out = np.empty((2, count, self.track.M))
         done = 0
         while done < count:
-            self._active, stepped, found = kernels.frames(
+            self._active, stepped, found, at_end = kernels.frames(
                 w[done:], v[done:], self.track.grid.dt, self.substeps, self.track.sc.rho,
                 self._scale, self._active, self.plastic, TRIES, self._state, self._matrix,
                 self._branches, self._zone, self._work, self._changes, self._log,
                 EDGE_NODES, out[0, done:], out[1, done:])
             self._log_events(k + done, found)
             done += stepped
-            branch, M = self.foundation.branch, self.track.M
-            if (branch[:EDGE_NODES] != law.A).any() or (branch[M - EDGE_NODES:] != law.A).any():
+            if at_end:
+                branch = self.foundation.branch
                 raise yielded_at_boundary(self.track.x[np.flatnonzero(branch != law.A)],
                                           self.track.L)
         return out

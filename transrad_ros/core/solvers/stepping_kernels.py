@@ -378,14 +378,15 @@ def frames(w, v, dt, substeps, rho, scale, active, plastic, tries, state, matrix
     A step with branch changes is an event: ``events[e]`` = (frame, step, first row, count)
     of its rows (node, from, to) in ``changes``. The frames stop early after one whose
     foundation has left branch A within ``edge`` nodes of an end, or when ``changes`` or
-    ``events`` could not hold another frame's. Returns (active, frames stepped, events).
+    ``events`` could not hold another frame's. Returns (active, frames stepped, events,
+    whether the foundation has left branch A near an end).
     """
     M, inside = w.shape[1], matrix.start
     frame_rows = 4 * M * substeps               # the changes of a frame, at most
     found, row = 0, 0
     for f in range(w.shape[0] - 1):
         if row + frame_rows > changes.shape[0] or found + substeps > events.shape[0]:
-            return active, f, found
+            return active, f, found, False
         active, count, rows = frame(w[f], v[f], w[f + 1], v[f + 1], dt, substeps, rho, scale,
                                     active, plastic, tries, state, matrix, branches, zone,
                                     work, changes[row:], events[found:])
@@ -397,8 +398,8 @@ def frames(w, v, dt, substeps, rho, scale, active, plastic, tries, state, matrix
         v_c[f] = state.v[inside:inside + M]
         for j in range(edge):
             if zone.branch[j] != law.A or zone.branch[M - 1 - j] != law.A:
-                return active, f + 1, found
-    return active, w.shape[0] - 1, found
+                return active, f + 1, found, True
+    return active, w.shape[0] - 1, found, False
 
 
 @numba.njit(cache=True, nogil=True)
