@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from transrad_ros.core.model.eigenfield import Eigenfield, c_min
+from transrad_ros.core.model.eigenfield import Approach, Eigenfield, TrainField, c_min
 from transrad_ros.core.model.params import Params, scaled
 
 P = Params()
@@ -56,3 +56,18 @@ def test_equation_of_motion_away_from_load():
     xi = np.array([-3.0, -0.5, 0.4, 2.0])
     res = e(xi, 4) + e.rho * e.v ** 2 * e(xi, 2) - e.c * e.v * e(xi, 1) + e.k * e(xi, 0)
     assert np.abs(res).max() < 1e-10 * np.abs(e.k * e(xi, 0)).max()
+
+
+def test_approach_is_the_train_field_evaluated_at_each_point():
+    """The factored field of an approaching train against the axles' sum, point by point."""
+    e = field(0.95, 0.05)
+    offsets = np.array([0.0, 2.5, 17.5, 20.0, 24.5, 27.0, 42.0, 44.5])
+    train = TrainField(e, offsets, np.linspace(1.0, 0.5, offsets.size))
+    x = np.linspace(0.0, 50.0, 1251)
+    approach = Approach(train, x)
+    for x_lead in (-30.0, -10.0, -0.5, 0.0):
+        w, w_dot = approach(x_lead)
+        assert np.abs(w - train(x - x_lead)).max() < 1e-14 * np.abs(w).max()
+        assert np.abs(w_dot - train.velocity(x - x_lead)).max() < 1e-14 * np.abs(w_dot).max()
+    with pytest.raises(ValueError, match='has reached the points'):
+        approach(0.1)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..model import law, profile
 from .boundary import SemiInfinite
-from ..model.eigenfield import Eigenfield, TrainField
+from ..model.eigenfield import Approach, Eigenfield, TrainField
 from .laplace import FrequencyGrid
 from .operator import BeamOperator, Factorised
 from ..model.params import ParameterError, Params, scaled
@@ -88,6 +88,7 @@ class Track:
         self.factors = Factorised(lambda c, k: self.op.band(c, k, sc.rho), self.grid.s,
                                   self.c, self.k['A'])
         self._delays = (None, None)
+        self._approach = Approach(self.train_field(self.eigen[0]), self.x)
 
     def node_delays(self, v: float) -> np.ndarray:
         """exp(-s m dx / v) for m = 0..M-1 (M, n): the load's arrival delays between nodes."""
@@ -129,12 +130,10 @@ class Track:
         """Return the entry side's train field (w, w_dot) at the nodes, leading axle at x_load.
 
         The input initial conditions (Eqs. 35-37) at t_start, with x_load = -lead, and the
-        field of a train that has not reached the domain yet: the sum of the axles'
-        eigenfields.
+        field of a train that has not reached the domain yet (x_load <= 0): the sum of the
+        axles' eigenfields (eigenfield.Approach).
         """
-        field = self.train_field(self.eigen[0])
-        xi = self.x - x_load
-        return field(xi), field.velocity(xi)
+        return self._approach(x_load)
 
     def end_slopes(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """dw/dx at x = 0 and x = L from the nodal field (..., M), one-sided O(dx^6)."""

@@ -126,3 +126,29 @@ class TrainField:
         """Laplace transform over local time at a point xi0 from the leading axle at t' = 0."""
         return sum(r * self.eigen.laplace_at(xi0 + d, s, deriv)
                    for d, r in zip(self.offsets, self.ratios))
+
+
+class Approach:
+    """A train's field at fixed points x while it approaches them: every axle behind them.
+
+    Every xi = x - x_lead + d of an axle d behind the leading one is then >= 0, where the
+    field is the ahead part of Eq. (34) alone, and exp(-i k (x - x_lead + d)) =
+    exp(-i k x) exp(i k (x_lead - d)) splits each term into a factor of the point's, taken
+    once, and one of the train's position: a call costs two (M, 2) complex products instead
+    of the axles' exponentials at every point. It equals ``field`` to round-off.
+    """
+
+    def __init__(self, field: TrainField, x: np.ndarray):
+        e = field.eigen
+        self.first, self.v, self.k = float(np.min(x)), field.v, e.ahead
+        self.offsets, self.ratios = field.offsets, field.ratios
+        self._w = e.a_ahead * np.exp(-1j * np.multiply.outer(x, e.ahead))     # (M, 2)
+        self._slope = self._w * (-1j * e.ahead)
+
+    def __call__(self, x_lead: float) -> tuple[np.ndarray, np.ndarray]:
+        """(w, w_dot) at the points with the leading axle at x_lead, at most their first."""
+        if x_lead > self.first:
+            raise ValueError(f'the leading axle at {x_lead} m has reached the points '
+                             f'(the first at {self.first} m)')
+        train = self.ratios @ np.exp(1j * np.multiply.outer(x_lead - self.offsets, self.k))
+        return (self._w @ train).real, -self.v * (self._slope @ train).real
