@@ -882,6 +882,39 @@ def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):
     assert code == 0, log
 
 
+def test_the_simulator_starts_once_the_track_node_has_matched_it(ros, tmp_path):
+    """The simulator sees a subscription match before the subscriber may have matched it,
+    and a best-effort subscriber (the track node's default) drops what comes in between:
+    27-98 ms of a passage's first odometry in 2 of 4 benchmark runs. With a track node's
+    status on the graph it waits until that says the odometry is matched; then the first
+    sample, t = 0, arrives first."""
+    from rclpy.qos import qos_profile_sensor_data
+
+    got = []
+    odometry = ros.node.create_subscription(Odometry, 'train/odometry', got.append,
+                                            qos_profile_sensor_data)
+    status = ros.node.create_publisher(String, 'track/status', 10)
+
+    def say(publishers):
+        status.publish(String(data=json.dumps({'odometry_publishers': publishers})))
+
+    config = params_file(tmp_path / 'train.yaml', train={**TRAIN, 'time_scale': 1.0})
+    simulator = ros.start('transrad_ros.nodes.train_simulator', '--ros-args', '--params-file',
+                          str(config))
+    wait_until(lambda: odometry.get_publisher_count() > 0, 120, 'the simulator')
+    silent = time.monotonic() + 1.0
+    while time.monotonic() < silent:        # not matched yet, in the track node's words
+        say(0)
+        time.sleep(0.05)
+    assert not got
+    deadline = time.monotonic() + 30
+    while not got and time.monotonic() < deadline:
+        say(1)
+        time.sleep(0.05)
+    assert got and (got[0].header.stamp.sec, got[0].header.stamp.nanosec) == (0, 0)
+    assert simulator.wait(timeout=60) == 0
+
+
 def test_the_simulated_train_runs_until_its_last_axle_has_left():
     """The simulator's passage lasts as long as the node's: the car's last axle is 20 m back.
 

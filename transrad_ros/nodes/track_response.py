@@ -245,7 +245,8 @@ class TrackResponse(Node):
     # -- status (either thread) -----------------------------------------------------------
     def status(self):
         """Return the node's state as a JSON-ready dict, taking the events not yet sent."""
-        return self.stats.report(self._follower, self._last, self._recorder)
+        return self.stats.report(self._follower, self._last, self._recorder,
+                                 self._sub.get_publisher_count())
 
     def _publish_status(self):
         report = self.status()

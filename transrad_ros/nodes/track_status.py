@@ -83,11 +83,11 @@ class Stats:
         with self.lock:
             self._passage_clock = None
 
-    def report(self, follower, last, recorder) -> dict:
+    def report(self, follower, last, recorder, publishers) -> dict:
         """Return the node's state as a JSON-ready dict, taking the events not yet sent.
 
         ``last`` is the newest accepted odometry sample (or None), ``recorder`` the MCAP
-        recorder (or None).
+        recorder (or None), ``publishers`` the odometry publishers the subscription matches.
         """
         with self.lock:
             latency = np.array(self.latency)
@@ -109,6 +109,7 @@ class Stats:
                     'p95': float(np.percentile(latency, 95)), 'max': float(latency.max())},
                 'resets': follower.resets, 'time_jumps': self.jumps,
                 'trains_refused': follower.refused_trains,
+                'odometry_publishers': publishers,
                 'odometry_received': self.counts['odometry'],
                 'odometry_lost': self.gaps.lost,
                 'odometry_refused': dict(self.refused),

@@ -8,6 +8,7 @@ time; they are published at ``time_scale`` simulated seconds per wall second, sl
 for the track node to keep up. The node exits when every passage is published and
 acknowledged.
 """
+import json
 import math
 import sys
 import threading
@@ -18,12 +19,14 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from std_msgs.msg import String
 
 from transrad_ros.core.model.describe import Setting
 from transrad_ros.core.model.params import ParameterError
 from transrad_ros.nodes.parameters import command_line_parameters, read_parameters
 from transrad_ros.nodes.qos import ODOMETRY_QOS
 from transrad_ros.nodes.runner import run_node, usage, wants_help
+from transrad_ros.nodes.outputs import topic
 from transrad_ros.nodes.wire import FRAME_ID, ODOMETRY_TOPIC, set_stamp
 
 SETTINGS = {
@@ -37,8 +40,8 @@ SETTINGS = {
     'acceleration': Setting('m/s^2', 'constant over each passage; negative brakes', 'finite',
                             0.0),
     'time_scale': Setting('', 'simulated seconds per wall second', 'finite, > 0', 0.05),
-    'wait_for_subscriber': Setting('s', 'wall time to wait for the track node; 0: no wait',
-                                   '>= 0', 30.0),
+    'wait_for_subscriber': Setting('s', 'wall time to wait for the track node to match the '
+                                   'odometry; 0: no wait', '>= 0', 30.0),
 }
 _END_MARGIN = 1.0  # [m] past where the track node ends a passage (the last axle tail m past L)
 
@@ -130,20 +133,41 @@ class TrainSimulator(Node):
         self._msg.child_frame_id = 'train'
         self._msg.pose.pose.orientation.w = 1.0
         self.publisher = self.create_publisher(Odometry, ODOMETRY_TOPIC, ODOMETRY_QOS)
+        self._heard = False         # a track node's status says it has matched the odometry
+        self._status = self.create_subscription(String, topic('status'), self._on_status, 10)
         self.get_logger().info(
             f'{s["passages"]} passage(s) from {s["start_position"]:g} m to {self.end:g} m at '
             f'{self.v0:.3f} m/s ({self.v0 / self.params.soft_c_min():.3f} c_min), '
             f'{s["rate"]:g} Hz, {s["time_scale"]:g} x real time')
 
+    def _on_status(self, msg):
+        try:
+            self._heard = self._heard or json.loads(msg.data).get('odometry_publishers', 0) > 0
+        except (ValueError, AttributeError):
+            pass                        # not a track node's status
+
+    def ready(self) -> bool:
+        """Whether a subscriber has matched and, where a track node runs, it has matched us.
+
+        The publisher sees a subscription match before the subscriber may have matched the
+        publisher; a best-effort subscriber (the track node's default) drops what comes in
+        between: the first tens of milliseconds of a passage. A track node's status says how
+        many odometry publishers its subscription matches, so with one on the graph the
+        simulator also waits for that.
+        """
+        return self.publisher.get_subscription_count() > 0 and (
+            self._heard or self._status.get_publisher_count() == 0)
+
     def wait_for_subscriber(self, executor):
-        """Spin until a subscriber matches or ``wait_for_subscriber`` seconds pass."""
+        """Spin until :meth:`ready` or ``wait_for_subscriber`` seconds pass."""
         deadline = time.monotonic() + self.settings['wait_for_subscriber']
-        while self.publisher.get_subscription_count() == 0:
+        while not self.ready():
             if time.monotonic() >= deadline:
                 if self.settings['wait_for_subscriber'] > 0:
                     self.get_logger().warning('no subscriber yet; publishing all the same')
                 return
             executor.spin_once(timeout_sec=0.05)
+        self.destroy_subscription(self._status)
 
     def run(self):
         """Publish every sample at its wall time until the last one, or until shutdown.
