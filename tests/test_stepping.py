@@ -147,6 +147,21 @@ def test_frames_stepped_in_pieces_are_the_frames_stepped_at_once(fig8, kept):
     assert plastic_area(pieces) == plastic_area(whole)
 
 
+def test_look_ahead_loads_the_kernel_the_frames_then_call(fig8, kept):
+    """look_ahead calls the kernel over no frames, so that numba loads it before the train
+    comes (40-100 ms in a fresh process): with the frames' own argument types (no other
+    compile in the passage), and changing nothing."""
+    params = load_params(CASE, MEASURED + ['numerics.load=hat', 'numerics.substeps=2',
+                                           'numerics.method=stepping'])
+    warmed = Stepping(params, track=fig8, kept=kept)
+    warmed.look_ahead()
+    compiled = len(stepping.kernels.frames.signatures)
+    got = warmed.advance(warmed.track.duration)
+    assert len(stepping.kernels.frames.signatures) == compiled >= 1
+    cold = Stepping(params, track=fig8, kept=kept)
+    assert np.array_equal(cold.advance(cold.track.duration).w, got.w)
+
+
 def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
     """The grid's extension, 15 m or 50 m past each end: the same frames to 1e-6 of max|w|
     (measured 8.3e-7).

@@ -134,11 +134,7 @@ class Stepping(Solver):
         out = np.empty((2, count, self.track.M))
         done = 0
         while done < count:
-            self._active, stepped, found, at_end = kernels.frames(
-                w[done:], v[done:], self.track.grid.dt, self.substeps, self.track.sc.rho,
-                self._scale, self._active, self.plastic, TRIES, self._state, self._matrix,
-                self._branches, self._zone, self._work, self._changes, self._log,
-                EDGE_NODES, out[0, done:], out[1, done:])
+            stepped, found, at_end = self._kernel(w[done:], v[done:], out[:, done:])
             self._log_events(k + done, found)
             done += stepped
             if at_end:
@@ -146,6 +142,26 @@ class Stepping(Solver):
                 raise yielded_at_boundary(self.track.x[np.flatnonzero(branch != law.A)],
                                           self.track.L)
         return out
+
+    def _kernel(self, w: np.ndarray, v: np.ndarray, out: np.ndarray) -> tuple[int, int, bool]:
+        """Step w_c over the frames of w, v (F + 1, M) into ``out`` (2, F, M), in one call.
+
+        The kernel may stop short (stepping_kernels.frames); returns (frames stepped, events
+        logged, whether the foundation has left branch A near an end).
+        """
+        self._active, stepped, found, at_end = kernels.frames(
+            w, v, self.track.grid.dt, self.substeps, self.track.sc.rho, self._scale,
+            self._active, self.plastic, TRIES, self._state, self._matrix, self._branches,
+            self._zone, self._work, self._changes, self._log, EDGE_NODES, out[0], out[1])
+        return stepped, found, at_end
+
+    def look_ahead(self) -> None:
+        """Load the compiled kernel now, not in the first frames' time.
+
+        From numba's cache, or compiled: a call over no frames, which changes nothing.
+        """
+        w = np.zeros((1, self.track.M))
+        self._kernel(w, w, np.empty((2, 0, self.track.M)))
 
     def _log_events(self, k: int, found: int) -> None:
         """Append the kernel's ``found`` events from frame k on to :attr:`events`."""
