@@ -23,10 +23,10 @@ from std_msgs.msg import String
 
 from transrad_ros.core.model.describe import Setting
 from transrad_ros.core.model.params import ParameterError
+from transrad_ros.nodes.outputs import topic
 from transrad_ros.nodes.parameters import command_line_parameters, read_parameters
 from transrad_ros.nodes.qos import ODOMETRY_QOS
 from transrad_ros.nodes.runner import run_node, usage, wants_help
-from transrad_ros.nodes.outputs import topic
 from transrad_ros.nodes.wire import FRAME_ID, ODOMETRY_TOPIC, set_stamp
 
 SETTINGS = {
@@ -143,7 +143,7 @@ class TrainSimulator(Node):
     def _on_status(self, msg):
         try:
             self._heard = self._heard or json.loads(msg.data).get('odometry_publishers', 0) > 0
-        except (ValueError, AttributeError):
+        except (ValueError, AttributeError, TypeError):
             pass                        # not a track node's status
 
     def ready(self) -> bool:
@@ -165,7 +165,7 @@ class TrainSimulator(Node):
             if time.monotonic() >= deadline:
                 if self.settings['wait_for_subscriber'] > 0:
                     self.get_logger().warning('no subscriber yet; publishing all the same')
-                return
+                break
             executor.spin_once(timeout_sec=0.05)
         self.destroy_subscription(self._status)
 
