@@ -7,6 +7,7 @@ from tools import CONFIG, MEASURED
 
 from transrad_ros.config import load_params
 from transrad_ros.core.solvers.factory import make_solver
+from transrad_ros.core.solvers.threads import one_blas_thread
 from transrad_ros.core.model.params import Params, with_overrides
 from transrad_ros.passage import Follower, Gate, Sample, UNCONFIRMED
 
@@ -116,8 +117,16 @@ def _wait_for(condition, timeout=60.0):
         time.sleep(0.01)
 
 
+@pytest.fixture
+def blas_as_in_the_node():
+    """BLAS held to one thread for the whole test, as the node holds it for its life."""
+    with one_blas_thread():
+        yield
+
+
 @pytest.mark.slow
-def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_it():
+def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_it(
+        blas_as_in_the_node):
     """Odometry through the passage state machine, with the node's stride, against run().
 
     The Fig. 8 case at 500 Hz by superposition: the frames the node would publish equal the
@@ -126,7 +135,10 @@ def test_the_passage_streams_the_superposition_solver_as_the_batch_run_computes_
     the node's stride inverts at its frames alone (measured 5.5e-8 or 1.1e-7 of max|w|,
     from run to run). The zone is stepped ahead from the solver's construction on, before a
     train is in sight, and so is the next passage's (without ``look_ahead`` in
-    ``Follower._simulation`` that fails, checked once).
+    ``Follower._simulation`` that fails, checked once). BLAS is held to one thread
+    throughout, as the node holds it: its limit is the process's and the zone's thread
+    toggles it, so that without it the set-up's products change at rounding from run to run
+    (in 4 of 8 repetitions in one process one node's w_pl was 4.3e-19 m apart).
     """
     case = _fig8_by_superposition()
     v, stride = case.velocity(), 3
