@@ -3,7 +3,7 @@
 # (h = dt = 0.177 ms): the resolution at which A_pl is within 0.5 % of the converged value in
 # Fig. 8 (-0.09 %), at zeta 0.20 (-0.28 %) and at 1.05 c_min (+0.04 %) (docs/convergence.md).
 # Its solver streams a first passage at 1.9-2.9 times real time on 2 cores; the node, fed
-# at real time with its recordings, keeps every frame of it (README); -p domain.dx:=0.1: 4x,
+# at real time with its recordings, keeps every frame of it (docs/ros.md); -p domain.dx:=0.1: 4x,
 # with A_pl -0.36 % off in Fig. 8 but -3.5 % at zeta 0.20. Frames every 5th solver sample:
 # 1.13 kHz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the

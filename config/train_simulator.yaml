@@ -10,5 +10,5 @@
     passages: 2
     pause: 0.1                # [s] of simulated time between passages
     acceleration: 0.0         # [m/s^2]; the track node keeps the entry velocity
-    time_scale: 0.02          # simulated s per wall s; 1.0 is real time (README: the node there)
+    time_scale: 0.02          # simulated s per wall s; 1.0 is real time (docs/ros.md: the node there)
     wait_for_subscriber: 120.0  # [s] of wall time to wait for the track node (its set-up: 15-30 s)
