@@ -8,6 +8,7 @@ from transrad_ros.config import load_params
 from transrad_ros.core.linear.track import Track
 from transrad_ros.core.reference import newmark
 from transrad_ros.core.solvers import stepping
+from transrad_ros.core.solvers.events import PlasticAtBoundary
 from transrad_ros.core.solvers.kept import Kept
 from transrad_ros.core.solvers.stepping import Stepping
 from transrad_ros.core.solvers.superposition import Superposition
@@ -262,3 +263,18 @@ def test_a_long_domain_gives_the_field_of_the_short_one():
     assert np.count_nonzero(a) >= 5
     assert np.abs(a - b).max() < 3e-5 * np.abs(a).max()
     assert np.abs(plastic_area(short) / plastic_area(long) - 1) < 3e-5
+
+
+def test_a_yielding_that_runs_with_the_train_is_refused_naming_the_elastic_limit():
+    """The car over Fig. 9's track (stiff to soft) at q 1.1 yields from x = 23.6 m on to the
+    right end, for L 50 m and for L 90 m alike: Newmark on the same grid yields 23.6..90 m.
+    No length ends it, so the refusal names foundation.q too; at q 1.3 nothing yields."""
+    car = ['train.axle_offsets=[0.0, 2.5, 17.5, 20.0]', 'domain.dx=0.1', 'numerics.f_max=1000']
+    params = load_params(CONFIG / 'stiff_to_soft.yaml', car)
+    with pytest.raises(PlasticAtBoundary,
+                       match=r'x = 23\.\d\d\.\.4\d\.\d\d m.*lengthen domain\.L.*'
+                             r'raise foundation\.q'):
+        Stepping(params).run()
+    raised = Stepping(load_params(CONFIG / 'stiff_to_soft.yaml', car + ['foundation.q=1.3']))
+    raised.run()
+    assert not raised.events and np.all(raised.w_pl == 0.0)

@@ -53,9 +53,16 @@ def machine_memory() -> int:
 
 
 def yielded_at_boundary(x, L: float) -> PlasticAtBoundary:
-    """Return the refusal of a foundation yielded at ``x`` [m], within EDGE_NODES of an end."""
+    """Return the refusal of a foundation yielded at ``x`` [m], within EDGE_NODES of an end.
+
+    Its one line names the ways out: a longer domain or the transition elsewhere, where the
+    yielding is the transition's transient; a higher elastic limit, where it runs on with
+    the train (a car over Fig. 8's track reversed yields all the soft side at q 1.1, by
+    Newmark too: no length ends it).
+    """
     x = np.asarray(x, dtype=float)
     return PlasticAtBoundary(
         f'the foundation yielded at x = {x.min():.2f}..{x.max():.2f} m, within {EDGE_NODES} '
         f'nodes of a boundary of [0, {L:g}] m, where the non-reflective boundaries assume a '
-        'linear foundation: lengthen domain.L or move transition.x_tc')
+        'linear foundation: lengthen domain.L or move transition.x_tc; where the yielding '
+        'runs on with the train, no length ends it: raise foundation.q')
