@@ -11,7 +11,8 @@ track/status and prints, per passage, the node's own figures: its real-time fact
 simulated seconds per wall second over the passage) and capacity (per busy second), the
 largest lag behind the odometry stamps seen in a status message while the train is in the
 domain, the latency from an odometry message to its last frame going out, and the frames
-published and skipped (both counted from the node's start).
+published and skipped (both counted from the node's start). ``--train`` adds a preset's
+case and train at the node's own grid (dx 0.04 m): the car's preset is finer.
 """
 import argparse
 import json
@@ -48,8 +49,10 @@ def measure(time_scale: float, passages: int, train: str | None,
     os.environ.update(env)
     out = Path(tempfile.mkdtemp())
     case = ['--params-file', str(ROOT / 'config' / 'track_response.yaml')]
-    if train:           # a batch preset (no ros__parameters): its names as -p overrides
-        named = {f'{g}.{n}' for g, values in load_tree(ROOT / train).items() for n in values}
+    if train:           # a batch preset (no ros__parameters): its names as -p overrides,
+        # all but its grid: the node streams at its config's dx (a preset may be finer)
+        named = {f'{g}.{n}' for g, values in load_tree(ROOT / train).items() for n in values
+                 if f'{g}.{n}' != 'domain.dx'}
         case += [arg for name, value in to_flat(load_params(ROOT / train)).items()
                  if name in named for arg in ('-p', f'{name}:={json.dumps(value)}')]
     paths = {name: str(out / file) if name in record else "''"          # '': not recorded
@@ -96,7 +99,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--time-scale', type=float, default=1.0)
     ap.add_argument('--passages', type=int, default=2)
-    ap.add_argument('--train', help='a train preset to add, e.g. config/train_car.yaml')
+    ap.add_argument('--train', help='a train preset to add, at the node\'s dx, e.g. '
+                    'config/train_car.yaml')
     ap.add_argument('--rate', type=float, help='odometry rate [Hz] (default: the simulator\'s)')
     ap.add_argument('--record', nargs='*', choices=('mcap', 'rerun'), default=['mcap', 'rerun'],
                     help='the recordings the node makes (default: both; none: --record)')

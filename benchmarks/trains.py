@@ -79,6 +79,7 @@ def passages() -> list:
 
 def trains():
     """Print the train table, each row from a process of its own, and the car's passages."""
+    from transrad_ros.config import load_params, shipped_config
     print('\n| axles | method | set-up [s] | run [s] | real-time factor | events '
           '| peak memory [GB] | yielded nodes | A_pl [m^2] |')
     print('| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |')
@@ -94,8 +95,8 @@ def trains():
         print(f"| {axles} | {method} | {r['setup']:.1f} | {r['run']:.1f} "
               f"| {r['duration'] / r['run']:.3f} | {r['events']} | {r['memory']:.2f} "
               f"| {r['yielded']} | {r['A_pl']:.4e} |", flush=True)
-    walls = passages()
-    print(f'\nThe car (config/train_car.yaml), {PASSAGES} passages over one track: '
+    walls, dx = passages(), load_params(shipped_config('train_car.yaml')).domain.dx
+    print(f'\nThe car (config/train_car.yaml, dx {dx:g} m), {PASSAGES} passages over one track: '
           + ', '.join(f'{t:.1f} s' for t, _ in walls) + '; A_pl '
           + ', '.join(f'{a:.4e}' for _, a in walls) + ' m^2', flush=True)
 

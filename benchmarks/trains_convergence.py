@@ -4,7 +4,8 @@
 train (docs/trains.md): A_pl by ``numerics.method=stepping`` with the shipped impulse load
 and with the hat load, and by the Newmark reference (core/reference/newmark.py: the hat
 load, sponges, switches after each step) on the same grid at dt 5e-6 s, at f_max 1000 Hz
-and, at the shipped dx, 2000 Hz. u_el from each train's own steady state (the presets).
+and, at the shipped dx and at 0.005 m, 2000 Hz; down to dx 0.003125 m (the car's A_pl settles
+there). u_el from each train's own steady state (the presets).
 """
 import sys
 import time
@@ -15,9 +16,11 @@ from transrad_ros.core.solvers.factory import make_solver
 
 PRESETS = {'car': 'train_car.yaml', 'passenger': 'train_passenger.yaml'}
 GRID = [(0.1, 1000.0), (0.05, 1000.0), (0.04, 1000.0), (0.04, 2000.0), (0.025, 1000.0),
-        (0.02, 1000.0), (0.0125, 1000.0), (0.01, 1000.0)]
+        (0.02, 1000.0), (0.0125, 1000.0), (0.01, 1000.0), (0.008, 1000.0), (0.00625, 1000.0),
+        (0.005, 1000.0), (0.005, 2000.0), (0.004, 1000.0), (0.003125, 1000.0)]
 NEWMARK_DT = 5e-6
-NEWMARK_UP_TO = {'car': 0.0125, 'passenger': 0.025}     # finer grids: minutes a run
+NEWMARK_AT = {'car': (0.1, 0.05, 0.04, 0.025, 0.02, 0.0125, 0.005),    # minutes a run
+              'passenger': (0.1, 0.05, 0.04, 0.025)}
 
 
 def plastic_area(params) -> tuple[float, float]:
@@ -41,7 +44,7 @@ def table(train: str) -> None:
         hat_params = load_params(shipped_config(PRESETS[train]), sets + ['numerics.load=hat'])
         hat, _ = plastic_area(hat_params)
         cells = [f'{dx:g}', f'{f_max:g}', f'{impulse:.5e}', f'{wall:.0f}', f'{hat:.5e}']
-        if dx >= NEWMARK_UP_TO[train] and f_max == 1000.0:
+        if dx in NEWMARK_AT[train] and f_max == 1000.0:
             t0 = time.perf_counter()
             ref = newmark.plastic_area(hat_params, NEWMARK_DT,
                                        x_end=base.domain.L + base.train.axle_offsets[-1] + 10.0)

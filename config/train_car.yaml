@@ -8,8 +8,10 @@ transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
 load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
 train: {axle_offsets: [0.0, 2.5, 17.5, 20.0]}
 # Solved by numerics.method stepping (w_A plus a time-stepped correction: its cost does
-# not grow with the train; docs/trains.md), 16 steps per output step: A_pl within 0.1 %
-# of Newmark on this grid. u_el is q times the train's own peak steady-state settlement
-# (foundation.q_reference: train); q_reference: axle gives the single axle's.
-domain: {L: 50.0, dx: 0.04}
+# not grow with the train; docs/trains.md), 16 steps per output step. u_el is q times the
+# train's own peak steady-state settlement (foundation.q_reference: train); q_reference:
+# axle gives the single axle's. At dx 0.005 m A_pl is within 0.2 % of its converged value,
+# -7.36e-4 m^2 (18 s, 4.3 GB); coarser grids move it by up to 4 % (3.9 % at dx 0.04 m, in
+# 2 s): docs/trains.md, convergence in dx.
+domain: {L: 50.0, dx: 0.005}
 numerics: {f_max: 1000.0, method: stepping, substeps: 16}

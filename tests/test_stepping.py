@@ -1,5 +1,7 @@
 """The stepping solver (w_A plus a time-stepped correction) against Newmark, superposition
 and its own limits: the step, the sponge that ends its grid, a train."""
+import gc
+
 import numpy as np
 import pytest
 from tools import CONFIG, MEASURED
@@ -234,7 +236,7 @@ def test_a_cars_second_passage_is_within_two_percent_of_newmark():
 
 @pytest.mark.slow
 def test_a_car_a_pl_matches_newmark():
-    """The four-axle car (u_el from its own steady state), hat load, at the shipped dx 0.04 m,
+    """The four-axle car (u_el from its own steady state), hat load, at the node's dx 0.04 m,
     1000 Hz and 16 steps a sample, against Newmark on the same grid at dt 5e-6 s: measured
     -6.99436e-4 against -6.99527e-4 m^2, 1.3e-4 apart (8.7e-4 at 8 steps a sample)."""
     params = load_params(CAR, ['domain.dx=0.04', 'numerics.f_max=1000.0', 'numerics.load=hat',
@@ -243,6 +245,23 @@ def test_a_car_a_pl_matches_newmark():
     sim.run()
     reference = newmark.plastic_area(params, 5e-6, x_end=params.domain.L + 30.0)
     assert abs(plastic_area(sim) / reference - 1) < 3e-4
+
+
+@pytest.mark.slow
+def test_the_car_preset_is_converged_in_dx():
+    """config/train_car.yaml ships at dx 0.005 m: its A_pl within 0.3 % of dx 0.004 m's
+    (measured -7.37747e-4 against -7.36267e-4 m^2, 0.2 %; -7.36150e-4 at 0.003125 m). Between
+    dx 0.04 and 0.01 m the car's A_pl swings by 4 % (docs/trains.md): at dx 0.04 m it is
+    -7.0742e-4, 3.9 % off."""
+    areas = []
+    for sets in ([], ['domain.dx=0.004']):          # one at a time: 4-6 GB each
+        sim = Stepping(load_params(CAR, sets))
+        sim.run()
+        areas.append((sim.track.dx, plastic_area(sim)))
+        del sim
+        gc.collect()
+    assert [dx for dx, _ in areas] == [0.005, 0.004]
+    assert abs(areas[0][1] / areas[1][1] - 1) < 3e-3
 
 
 def test_a_long_domain_gives_the_field_of_the_short_one():
