@@ -12,6 +12,6 @@ train: {axle_offsets: [0.0, 2.5, 17.5, 20.0]}
 # train's own peak steady-state settlement (foundation.q_reference: train); q_reference:
 # axle gives the single axle's. At dx 0.005 m A_pl is within 0.2 % of its converged value,
 # -7.36e-4 m^2 (18 s, 4.3 GB); coarser grids move it by up to 4 % (3.9 % at dx 0.04 m, in
-# 2 s): docs/trains.md, convergence in dx.
+# 1.3 s): docs/trains.md, convergence in dx.
 domain: {L: 50.0, dx: 0.005}
 numerics: {f_max: 1000.0, method: stepping, substeps: 16}
