@@ -1,6 +1,7 @@
 """The stepping solver (w_A plus a time-stepped correction) against Newmark, superposition
 and its own limits: the step, the sponge that ends its grid, a train."""
 import gc
+import weakref
 
 import numpy as np
 import pytest
@@ -259,9 +260,24 @@ def test_the_car_preset_is_converged_in_dx():
         sim.run()
         areas.append((sim.track.dx, plastic_area(sim)))
         del sim
-        gc.collect()
     assert [dx for dx, _ in areas] == [0.005, 0.004]
     assert abs(areas[0][1] / areas[1][1] - 1) < 3e-3
+
+
+def test_a_finished_passage_and_its_track_are_freed_at_once():
+    """Dropped, a passage, its track and what the passages share go at once, with no
+    collection. The track's factors held a closure over the track: a cycle, which only the
+    collector freed (two car passages at dx 0.005 m in one process peaked at 8.5 GB, not
+    5.5 GB). Checked once."""
+    sim = Stepping(load_params(CAR, ['domain.dx=0.1', 'numerics.f_max=500.0']))
+    sim.run()
+    held = [weakref.ref(part) for part in (sim, sim.track, sim.kept)]
+    gc.disable()
+    try:
+        del sim
+        assert [ref() for ref in held] == [None, None, None]
+    finally:
+        gc.enable()
 
 
 def test_a_long_domain_gives_the_field_of_the_short_one():

@@ -6,6 +6,8 @@ built once.
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..model import law, profile
@@ -85,7 +87,9 @@ class Track:
                      for i, (side, x_end) in enumerate((('left', 0.0), ('right', self.L)))]
         self.op = BeamOperator(self.M, self.dx, self.grid.s, self.ends[0].k, self.ends[1].k,
                                interface)
-        self.factors = Factorised(lambda c, k: self.op.band(c, k, sc.rho), self.grid.s,
+        # the operator's method, not a closure over the track: the track and its factors
+        # (gigabytes on a fine grid) would form a cycle that only the collector frees
+        self.factors = Factorised(functools.partial(self.op.band, rho=sc.rho), self.grid.s,
                                   self.c, self.k['A'])
         self._delays = (None, None)
         self._approach = Approach(self.train_field(self.eigen[0]), self.x)
