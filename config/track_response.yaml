@@ -1,11 +1,11 @@
 # The paper's soft-to-stiff case (Fig. 8, config/soft_to_stiff.yaml) at dx 0.04 m and 1000 Hz,
-# solved by superposition (the default numerics.method) with one step per output sample
-# (h = dt = 0.177 ms): the resolution at which A_pl is within 0.5 % of the converged value in
-# Fig. 8 (-0.09 %), at zeta 0.20 (-0.28 %) and at 1.05 c_min (+0.04 %) (docs/convergence.md).
-# Its solver streams a first passage at 1.9-2.9 times real time on 2 cores; the node, fed
-# at real time with its recordings, keeps every frame of it (docs/ros.md); -p domain.dx:=0.1: 4x,
-# with A_pl -0.36 % off in Fig. 8 but -3.5 % at zeta 0.20. Frames every 5th solver sample:
-# 1.13 kHz.
+# solved by stepping (the default numerics.method) at 4 steps per output sample
+# (h = dt / 4 = 44 us): A_pl is within 0.5 % of the converged value in Fig. 8 (-0.09 %), at
+# zeta 0.20 (-0.35 %) and at 1.05 c_min (-0.08 %), and within 0.14 % of 16 steps (the batch
+# default) in each (docs/convergence.md). Its solver streams every passage at 2.5-4 times real
+# time; the node, fed at real time with its recordings, keeps every frame, latency max
+# 21-55 ms (docs/ros.md). -p domain.dx:=0.1 is faster still, with A_pl -0.36 % off in Fig. 8 but
+# -3.5 % at zeta 0.20. Frames every 5th output sample: 1.13 kHz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
 # domain and the speed from it); the /**/track_response section holds the node's own
 # settings, in any namespace. A -p name:=value on the command line wins over both.
@@ -21,7 +21,7 @@
     transition: {p: 5.0, l_t: 0.1, x_tc: 35.0, direction: soft_to_stiff}
     load: {F0: 80.0e3, speed: 0.95, speed_unit: c_min}
     domain: {L: 50.0, dx: 0.04}
-    numerics: {f_max: 1000.0, tail: 10.0, method: superposition, substeps: 1}
+    numerics: {f_max: 1000.0, tail: 10.0, method: stepping, substeps: 4}
 /**/track_response:
   ros__parameters:
     mcap_path: out/{namespace}/{name}_{time}/{name}.mcap   # one bag folder per node and start

@@ -53,7 +53,8 @@ def test_a_zone_too_large_is_refused_in_one_line(capsys, tmp_path, monkeypatch):
     monkeypatch.setattr(superposition, 'MEMORY_SHARE', 1e-6)
     code, err = refusal(capsys, simulate.main,
                         [str(shipped_config('soft_to_stiff.yaml')), '--set', 'domain.dx=0.1',
-                         '--set', 'numerics.f_max=500', '-o', str(tmp_path)])
+                         '--set', 'numerics.f_max=500', '--set', 'numerics.method=superposition',
+                         '-o', str(tmp_path)])
     assert code == 3 and len(err) == 1
     assert err[0].startswith('transrad-simulate: the candidate set holds')
     assert 'numerics.method=stepping' in err[0]

@@ -80,6 +80,28 @@ def test_a_pl_converges_at_second_order_as_the_step_falls():
     assert changes[1] < 2e-4 and changes[1] < 0.2 * changes[0]
 
 
+@pytest.mark.parametrize('case, converged', [([], -7.558e-5),
+                                             (['load.speed=1.05'], -3.057e-4)])
+def test_the_node_configs_step_is_converged(case, converged):
+    """The node's config (4 steps a sample, dx 0.04 m, 1000 Hz): A_pl within 0.5 % of the
+    converged value (Newmark refined to dx 0.00625 m, docs/convergence.md) and within 0.15 %
+    of 32 steps a sample. Measured: Fig. 8 -7.551593e-5 against -7.551675e-5 (1.1e-5 apart,
+    -0.08 % off the converged -7.558e-5); 1.05 c_min -3.054465e-4 against -3.058424e-4
+    (1.29e-3 apart, -0.08 % off -3.057e-4). At 2 steps a sample 1.05 c_min is 2.84e-3 from
+    32 (benchmarks/steps.py)."""
+    params = load_params(CONFIG / 'track_response.yaml', case)
+    assert params.numerics.substeps == 4 and params.numerics.method == 'stepping'
+    track = Track(params)
+    kept = Kept(track)
+    node = Stepping(params, kept=kept)
+    node.run()
+    fine = Stepping(load_params(CONFIG / 'track_response.yaml', case + ['numerics.substeps=32']),
+                    kept=kept)
+    fine.run()
+    assert abs(plastic_area(node) / converged - 1) < 5e-3
+    assert abs(plastic_area(node) / plastic_area(fine) - 1) < 1.5e-3
+
+
 def _solved_again(sim, nodes, reach, small):
     """A step of ``sim`` solved, then again with ``nodes`` stiffer by k_A / 2: the re-solve
     of a few rows (stepping_kernels._resolve) and that of the whole grid, (w, v, a) each."""

@@ -222,10 +222,9 @@ class Numerics:
     the whole domain at every event (the paper's); 'superposition', the elastic track's
     response plus its Green's functions driven by the yielding nodes' reaction corrections;
     'stepping', the elastic track's response plus a correction field stepped in time on the
-    same grid (its cost does not grow with the train); or 'auto' (the default),
-    superposition for a single axle and stepping for a train. Both of the last two step at
-    h = dt / ``substeps`` with dt the output step of the frequency grid; 0 (the default)
-    takes the method's own (superposition 2, stepping 16).
+    same grid (its cost does not grow with the train); or 'auto' (the default), stepping.
+    Both of the last two step at h = dt / ``substeps`` with dt the output step of the
+    frequency grid; 0 (the default) takes the method's own (superposition 2, stepping 16).
     """
 
     f_max: float = 0.0

@@ -5,9 +5,10 @@ Every method solves the same discrete model under one contract (:class:`~.contra
 (:class:`~.sequential.Simulation`, the paper's); 'superposition' steps the yielding nodes'
 corrections on the elastic track's Green's functions (:class:`~.superposition.Superposition`);
 'stepping' steps a correction field on the grid in time (:class:`~.stepping.Stepping`), at
-a cost that does not grow with the train. 'auto' is superposition for a single axle (it
-streams one in real time) and stepping for a train. A linear track needs none of them: it
-is the one elastic interval, and the sequential object is returned.
+a cost that does not grow with the train. 'auto' is stepping, for a single axle as for a
+train: it set up and ran Fig. 8 in 0.6 s against superposition's 8 s, and streams a later
+passage faster (docs/performance.md). A linear track needs none of them: it is the one
+elastic interval, and the sequential object is returned.
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ def make_solver(params: Params, track: Track | None = None,
         track = kept_for(params, track, kept).track
     method = params.numerics.method
     if method == 'auto':
-        method = 'superposition' if len(params.train.axle_offsets) == 1 else 'stepping'
+        method = 'stepping'
     if method == 'sequential' or not params.foundation.plastic:
         return Simulation(params, track=track, foundation=foundation)
     if restarts:
