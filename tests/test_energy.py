@@ -126,8 +126,9 @@ def test_nonlinear_radiated_energy_matches_newmark_on_the_same_grid():
     """Fig. 14's case (l_t 0.1 m, 0.95 c_min, zeta 0.05) with the hat load, the discrete
     model Newmark steps (core/newmark.py): E^f_right of the study against Newmark's.
 
-    Measured: 0.47020 J against 0.47125 (dt 1e-5 s), 0.22 % apart (A_pl -7.874e-5 against
-    -7.875e-5 m^2); 0.57 and 0.87 % at l_t 1 and 2 m. Knocked out (tests/knockouts.py):
+    Measured by the default method (stepping): 0.47011 J against 0.47125 (dt 1e-5 s), 0.24 %
+    apart (A_pl -7.874e-5 against -7.875e-5 m^2); by superposition 0.47020 J, 0.22 %, and
+    0.57 and 0.87 % at l_t 1 and 2 m. Knocked out (tests/knockouts.py):
     against the analytic eigenfield, the study's value is 0.47830 J, 1.5 % high: fails.
     """
     params = case({**RADIATION_DEFAULTS, **RADIATION, 'transition.l_t': 0.1,

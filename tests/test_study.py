@@ -151,9 +151,10 @@ def test_settlement_axis_takes_trains_in_brackets():
 def test_settlement_passage_two_is_fig17s_second_passage():
     """The N-passage curve's second row is run_one's second passage (Fig. 17), to rounding.
 
-    Every passage deforms further: increments -7.25e-5, -1.18e-5, -1.27e-5 m^2 on this
-    coarse case (dx 0.2 m, 500 Hz) since the runs start in the left domain (-7.26e-5,
-    -1.18e-5, -7.23e-6 with the load started on x = 0): not shaken down after three.
+    Every passage deforms further: increments -7.23e-5, -1.21e-5, -1.23e-5 m^2 on this
+    coarse case (dx 0.2 m, 500 Hz) by the default method, stepping (superposition: -7.25e-5,
+    -1.18e-5, -1.27e-5; with the load started on x = 0 instead of in the left domain it gave
+    -7.26e-5, -1.18e-5, -7.23e-6): not shaken down after three.
     """
     first = study.run_one(FAST, passages=2)
     curve = study.run(FAST, study='settlement', passages=3)
