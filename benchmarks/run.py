@@ -3,11 +3,11 @@
 Run with ``make bench``: it prints the tables and writes them to docs/benchmarks.md, so that
 the page is always this script's last output. Real-time factor = simulated seconds per wall
 second. The first table puts the three methods (numerics.method) side by side on each case
-in one run; the
-second streams the superposition solver in 20 ms slices as the node does; the third times
-numba's compilation; then the sequential method on more cases, profiled by the parts of the
-cost model (docs/performance.md); the train table and the car over several passages
-(benchmarks/trains.py); last the node fed in real time (benchmarks/node.py).
+in one run; the second streams the superposition solver and the stepping solver in 20 ms
+slices as the node does; the third times numba's compilation; then the sequential method on
+more cases, profiled by the parts of the cost model (docs/performance.md); the train table
+and the car over several passages (benchmarks/trains.py); last the node fed in real time
+(benchmarks/node.py).
 """
 import cProfile
 import os
@@ -79,13 +79,16 @@ METHOD_CASES = [
     ('supercritical, 1.05 c_min', ['load.speed=1.05']),
 ]
 # the resolutions, at dx 0.1 m: the sequential method's converged one in f_max (2000 Hz), the
-# superposition's at the same, and at 1000 Hz, h = dt (the node's, track_response.yaml)
+# superposition's at the same, and at 1000 Hz, h = dt (the node's until the stepping solver,
+# at h = dt/4, track_response.yaml, replaced it)
 COARSE = ['domain.dx=0.1', 'numerics.f_max=2000.0']
-NODE = ['domain.dx=0.1', 'numerics.f_max=1000.0', 'numerics.substeps=1']
+NODE = ['domain.dx=0.1', 'numerics.f_max=1000.0']
 RESOLUTIONS = [('sequential, 2000 Hz', Simulation, COARSE),
                ('superposition, 2000 Hz, h = dt/2', Superposition, COARSE),
-               ('superposition, 1000 Hz, h = dt', Superposition, NODE),
-               ('stepping, 2000 Hz, h = dt/16', Stepping, COARSE)]
+               ('superposition, 1000 Hz, h = dt', Superposition,
+                NODE + ['numerics.substeps=1']),
+               ('stepping, 2000 Hz, h = dt/16', Stepping, COARSE),
+               ('stepping, 1000 Hz, h = dt/4', Stepping, NODE + ['numerics.substeps=4'])]
 AHEAD_S = 1.0               # [s] of wall time a solver built ahead is given before its train
 FRAME_RATE = 1000.0         # [Hz] of full-field frames while streaming
 
@@ -146,18 +149,20 @@ def methods():
 
 
 def streaming():
-    """Time the superposition solver advanced in 20 ms slices, with frames at 1 kHz or more.
+    """Time the solvers advanced in 20 ms slices, with frames at 1 kHz or more.
 
-    At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz, one step per
-    sample) and at dx 0.1 m, the track's and the speed's set-up not timed; w in full, w_dot
-    where the power needs it (``rates='axles'``), as the node asks; each slice is the next
-    item of the solver's stream (``frames``). Called back to back, as fast as the solver
-    goes, from a solver just built, with the zone stepped ahead on the second core
-    (``superposition.LOOK_AHEAD``, the default) and without; back to back from a solver
-    built ``AHEAD_S`` before, its zone stepped meanwhile (as the node builds its solvers
-    ahead, ``Follower._simulation``); and fed at real time, each slice asked for when its
-    20 ms have passed (as the node is), from a solver just built. The second passage runs
-    over the foundation that a batch run of the first left.
+    At the node's resolution (config/track_response.yaml: dx 0.04 m, 1000 Hz) and at dx
+    0.1 m, the track's and the speed's set-up not timed; w in full, w_dot where the power
+    needs it (``rates='axles'``), as the node asks; each slice is the next item of the
+    solver's stream (``frames``). The superposition solver at one step per sample: called
+    back to back, as fast as the solver goes, from a solver just built, with the zone
+    stepped ahead on the second core (``superposition.LOOK_AHEAD``, the default) and
+    without; back to back from a solver built ``AHEAD_S`` before, its zone stepped
+    meanwhile (as the node built its solvers ahead, ``Follower._simulation``); and fed at
+    real time, each slice asked for when its 20 ms have passed (as the node is), from a
+    solver just built. Then the stepping solver at the node's 4 steps a sample, back to back
+    and fed at real time, from a solver just built (:func:`stepped`). The second passage
+    runs over the foundation that a batch run of the first left.
     """
     print('\n| case | dx [m] | lookahead | fed | slices | frames | whole passage real-time '
           'factor | worst slice real-time factor | events | Y | A_pl [m^2] |')
@@ -167,7 +172,8 @@ def streaming():
     for dx in (0.04, 0.1):
         for name, sets in METHOD_CASES + [('Fig. 8, second passage', [])]:
             params = load_params(shipped_config('track_response.yaml'),
-                                 [f'domain.dx={dx}', *sets])
+                                 [f'domain.dx={dx}', 'numerics.method=superposition',
+                                  'numerics.substeps=1', *sets])
             track = Track(params)
             stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
             foundation, kept = None, Kept(track)
@@ -199,6 +205,37 @@ def streaming():
                       flush=True)
             superposition.LOOK_AHEAD = True
             del sim, track, kept          # and what the passages over it shared
+            stepped(name, dx, sets)
+
+
+def stepped(name, dx, sets):
+    """streaming()'s rows of the stepping solver at the node's config, on a track of its own."""
+    params = load_params(shipped_config('track_response.yaml'), [f'domain.dx={dx}', *sets])
+    track = Track(params)
+    stride = max(1, int(1.0 / (FRAME_RATE * track.grid.dt)))
+    foundation, kept = None, Kept(track)
+    if name.endswith('second passage'):
+        first = Stepping(params, track=track, kept=kept)
+        first.run()
+        foundation = first.foundation
+    for paced in (False, True):
+        sim = Stepping(params, track=track, foundation=foundation, kept=kept)
+        sim.look_ahead()                    # as the node builds it: its kernel loaded
+        stream = sim.frames(SLICE, stride, rates='axles')
+        walls, frames, t = [], 0, 0.0
+        start = time.perf_counter()
+        while not sim.done:
+            t += SLICE
+            if paced:
+                time.sleep(max(0.0, start + t - time.perf_counter()))
+            t0 = time.perf_counter()
+            frames += next(stream).t.size
+            walls.append(time.perf_counter() - t0)
+        simulated = min(t, track.duration)
+        print(f'| {name}, stepping at h = dt/{sim.substeps} | {dx:g} | - '
+              f'| {"real time" if paced else "back to back"} | {len(walls)} | {frames} '
+              f'| {simulated / sum(walls):.2f} | {SLICE / max(walls):.2f} '
+              f'| {len(sim.events)} | - | {area(sim):.4e} |', flush=True)
 
 
 COMPILE = """
@@ -227,7 +264,7 @@ def compiled():
 def main():
     print('## The methods side by side (Fig. 8 at dx 0.1 m)\n')
     methods()
-    print('\n## Streaming the superposition solver in 20 ms slices')
+    print('\n## Streaming in 20 ms slices')
     streaming()
     print('\n## Compilation (numba)')
     compiled()

@@ -27,6 +27,7 @@ from transrad_ros.core.solvers.contract import Frames
 from transrad_ros.core.solvers.sequential import Simulation
 from transrad_ros.core.solvers.events import ZoneExceeded
 from transrad_ros.core.solvers.kept import Kept
+from transrad_ros.core.solvers.stepping import Stepping
 from transrad_ros.core.solvers.superposition import WINDOW, Superposition
 from transrad_ros.core.linear.track import Track
 
@@ -154,17 +155,22 @@ def test_hat_load_a_pl_matches_newmark(converged_track, converged_kept):
 @pytest.mark.parametrize('sets', [['transition.p=2.0'], ['foundation.q=1.3'],
                                   ['load.speed=1.1']], ids=['p2', 'q1.3', 'supercritical'])
 def test_a_pl_of_untuned_cases_matches_newmark(sets):
-    """Fig. 8 with one parameter changed, hat load, against Newmark on the same grid.
+    """Fig. 8 with one parameter changed, hat load, against Newmark on the same grid; the
+    stepping solver (the default method) too.
 
     Measured, Newmark at dt 5e-6 s: +0.001 %, +0.036 % and +0.054 % (at 1e-5 s, as in
     benchmarks/crosscheck.py and docs/validation.md: -0.02 %, -0.06 %, +0.09 %; Newmark's
     own step error, first order, falls from 0.17 % to 0.034 % at 1.1 c_min as dt halves);
+    the stepping solver (16 steps a sample) -0.012 %, +0.020 % and -0.036 % (with its steps
+    not settled, ``stepping.TRIES = 0``, p 2 loses its A_pl and 1.1 c_min yields at x = 0);
     the sequential method -2.9 %, -6.2 % and -0.79 %.
     """
     params = load_params(CASE, MEASURED + ['numerics.load=hat'] + sets)
-    sim = Superposition(params)
-    sim.run()
-    assert abs(plastic_area(sim) / newmark.plastic_area(params, 5e-6) - 1) < 1e-3
+    reference = newmark.plastic_area(params, 5e-6)
+    for method in (Superposition, Stepping):
+        sim = method(params)
+        sim.run()
+        assert abs(plastic_area(sim) / reference - 1) < 1e-3, method.__name__
 
 
 @pytest.mark.slow
