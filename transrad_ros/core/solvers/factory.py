@@ -6,7 +6,7 @@ Every method solves the same discrete model under one contract (:class:`~.contra
 corrections on the elastic track's Green's functions (:class:`~.superposition.Superposition`);
 'stepping' steps a correction field on the grid in time (:class:`~.stepping.Stepping`), at
 a cost that does not grow with the train. 'auto' is stepping, for a single axle as for a
-train: it set up and ran Fig. 8 in 0.6 s against superposition's 8 s, and streams a later
+train: it set up and ran Fig. 8 in 0.6 s against superposition's 7 s, and streams a later
 passage faster (docs/performance.md). A linear track needs none of them: it is the one
 elastic interval, and the sequential object is returned.
 """
