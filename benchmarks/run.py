@@ -187,22 +187,7 @@ def streaming():
                 if ahead:
                     sim.look_ahead()
                     time.sleep(AHEAD_S)
-                stream = sim.frames(SLICE, stride, rates='axles')
-                walls, frames, t = [], 0, 0.0
-                start = time.perf_counter()
-                while not sim.done:
-                    t += SLICE
-                    if paced:
-                        time.sleep(max(0.0, start + t - time.perf_counter()))
-                    t0 = time.perf_counter()
-                    frames += next(stream).t.size
-                    walls.append(time.perf_counter() - t0)
-                simulated = min(t, track.duration)
-                print(f'| {name} | {dx:g} | {look} '
-                      f'| {"real time" if paced else "back to back"} | {len(walls)} | {frames} '
-                      f'| {simulated / sum(walls):.2f} | {SLICE / max(walls):.2f} '
-                      f'| {len(sim.events)} | {sim.zone_nodes.size} | {area(sim):.4e} |',
-                      flush=True)
+                stream_row(name, dx, look, paced, sim, stride)
             superposition.LOOK_AHEAD = True
             del sim, track, kept          # and what the passages over it shared
             stepped(name, dx, sets)
@@ -221,21 +206,30 @@ def stepped(name, dx, sets):
     for paced in (False, True):
         sim = Stepping(params, track=track, foundation=foundation, kept=kept)
         sim.look_ahead()                    # as the node builds it: its kernel loaded
-        stream = sim.frames(SLICE, stride, rates='axles')
-        walls, frames, t = [], 0, 0.0
-        start = time.perf_counter()
-        while not sim.done:
-            t += SLICE
-            if paced:
-                time.sleep(max(0.0, start + t - time.perf_counter()))
-            t0 = time.perf_counter()
-            frames += next(stream).t.size
-            walls.append(time.perf_counter() - t0)
-        simulated = min(t, track.duration)
-        print(f'| {name}, stepping at h = dt/{sim.substeps} | {dx:g} | - '
-              f'| {"real time" if paced else "back to back"} | {len(walls)} | {frames} '
-              f'| {simulated / sum(walls):.2f} | {SLICE / max(walls):.2f} '
-              f'| {len(sim.events)} | - | {area(sim):.4e} |', flush=True)
+        stream_row(f'{name}, stepping at h = dt/{sim.substeps}', dx, '-', paced, sim, stride)
+
+
+def stream_row(name, dx, look, paced, sim, stride):
+    """Pull ``sim``'s stream of 20 ms slices to its end and print streaming()'s row of it.
+
+    ``paced``: each slice asked for once its 20 ms have passed, else back to back.
+    """
+    stream = sim.frames(SLICE, stride, rates='axles')
+    walls, frames, t = [], 0, 0.0
+    start = time.perf_counter()
+    while not sim.done:
+        t += SLICE
+        if paced:
+            time.sleep(max(0.0, start + t - time.perf_counter()))
+        t0 = time.perf_counter()
+        frames += next(stream).t.size
+        walls.append(time.perf_counter() - t0)
+    simulated = min(t, sim.track.duration)
+    zone = sim.zone_nodes.size if isinstance(sim, Superposition) else '-'
+    print(f'| {name} | {dx:g} | {look} | {"real time" if paced else "back to back"} '
+          f'| {len(walls)} | {frames} | {simulated / sum(walls):.2f} '
+          f'| {SLICE / max(walls):.2f} | {len(sim.events)} | {zone} | {area(sim):.4e} |',
+          flush=True)
 
 
 COMPILE = """
