@@ -270,7 +270,8 @@ def test_a_train_passage_ends_when_its_last_axle_is_tail_past_the_domain():
 
 def test_branch_changes_are_one_line_a_slice_in_simulation_time():
     """The events of a plastic passage: one summary line per slice with branch changes, in
-    the simulation time (the stamps'), and each solver event as a detail (for DEBUG).
+    the simulation time (the stamps'), and each solver event as a detail (for DEBUG); the
+    passage's own events apart, its end counting the summaries' events and branch changes.
 
     Before, each solver event was a line of its own (77 in a passage of Fig. 8 at the
     default resolution), timed by the slice and by the solver's own clock at once.
@@ -282,12 +283,16 @@ def test_branch_changes_are_one_line_a_slice_in_simulation_time():
     for s in _passage(1, v, t0, case.domain.L):
         list(follower.follow(s))
     assert follower.state == 'done'
-    lines = follower.drain_events()
-    summaries = [(t, text) for t, text in lines if 'branch changes' in text]
+    lines, summaries = follower.drain_events(), follower.drain_summaries()
     details = follower.drain_details()
     slices = np.ceil((follower.t_end - follower.t_entry) / follower.slice_s)
-    assert 0 < len(summaries) <= slices and len(lines) <= slices + 3
-    assert len(details) == sum(int(text.split()[0]) for _, text in summaries) > len(summaries)
+    assert 0 < len(summaries) <= slices and len(lines) == 3
+    assert all('branch changes' in text for _, text in summaries)
+    counted = [sum(int(text.split()[k]) for _, text in summaries) for k in (0, 2)]
+    assert len(details) == counted[0] > len(summaries)
+    nodes = len({n for _, e in details for n in e.nodes})
+    assert lines[-1][1] == (f'passage 1 done: {counted[0]} events, {counted[1]} branch '
+                            f'changes at {nodes} nodes')
     assert all(follower.t_entry <= t <= follower.t_end for t, _ in summaries + details)
     assert all('->' in e.moves and 't=' not in e.moves for _, e in details)
 

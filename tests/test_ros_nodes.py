@@ -311,6 +311,33 @@ def test_the_stamped_cloud_is_the_serialized_message():
         assert deserialize_message(stamped.serialized(t), PointCloud2) == reference
 
 
+def test_the_array_cdr_is_the_serialized_message():
+    """The track node's Float64MultiArray, a fixed prefix and the values, reads as the message.
+
+    For random values on the node's grid and on grids of 1 and 2 values (the data's
+    alignment): deserialized, equal to the message made with its layout. With the values
+    appended big-endian, it differs (checked once).
+    """
+    from array import array
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    from transrad_ros.nodes.wire import ArrayCDR
+    rng = np.random.default_rng(4)
+
+    def message(values):
+        msg = Float64MultiArray(data=array('d', np.asarray(values, float).tobytes()))
+        msg.layout.dim = [MultiArrayDimension(label='x', size=len(values), stride=len(values))]
+        return msg
+    for size in (1251, 1, 2):
+        cdr = ArrayCDR(message(np.zeros(size)))
+        for _ in range(3):
+            values = rng.standard_normal(size)
+            assert deserialize_message(cdr.serialized(values),
+                                       Float64MultiArray) == message(values)
+    with pytest.raises(ValueError, match='values for an array of 2'):
+        cdr.serialized(np.zeros(3))
+
+
 def test_the_odometry_fields_are_the_deserialized_ones(monkeypatch):
     """The track node's reading of stamp, x and v from the CDR equals deserialize_message's.
 

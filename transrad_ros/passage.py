@@ -244,7 +244,9 @@ class Follower:
         self._spare = self._simulation(params.velocity())
         self._foreseen = None      # the next passage's, on the running one's foreseen end state
         self._events = []
+        self._summaries = []                # (t, text): a slice's branch changes in one line
         self._details = []                  # branch changes, one (t, Event) per solver event
+        self._tally = (0, 0, set())         # the passage's events, branch changes, nodes
         self._warnings = []                 # (t, text) of results estimated off (crosscheck)
         self._seen = 0
 
@@ -271,9 +273,22 @@ class Follower:
         return velocity is not None and abs(v - velocity) > self.velocity_tolerance * velocity
 
     def drain_events(self):
-        """Return the (t, text) events since the last call, t the simulation time [s]."""
+        """Return the (t, text) events since the last call, t the simulation time [s].
+
+        The passage's own: approach, entry, speed changes, its end (with its branch changes
+        counted), resets, refusals. A slice's branch changes: :meth:`drain_summaries`.
+        """
         events, self._events = self._events, []
         return events
+
+    def drain_summaries(self):
+        """Return the (t, text) slice summaries since the last call, one per slice.
+
+        Each counts the slice's solver events, branch changes and nodes, timed from its
+        first to its last event in the simulation time [s].
+        """
+        summaries, self._summaries = self._summaries, []
+        return summaries
 
     def drain_details(self):
         """Return the (t, event) branch changes since the last call, one per solver event.
@@ -284,18 +299,21 @@ class Follower:
         return details
 
     def _summarise(self, events):
-        """One event line for a slice's branch changes, and a detail per solver event.
+        """One summary line for a slice's branch changes, and a detail per solver event.
 
         Times are the simulation's (the solver's time since the entry, plus ``t_entry``).
+        The passage's tally counts them too.
         """
         if not events:
             return
         t0, t1 = self.t_entry + events[0].t, self.t_entry + events[-1].t
         changes = sum(len(e.changes) for e in events)
-        nodes = len({n for e in events for n in e.nodes})
-        self._events.append((t0, f'{len(events)} events, {changes} branch changes at {nodes} '
-                                 f'nodes, t = {t0:.6f}..{t1:.6f} s'))
+        nodes = {n for e in events for n in e.nodes}
+        self._summaries.append((t0, f'{len(events)} events, {changes} branch changes at '
+                                    f'{len(nodes)} nodes, t = {t0:.6f}..{t1:.6f} s'))
         self._details.extend((self.t_entry + e.t, e) for e in events)
+        count, moved, touched = self._tally
+        self._tally = (count + len(events), moved + changes, touched | nodes)
 
     def follow(self, sample):
         """Bring the output up to a sample's stamp by slices, yielding batches as computed.
@@ -423,6 +441,7 @@ class Follower:
         self.passages += 1
         self.state = 'in_domain'
         self._seen = 0
+        self._tally = (0, 0, set())
         self._events.append((self.t_entry, f'passage {self.passages}: load enters x = 0 '
                                            f'at {self.velocity:.3f} m/s'))
 
@@ -454,7 +473,10 @@ class Follower:
                 self.state = 'done'
                 self.completed += 1
                 self.t_end = self.reached
-                self._events.append((self.reached, f'passage {self.passages} done'))
+                count, moved, touched = self._tally
+                self._events.append((self.reached, f'passage {self.passages} done: {count} '
+                                                   f'events, {moved} branch changes at '
+                                                   f'{len(touched)} nodes'))
                 if crosscheck.applies(sim.track.params) and self.velocity == self.entry_velocity:
                     self._check_sequential(sim)
                 self._foundation = sim.foundation

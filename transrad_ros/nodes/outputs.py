@@ -3,8 +3,9 @@
 ``track/displacement`` (std_msgs/Float64MultiArray) has no header, so each frame goes out
 right after its stamped twin on ``track/deflection`` (sensor_msgs/PointCloud2, frame
 ``track``: float32 x, y = 0, z = w [m] for viewers, float64 ``w`` exact), whose bytes are
-patched in place (:class:`~transrad_ros.nodes.wire.StampedCloud`). Each message's CDR goes
-to the MCAP recorder too, its publish time the simulation time.
+patched in place (:class:`~transrad_ros.nodes.wire.StampedCloud`); the arrays' CDR is a
+fixed prefix and the values (:class:`~transrad_ros.nodes.wire.ArrayCDR`). Each message's
+CDR goes to the MCAP recorder too, its publish time the simulation time.
 """
 from array import array
 import time
@@ -18,7 +19,7 @@ from transrad_ros.core.linear.under_load import under_load
 from transrad_ros.io.mcap_sink import McapRecorder
 from transrad_ros.nodes.qos import LATCHED_QOS
 from transrad_ros.nodes.track_settings import recording_path
-from transrad_ros.nodes.wire import FRAME_ID, StampedCloud
+from transrad_ros.nodes.wire import ArrayCDR, FRAME_ID, StampedCloud
 
 #: A point of track/deflection: float32 x, y, z for viewers, float64 w [m] exact.
 POINT = np.dtype({'names': ['x', 'y', 'z', 'w'], 'formats': ['<f4', '<f4', '<f4', '<f8'],
@@ -89,13 +90,14 @@ class Outputs:
         cloud.header.frame_id = FRAME_ID
         self.cloud = StampedCloud(cloud, points)
         self.cloud.points['x'] = grid_x
-        self.layout_dim = MultiArrayDimension(label='x', size=grid_x.size, stride=grid_x.size)
+        template = Float64MultiArray(data=array('d', bytes(8 * grid_x.size)))
+        template.layout.dim = [MultiArrayDimension(label='x', size=grid_x.size,
+                                                   stride=grid_x.size)]
+        self._array = ArrayCDR(template)
 
-    def array(self, values):
-        """Return a Float64MultiArray of ``values`` with the grid's layout."""
-        msg = Float64MultiArray(data=array('d', np.ascontiguousarray(values, float).tobytes()))
-        msg.layout.dim = [self.layout_dim]
-        return msg
+    def array(self, values) -> bytes:
+        """Return the CDR of a Float64MultiArray of ``values`` (one a node), the grid's layout."""
+        return self._array.serialized(values)
 
     def deflection(self, w, t):
         """Return the CDR of the point cloud of the beam deflected by w [m], stamped t [s]."""

@@ -69,6 +69,7 @@ class TrackResponse(Node):
         self._reset = None                   # (t, reason, undeform) for the worker to apply
         self._stopping = False
         self._last = None                    # newest accepted Sample (callback thread)
+        self._unlogged = []                  # (t, text) events not yet sent to Rerun
         self.stats = Stats()                 # the status counters, shared by both threads
         self._throttled = Throttled(self.get_logger(), _WARN_PERIOD)
 
@@ -209,23 +210,37 @@ class TrackResponse(Node):
         self._report()
 
     def _report(self):
-        """Book the worker's time since the last call to the passage; send new events."""
+        """Book the worker's time since the last call to the passage; send new events.
+
+        The passage's events go out at INFO and in a status message at once; a slice's
+        summary of its branch changes, and each of them, at DEBUG (rclpy's logger reads its
+        caller's source at every call: 1-2 ms, once per report at most), into the next
+        status and, with the next passage event, to Rerun.
+        """
         follower = self._follower
         now = time.monotonic()
-        events = follower.drain_events()
-        self.stats.book(follower, events, now)
+        events, summaries = follower.drain_events(), follower.drain_summaries()
+        self.stats.book(follower, sorted(events + summaries), now)
         details = follower.drain_details()
         logger = self.get_logger()
-        if events:          # one line per report: rclpy's logger reads its caller's source
+        if events:          # one line per report
             logger.info('\n'.join(f't = {t:.6f} s: {text}' for t, text in events))
         for t, text in follower.drain_warnings():
             logger.warning(f't = {t:.6f} s: {text}')
-        if details and logger.is_enabled_for(LoggingSeverity.DEBUG):
-            logger.debug('\n'.join(f't = {t:.6f} s: {e.moves}' for t, e in details))
+        if (summaries or details) and logger.is_enabled_for(LoggingSeverity.DEBUG):
+            logger.debug('\n'.join([f't = {t:.6f} s: {text}' for t, text in summaries]
+                                   + [f't = {t:.6f} s: {e.moves}' for t, e in details]))
         if self._rerun is not None:
-            self._rerun.log_events([t for t, _ in events], [text for _, text in events])
+            self._unlogged.extend(summaries + events)
+            if events:
+                self._log_to_rerun()
         if events:
             self._publish_status()
+
+    def _log_to_rerun(self):
+        """Send the events not yet in Rerun's text log, in one call."""
+        unlogged, self._unlogged = sorted(self._unlogged), []
+        self._rerun.log_events([t for t, _ in unlogged], [text for _, text in unlogged])
 
     def _publish_batch(self, batch):
         s = self.settings
@@ -266,6 +281,7 @@ class TrackResponse(Node):
                 pass                    # reported when it happened
         if self._rerun is not None:
             try:
+                self._log_to_rerun()
                 self._rerun.close()
             except RuntimeError as error:
                 self.get_logger().warning(f'Rerun viewer: {error}')

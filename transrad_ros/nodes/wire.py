@@ -1,7 +1,8 @@
 """Messages as bytes, and their stamps.
 
-Odometry is read from its CDR, a point cloud patched in place, stamps kept to the nanosecond,
-and lost messages counted from the publisher's sequence numbers.
+Odometry is read from its CDR, a point cloud patched in place, an array's CDR made from a
+fixed prefix, stamps kept to the nanosecond, and lost messages counted from the publisher's
+sequence numbers.
 """
 from array import array
 import struct
@@ -78,6 +79,38 @@ class StampedCloud:
         self._cdr[self._data:self._data + len(data)] = data
         struct.pack_into(f'{self._order}iI', self._cdr, self._stamp, *stamp_of(seconds))
         return bytes(self._cdr)
+
+
+class ArrayCDR:
+    """The CDR bytes of a std_msgs/Float64MultiArray of one layout, whatever its values.
+
+    ``serialize_message`` converts the message's data element by element: 45 us for 1251
+    values, at every frame. The data is the message's last field, so its CDR is a prefix
+    that the layout and the number of values fix (the encapsulation, the layout, the data's
+    length and alignment) followed by the values' bytes: this serializes ``msg`` (whose
+    data has the number of values to come) once, keeps that prefix and appends the values.
+    Deserialized, equal to the message (tests/test_ros_nodes.py).
+    """
+
+    def __init__(self, msg):
+        size = len(msg.data)
+        marker = np.random.default_rng(1).standard_normal(size)
+        msg.data = array('d', marker.tobytes())
+        cdr = serialize_message(msg)
+        order = '<' if cdr[1] == 1 else '>'                 # CDR_LE or CDR_BE
+        self._dtype = np.dtype(f'{order}f8')
+        data = marker.astype(self._dtype).tobytes()
+        if not cdr.endswith(data):
+            raise RuntimeError('the array\'s data is not the end of its CDR')
+        self._prefix = cdr[:len(cdr) - len(data)]
+        self.size = size
+
+    def serialized(self, values) -> bytes:
+        """Return the CDR of the message with ``values`` (``size`` floats) as its data."""
+        values = np.asarray(values, dtype=self._dtype)
+        if values.shape != (self.size,):
+            raise ValueError(f'{values.shape} values for an array of {self.size}')
+        return self._prefix + values.tobytes()
 
 
 def odometry_fields(raw: bytes):

@@ -36,8 +36,9 @@ def train_power(params: Params, x: np.ndarray, w_dot: np.ndarray,
         :func:`power_input` of each axle, NaN while it is outside [0, L].
     """
     x_lead = np.asarray(x_lead, dtype=float)
-    axles = np.stack([power_input(F, under_load(x, w_dot, x_lead - d))
-                      for d, F in zip(params.train.axle_offsets, params.axle_loads())], axis=-1)
+    offsets = np.asarray(params.train.axle_offsets, dtype=float)
+    axles = power_input(np.asarray(params.axle_loads(), dtype=float),
+                        under_load(x, w_dot, x_lead[:, None] - offsets))
     inside = np.isfinite(axles).any(axis=-1)
     return np.where(inside, np.nansum(axles, axis=-1), np.nan), axles
 

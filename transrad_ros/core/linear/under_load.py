@@ -15,18 +15,19 @@ def _stencil(x: np.ndarray, x_load) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 def under_load(x: np.ndarray, field: np.ndarray, x_load) -> np.ndarray:
     """Interpolate a nodal field (time, node) to the load's position; NaN outside [0, L].
 
-    Cubic through the 4 nearest nodes, vectorised over the frames (about 1 us a frame, fast
-    enough for the node; a cubic spline through 7 nodes per frame took 0.7 ms and agreed to
-    0.2 % in the energy input of a passage on a 0.1 m grid).
+    ``x_load`` (time,) or (time, axle): one position or several per frame, the result
+    shaped as it. Cubic through the 4 nearest nodes, vectorised over the frames (about 1 us
+    a frame, fast enough for the node; a cubic spline through 7 nodes per frame took 0.7 ms
+    and agreed to 0.2 % in the energy input of a passage on a 0.1 m grid).
     """
     j, u, inside = _stencil(x, x_load)
-    weights = np.ones((u.size, 4))
+    weights = np.ones(u.shape + (4,))
     for a in range(4):
         for b in range(4):
             if a != b:
-                weights[:, a] *= (u - b) / (a - b)
-    rows = np.arange(u.size)[:, None]
-    values = np.einsum('ka,ka->k', field[rows, j[:, None] + np.arange(4)], weights)
+                weights[..., a] *= (u - b) / (a - b)
+    rows = np.arange(u.shape[0]).reshape((-1,) + (1,) * u.ndim)
+    values = np.einsum('...a,...a->...', field[rows, j[..., None] + np.arange(4)], weights)
     return np.where(inside, values, np.nan)
 
 

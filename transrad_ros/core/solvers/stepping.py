@@ -94,7 +94,7 @@ class Stepping(Solver):
         rho = tr.sc.rho
         diagonal = kernels.step_diagonal(d4[0], k_A, c_A, dk, dc, rho, h)
         self._matrix = kernels.StepMatrix(diagonal, banded.factor(diagonal, d4), d4, k_A,
-                                          c_A, n)
+                                          c_A, n, kernels.reach(diagonal, d4))
         self._state = kernels.Correction(*(np.zeros(x.size) for _ in range(3)))
         self._active = bool(np.any(self._branches.dk) or np.any(self._branches.dc)
                             or np.any(self._branches.R_h))    # w_c is zero until then
@@ -172,7 +172,8 @@ class Stepping(Solver):
         t = (k + log[:, 0] + (log[:, 1] + 1) / self.substeps) * self.track.grid.dt
         for t_e, row, count in zip(t.tolist(), log[:, 2].tolist(), log[:, 3].tolist()):
             rows = changes[row:row + count]
-            self.events.append(Event(t_e, sorted({r[0] for r in rows}), rows))
+            nodes = [rows[0][0]] if count == 1 else sorted({r[0] for r in rows})
+            self.events.append(Event(t_e, nodes, rows))
 
     # -- the contract -------------------------------------------------------------------------
     @property
@@ -227,8 +228,12 @@ class Stepping(Solver):
         index = np.arange(k0, last + 1)
         if index.size == 0:
             return Frames(np.zeros(0), np.zeros((0, M)), np.zeros((0, M)), np.zeros(0))
-        samples = [self._elastic(k) for k in index]
-        w_A, v_A, x = (np.array([s[i] for s in samples]) for i in range(3))
+        run = self._samples
+        if run is not None and last < run.t.size:          # the run's samples, as they are
+            w_A, v_A, x = (a[k0:last + 1] for a in (run.w, run.w_dot, run.x_load))
+        else:
+            samples = [self._elastic(k) for k in index]
+            w_A, v_A, x = (np.array([s[i] for s in samples]) for i in range(3))
         w_c = np.empty((2, index.size, M))
         w_c[0, :1], w_c[1, :1] = self._state.w[self._inside], self._state.v[self._inside]
         if index.size > 1:

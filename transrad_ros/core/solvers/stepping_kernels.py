@@ -40,7 +40,8 @@ class StepMatrix(NamedTuple):
     ``diagonal`` (N,) = D4's diagonal + k + 2 c / h + 4 rho / h^2 with ``factor`` its
     banded factor (banded.factor); ``d4`` (BAND + 1,) the stencil over dx^4;
     ``k_A``, ``c_A`` (N,) branch A's stiffness and damping (the sponge included); the track's
-    nodes start at index ``start``.
+    nodes start at index ``start``; ``reach`` the rows past a change over which the step's
+    response to it falls below ``SMALL`` of itself (:func:`reach`).
     """
 
     diagonal: np.ndarray
@@ -49,6 +50,7 @@ class StepMatrix(NamedTuple):
     k_A: np.ndarray
     c_A: np.ndarray
     start: int
+    reach: int
 
 
 class Branches(NamedTuple):
@@ -228,8 +230,25 @@ def _leaves(u, u_dot, branches):  # pragma: no cover (compiled)
     return crossed > 0
 
 
-REACH = 48                  # rows past the changed ones a re-solve of a few rows starts with
 SMALL = 1e-16               # at its ends the change is below this share of its largest
+MARGIN = 1.1                # a re-solve's first rows over those the decay rate asks
+
+
+def reach(diagonal, d4) -> int:
+    """Return the rows past a change a re-solve of a few rows starts with (:func:`_resolve`).
+
+    The step's matrix is the stencil ``d4`` (BAND + 1,) plus a diagonal m >= m_min (the
+    foundation, damping and mass terms). Its Green's function falls from row to row as the
+    slowest-decaying root z (|z| < 1) of the stencil's characteristic polynomial with
+    m_min on the diagonal: to ``SMALL`` of itself over ln(1 / SMALL) / -ln|z| rows, and
+    ``MARGIN`` times that. It grows as the step does (about as h^(-1/2)): a re-solve
+    that started from a fixed reach was solved twice at large steps.
+    """
+    m_min = float(np.min(diagonal - d4[0]))
+    stencil = np.r_[d4[:0:-1], d4[0] + m_min, d4[1:]]
+    z = np.abs(np.roots(stencil))
+    slowest = float(z[z < 1.0].max())
+    return int(np.ceil(MARGIN * np.log(1.0 / SMALL) / -np.log(slowest)))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -360,7 +379,7 @@ def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale,
         if attempt == tries:
             break
         if not (solved and _resolve(saved, state, matrix, branches, work, n_touched, w_A,
-                                    v_A, rho, h, REACH, SMALL)):
+                                    v_A, rho, h, matrix.reach, SMALL)):
             newmark(saved, state, matrix, branches, w_A, v_A, rho, h, u1, ud1)
         solved = True
     for a in range(n_touched):
