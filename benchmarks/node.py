@@ -12,7 +12,8 @@ simulated seconds per wall second over the passage) and capacity (per busy secon
 largest lag behind the odometry stamps seen in a status message while the train is in the
 domain, the latency from an odometry message to its last frame going out, and the frames
 published and skipped (both counted from the node's start). ``--train`` adds a preset's
-case and train at the node's own grid (dx 0.04 m): the car's preset is finer.
+case and train at the node's own resolution (its dx 0.04 m and its numerics: 4 steps a
+sample): the presets' are finer.
 """
 import argparse
 import json
@@ -50,9 +51,10 @@ def measure(time_scale: float, passages: int, train: str | None,
     out = Path(tempfile.mkdtemp())
     case = ['--params-file', str(ROOT / 'config' / 'track_response.yaml')]
     if train:           # a batch preset (no ros__parameters): its names as -p overrides,
-        # all but its grid: the node streams at its config's dx (a preset may be finer)
+        # all but its resolution: the node streams at its config's dx and numerics (a
+        # preset may be finer, in dx or in its steps)
         named = {f'{g}.{n}' for g, values in load_tree(ROOT / train).items() for n in values
-                 if f'{g}.{n}' != 'domain.dx'}
+                 if g != 'numerics' and f'{g}.{n}' != 'domain.dx'}
         case += [arg for name, value in to_flat(load_params(ROOT / train)).items()
                  if name in named for arg in ('-p', f'{name}:={json.dumps(value)}')]
     paths = {name: str(out / file) if name in record else "''"          # '': not recorded
