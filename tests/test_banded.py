@@ -69,3 +69,29 @@ def test_a_refactor_is_the_factor_of_the_changed_matrix(rows):
     assert np.abs(banded.solve(F, d4, b) - ref).max() < 1e-12 * np.abs(ref).max()
     assert np.abs(banded.solve(banded.factor(diagonal, d4), d4, b) - ref).max() < \
         1e-12 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize('n', [2001, 2002])
+def test_a_solve_near_a_few_rows_is_the_whole_solve_there(n):
+    """A right-hand side on 3 rows in either half, solved on the 200 rows about them with
+    that half's factor alone (banded.solve_near, as the stepping solver's re-solve does):
+    the whole matrix's solution there (LAPACK's), to 1e-13 of its peak (measured 7e-16).
+    With the top's factor for rows of the bottom it is off by more than 1e-3 (checked
+    once)."""
+    rng = np.random.default_rng(n)
+    d4, diagonal = step_matrix(n, rng)
+    factor = banded.factor(diagonal, d4)
+    m = factor.top.shape[1] - banded.BAND
+    for row in (m // 2, n - m // 2):
+        b = np.zeros(n)
+        b[row:row + 3] = rng.standard_normal(3)
+        ref = lapack(d4, diagonal, b)
+        first, last = row - 100, row + 102
+        if last < m:
+            x = b[first:last + 1].copy()
+            banded.solve_near(factor.top, x, first)
+        else:
+            x = b[first:last + 1][::-1].copy()
+            banded.solve_near(factor.bottom, x, n - 1 - last)
+            x = x[::-1]
+        assert np.abs(x - ref[first:last + 1]).max() < 1e-13 * np.abs(ref).max()

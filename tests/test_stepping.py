@@ -102,6 +102,28 @@ def test_the_node_configs_step_is_converged(case, converged):
     assert abs(plastic_area(node) / plastic_area(fine) - 1) < 1.5e-3
 
 
+@pytest.mark.parametrize('substeps', [2, 4, 16, 32])
+def test_a_re_solves_reach_is_where_the_steps_response_has_decayed(substeps):
+    """The rows a re-solve starts with (stepping_kernels.reach, from the stencil's slowest
+    root) against the step matrix's own response to a unit force at a track node, solved
+    on the whole grid: at the reach it has fallen below SMALL (1e-16) of its peak, at
+    half the reach it has not. Measured at the node's grid: 119, 84, 43 and 32 rows at 2,
+    4, 16 and 32 steps a sample. The fixed 48 rows before fell short at 2 and 4 steps.
+    With the reach halved, the first assertion fails (checked once)."""
+    from transrad_ros.core.linear import banded
+    kernels = stepping.kernels
+    params = load_params(CONFIG / 'track_response.yaml', [f'numerics.substeps={substeps}'])
+    matrix = Stepping(params)._matrix
+    reach = kernels.reach(matrix.diagonal, matrix.d4)
+    row = matrix.start + 600
+    force = np.zeros(matrix.diagonal.size)
+    force[row] = 1.0
+    response = np.abs(banded.solve(matrix.factor, matrix.d4, force))
+    peak = response.max()
+    assert max(response[row - reach], response[row + reach]) <= kernels.SMALL * peak
+    assert min(response[row - reach // 2], response[row + reach // 2]) > kernels.SMALL * peak
+
+
 def _solved_again(sim, nodes, reach, small):
     """A step of ``sim`` solved, then again with ``nodes`` stiffer by k_A / 2: the re-solve
     of a few rows (stepping_kernels._resolve) and that of the whole grid, (w, v, a) each."""

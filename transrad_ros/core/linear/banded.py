@@ -311,6 +311,34 @@ def solve(F: Factor, off: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: n
 
 
 @numba.njit(cache=True, nogil=True)
+def solve_near(half: np.ndarray, x: np.ndarray, base: int) -> None:  # pragma: no cover
+    """Solve in place, in ``x``, on rows base.. of one half of a factor (:class:`Factor`).
+
+    ``half`` is the factor's ``top`` or ``bottom``, ``x`` (n,) the right-hand side on
+    that half's rows base..base + n - 1 in its own order (the bottom's reversed): zero
+    near both ends, and the rows far from the middle ones. The half's substitutions run
+    over those rows alone, from zero at each end: the solution of the whole matrix there
+    where it decays towards both ends, as the step's Green's function does, and has
+    decayed at them (what the caller checks). No factorisation: the half's is the whole
+    matrix's.
+    """
+    n = x.size
+    T0, T1, T2, T3, T4 = half[0], half[1], half[2], half[3], half[4]
+    t1 = t2 = t3 = t4 = 0.0
+    for q in range(n):
+        i = base + q
+        y = x[q] - T4[i] * t4 - T3[i] * t3 - T2[i] * t2 - T1[i] * t1
+        x[q] = y * T0[i]
+        t4, t3, t2, t1 = t3, t2, t1, y
+    t1 = t2 = t3 = t4 = 0.0
+    for q in range(n - 1, -1, -1):
+        i = base + q
+        y = x[q] - T4[i + 4] * t4 - T3[i + 3] * t3 - T2[i + 2] * t2 - T1[i + 1] * t1
+        x[q] = y
+        t4, t3, t2, t1 = t3, t2, t1, y
+
+
+@numba.njit(cache=True, nogil=True)
 def solve_alone(diagonal: np.ndarray, off: np.ndarray, F: np.ndarray,
                 x: np.ndarray) -> None:  # pragma: no cover (compiled)
     """Solve in place, in ``x``, with the matrix of these rows alone (zero outside them).

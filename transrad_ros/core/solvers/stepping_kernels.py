@@ -264,8 +264,14 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
     ``reach`` of them alone (banded.solve_alone), twice as far while it has not fallen
     below ``small`` of itself at the ends, and on the whole grid once that is over half of
     it (returns False: nothing done). The new state and (u1, ud1) follow in those rows.
+    Rows within one half of the twisted factor are solved with that factor, already
+    updated for the new coefficients (banded.solve_near: two substitutions, no
+    factorisation of the rows, which took some 75 cycles a row); rows about the middle ones
+    with their own (banded.solve_alone).
     """
     n, start = state.w.size, matrix.start
+    top, bottom = matrix.factor.top, matrix.factor.bottom
+    m, nB = top.shape[1] - banded.BAND, bottom.shape[1] - banded.BAND
     g1, b1, b2 = 2.0 / h, 4.0 / h ** 2, 4.0 / h
     lo, hi = n, -1
     for a in range(n_touched):
@@ -290,7 +296,12 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
             r[i - first] = (d_k * w_A[j] + d_c * v_A[j] + branches.R_h[j] - work.old_R_h[j]
                             - d_c * (g1 * saved.w[i] + saved.v[i])
                             + (d_k + g1 * d_c) * state.w[i])
-        banded.solve_alone(matrix.diagonal[first:last + 1], matrix.d4, work.factor, r)
+        if last < m:                        # the top half's rows
+            banded.solve_near(top, r, first)
+        elif first >= n - nB:               # the bottom half's, in its order
+            banded.solve_near(bottom, r[::-1], n - 1 - last)
+        else:
+            banded.solve_alone(matrix.diagonal[first:last + 1], matrix.d4, work.factor, r)
         big = np.abs(r).max()
         ends = 0.0
         if first > 0:
