@@ -163,10 +163,18 @@ class Ros:
                           str(config), *args)
 
     def odometry_publisher(self, qos=ODOMETRY_QOS):
-        """Return a publisher of train/odometry, once the track node runs and has matched it."""
+        """Return a publisher of train/odometry, once the track node runs and has matched it.
+
+        Matched both ways: the publisher sees the node's subscription, and the node's status
+        counts the publisher (``odometry_publishers``). DDS discovers each side on its own;
+        with the publisher's side alone the first messages could reach a subscription that
+        had not yet matched it (a test timed out waiting for all 50 of them, once in CI).
+        """
         publisher = self.node.create_publisher(Odometry, 'train/odometry', qos)
         self.wait_for_track_node()
         wait_until(lambda: publisher.get_subscription_count() > 0, 30, 'the odometry match')
+        wait_until(lambda: self.status().get('odometry_publishers', 0) > 0, 30,
+                   'the node to match the odometry publisher')
         return publisher
 
     def wait_for_track_node(self):
