@@ -261,13 +261,12 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
     solution solves the new matrix against a right-hand side non-zero at the changed rows
     only, and decays away from them at the rate of the step's Green's function (the
     factor's 30 rows to round-off, banded.refactor): it is solved on the rows within
-    ``reach`` of them alone (banded.solve_alone), twice as far while it has not fallen
-    below ``small`` of itself at the ends, and on the whole grid once that is over half of
-    it (returns False: nothing done). The new state and (u1, ud1) follow in those rows.
-    Rows within one half of the twisted factor are solved with that factor, already
-    updated for the new coefficients (banded.solve_near: two substitutions, no
-    factorisation of the rows, which took some 75 cycles a row); rows about the middle ones
-    with their own (banded.solve_alone).
+    ``reach`` of them alone, twice as far while it has not fallen below ``small`` of itself
+    at the ends, and on the whole grid once that is over half of it (returns False: nothing
+    done). The new state and (u1, ud1) follow in those rows. Rows within one half of the
+    twisted factor are solved with that factor, already updated for the new coefficients
+    (banded.solve_near: two substitutions, no factorisation of the rows, which took some 75
+    cycles a row); rows about the middle ones with their own (banded.solve_alone).
     """
     n, start = state.w.size, matrix.start
     top, bottom = matrix.factor.top, matrix.factor.bottom
