@@ -38,13 +38,13 @@ from transrad_ros.nodes.parameters import command_line_parameters, read_paramete
 from transrad_ros.nodes.outputs import open_recordings, Outputs
 from transrad_ros.nodes.qos import odometry_qos
 from transrad_ros.nodes.runner import run_node, Throttled, usage, wants_help
+from transrad_ros.nodes.taking import Taker, TakenElsewhere
 from transrad_ros.nodes.track_settings import check_settings, SETTINGS
 from transrad_ros.nodes.track_status import Stats
 from transrad_ros.nodes.wire import ODOMETRY_TOPIC, odometry_fields
 from transrad_ros.passage import Follower, Gate, TrainRefused
 
 _WARN_PERIOD = 1.0  # [s] between two warnings or errors of one kind (runner.Throttled)
-ODOMETRY_BATCH = 100  # messages one executor wake takes at most
 SWITCH_INTERVAL = 2e-4  # [s] between GIL hand-overs of the threads (Python: 5e-3; see main)
 
 
@@ -65,10 +65,11 @@ class TrackResponse(Node):
         self._gate = Gate(self.params.domain.L, s['position_tolerance'], s['max_speed'],
                           s['time_jump_forward'], s['time_jump_backward'])
         self._wake = threading.Condition()   # newest accepted sample for the worker
+        self._input = threading.Lock()       # the gate and the newest sample (input, ~/reset)
         self._pending = {}                   # train -> its newest (sample, receive time)
         self._reset = None                   # (t, reason, undeform) for the worker to apply
         self._stopping = False
-        self._last = None                    # newest accepted Sample (callback thread)
+        self._last = None                    # newest accepted Sample (input thread)
         self._unlogged = []                  # (t, text) events not yet sent to Rerun
         self.stats = Stats()                 # the status counters, shared by both threads
         self._throttled = Throttled(self.get_logger(), _WARN_PERIOD)
@@ -100,33 +101,26 @@ class TrackResponse(Node):
         # last, once all is ready: a publisher that waits for this match (the simulator)
         # starts at once, and what it sends while the node is still busy here queues up
         self._sub = self.create_subscription(
-            Odometry, topic, self._on_odometry, odometry_qos(s['odometry_reliability']),
-            raw=True)
+            Odometry, topic, self._take_odometry, odometry_qos(s['odometry_reliability']),
+            callback_group=TakenElsewhere(), raw=True)
+        self._taker = Taker(self._sub, self.context, self._on_input_error)
+        self._taker.start()
 
     def _on_recording_error(self, error):
         """Report, once, the write error that stopped the recording (writer thread)."""
         self.get_logger().error(f'recording to {self._recorder.path} stopped: {error}; '
                                 'publishing goes on, the losses are counted in track/status')
 
-    # -- input (executor thread) ----------------------------------------------------------
-    def _on_odometry(self, raw, info):
-        """Take this message, then those that arrived meanwhile, in order: one executor wake.
-
-        A wake of rclpy's executor costs 0.3-0.5 ms on this machine, half a core at 1 kHz;
-        taking one more message from the subscription a small part of it. While the solver
-        holds the GIL messages queue, and one wake takes them all (at most `ODOMETRY_BATCH`,
-        so that timers and services still run).
-        """
-        self._take_odometry(raw, info)
-        with self._sub.handle:
-            for _ in range(ODOMETRY_BATCH - 1):
-                taken = self._sub.handle.take_message(Odometry, True)
-                if taken is None:
-                    break
-                self._take_odometry(*taken)
+    # -- input (the taker's thread: taking.Taker) -----------------------------------------
+    def _on_input_error(self, error):
+        self.get_logger().error(f'odometry no longer taken: {error!r}')
 
     def _take_odometry(self, raw, info):
-        received = time.monotonic()
+        """Check, count and record one message, and hand an accepted one to the worker."""
+        with self._input:
+            self._accept(raw, info, time.monotonic())
+
+    def _accept(self, raw, info, received):
         verdict = self._gate.check(*odometry_fields(raw))
         sample, reason = verdict.sample, verdict.refused
         count = self.stats.odometry(info.get('publication_sequence_number'), reason)
@@ -160,9 +154,10 @@ class TrackResponse(Node):
 
     def _on_reset(self, request, response):
         """~/reset: forget the timeline, the passage and the foundation state."""
-        self._gate.reset()
-        t = self._last.t if self._last is not None else 0.0
-        self._request_reset(t, 'requested on ~/reset', undeform=True)
+        with self._input:
+            self._gate.reset()
+            t = self._last.t if self._last is not None else 0.0
+            self._request_reset(t, 'requested on ~/reset', undeform=True)
         self.get_logger().warning('reset requested: the next train meets the undeformed track')
         response.success = True
         response.message = 'reset: the next train starts a new passage on the undeformed track'
@@ -269,7 +264,8 @@ class TrackResponse(Node):
 
     # -- shutdown --------------------------------------------------------------------------
     def close(self):
-        """Stop the worker, then finish the MCAP file and the Rerun recording; idempotent."""
+        """Stop taking input and the worker, then finish the recordings; idempotent."""
+        self._taker.stop()
         with self._wake:
             self._stopping = True
             self._wake.notify()
