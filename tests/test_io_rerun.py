@@ -105,8 +105,35 @@ def test_streams_to_a_viewer_address_while_saving(tmp_path):
     verify(path)
 
 
+def test_a_frame_is_recorded_as_it_was_when_logged(tmp_path):
+    """The caller may reuse its arrays at once: the sink's thread logs the values of the call.
+
+    One array, overwritten after each call, logged as 30 frames: each recorded frame is its
+    own. (Logging w itself, not the copy the call makes, records later values: checked once.)
+    """
+    path = tmp_path / 'reused.rrd'
+    w = np.empty(X.size)
+    with RerunSink(path, X) as sink:
+        for k in range(FRAMES):
+            w[:] = pulse(k)
+            sink.log_frame(0.01 * k, w, 10.0 + k)
+        w[:] = np.nan
+    strips = {}
+    for chunk in rr_chunk.RrdReader(path).stream():
+        if chunk.entity_path == '/beam/deflection':
+            batch = chunk.to_record_batch()
+            for t, strip in zip(batch.column('sim_time').to_pylist(),
+                                batch.column('LineStrips2D:strips').to_pylist()):
+                strips[round(t.total_seconds() * 100)] = np.array(strip[0])[:, 1]
+    assert sorted(strips) == list(range(FRAMES))
+    for k, strip in strips.items():
+        np.testing.assert_allclose(strip, -1e3 * pulse(k), rtol=1e-6, atol=1e-9)
+
+
 def test_misuse_is_refused(tmp_path):
     with pytest.raises(ValueError, match='path, a url'):
         RerunSink(None, X)
     with RerunSink(tmp_path / 'bad.rrd', X) as sink, pytest.raises(ValueError, match='shape'):
         sink.log_frame(0.0, np.zeros(3), 1.0)
+    with pytest.raises(ValueError, match='closed'):
+        sink.log_scalar('w_load', 0.0, 1.0)

@@ -346,6 +346,44 @@ def test_the_array_cdr_is_the_serialized_message():
         cdr.serialized(np.zeros(3))
 
 
+def test_a_taken_subscription_reaches_its_callback_on_the_takers_thread_alone(ros):
+    """Messages on a TakenElsewhere subscription come to its callback on the Taker's thread,
+    all of them and in order, while an executor spins its node; none come through the
+    executor. A callback that raises is reported once, and the taker stops.
+
+    With the subscription in the node's default group the executor calls it too, on its
+    own thread (checked once: the thread names differ).
+    """
+    from transrad_ros.nodes.taking import Taker, TakenElsewhere
+    node = rclpy.create_node('taken', context=ros.context)
+    got, threads, errors = [], set(), []
+
+    def on_message(msg, info):
+        got.append(msg.data)
+        threads.add(threading.current_thread().name)
+        if msg.data == 'raise':
+            raise ValueError('a bad message')
+
+    sub = node.create_subscription(String, 'taken', on_message, RELIABLE_ALL,
+                                   callback_group=TakenElsewhere())
+    ros.executor.add_node(node)
+    taker = Taker(sub, ros.context, errors.append)
+    taker.start()
+    publisher = ros.node.create_publisher(String, 'taken', RELIABLE_ALL)
+    wait_until(lambda: publisher.get_subscription_count() > 0 and sub.get_publisher_count() > 0,
+               30, 'the match')
+    for k in range(300):
+        publisher.publish(String(data=str(k)))
+    wait_until(lambda: len(got) >= 300, 30, 'every message')
+    assert got == [str(k) for k in range(300)]
+    assert threads == {'take:/taken'}
+    for data in ('raise', 'after'):
+        publisher.publish(String(data=data))
+    wait_until(lambda: errors, 30, 'the error')
+    taker.stop()
+    assert [str(e) for e in errors] == ['a bad message'] and got[-1] == 'raise'
+
+
 def test_the_odometry_fields_are_the_deserialized_ones(monkeypatch):
     """The track node's reading of stamp, x and v from the CDR equals deserialize_message's.
 

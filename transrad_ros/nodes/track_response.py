@@ -1,8 +1,9 @@
 """track_response: the beam's displacement, computed as a train's odometry arrives.
 
-The node is wiring around :mod:`transrad_ros.passage`: the odometry callback checks and
-records each message (:class:`~transrad_ros.passage.Gate`) and hands the newest accepted one
-of each train to a worker thread; the worker runs the passages
+The node is wiring around :mod:`transrad_ros.passage`: a thread of its own takes the
+odometry (:mod:`~transrad_ros.nodes.taking`, out of the executor, which serves the timers
+and services), checks and records each message (:class:`~transrad_ros.passage.Gate`) and
+hands the newest accepted one of each train to a worker thread; the worker runs the passages
 (:class:`~transrad_ros.passage.Follower`) and publishes what it computes, so a slow solver
 never stalls message handling, and one that lags by more than a passage still computes every
 passage. The odometry is the train's leading axle; the axles behind it are the case's
@@ -293,10 +294,10 @@ def _spin(node, executor):
 def main(args=None):
     """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters.
 
-    The executor and the solver's thread share the GIL; a switch interval of 0.2 ms (Python's
-    default: 5 ms) bounds how long the executor waits for it while the solver runs. BLAS runs
-    on one thread for the node's life, set-up included: its threads would spin for the cores
-    the solver, the executor and the recorder need.
+    The input, the solver's thread and the recorders share the GIL; a switch interval of
+    0.2 ms (Python's default: 5 ms) bounds how long the input waits for it while the solver
+    runs. BLAS runs on one thread for the node's life, set-up included: its threads would
+    spin for the cores the solver, the input and the recorders need.
     """
     if wants_help(args):
         print(usage('track_response', __doc__.split('\n', 1)[0], SETTINGS))

@@ -1,6 +1,6 @@
-"""track_response's counters and clocks, shared by its two threads, and its status report.
+"""track_response's counters and clocks, shared by its threads, and its status report.
 
-The executor thread counts odometry (received, refused by reason, lost by sequence number,
+The input thread counts odometry (received, refused by reason, lost by sequence number,
 time jumps) and the approach frames merged under a burst (approach samples replaced before
 the worker took them); the worker counts frames (published, skipped), latencies, and books
 its time to the passage, from which the real-time factor (simulated seconds solved per wall
@@ -17,7 +17,7 @@ from transrad_ros.nodes.wire import SequenceGaps
 
 
 class Stats:
-    """What ``track/status`` reports, under one lock for both threads."""
+    """What ``track/status`` reports, under one lock for all threads."""
 
     def __init__(self):
         self.lock = threading.Lock()
