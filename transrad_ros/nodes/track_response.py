@@ -72,7 +72,7 @@ class TrackResponse(Node):
         self._stopping = False
         self._last = None                    # newest accepted Sample (input thread)
         self._unlogged = []                  # (t, text) events not yet sent to Rerun
-        self.stats = Stats()                 # the status counters, shared by both threads
+        self.stats = Stats()                 # the status counters, shared by the threads
         self._throttled = Throttled(self.get_logger(), _WARN_PERIOD)
 
         self._recorder, self._rerun = open_recordings(
