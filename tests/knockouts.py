@@ -256,7 +256,8 @@ KNOCKOUTS = {
     'stepping_event_location': (_stepping_events_at_step_ends, [
         f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls']),
     'stepping_sponge': (_stepping_without_sponge, [
-        f'{STEPPING}::test_the_sponge_leaves_no_reflection']),
+        f'{STEPPING}::test_the_sponge_leaves_no_reflection',
+        f'{STEPPING}::test_the_sponge_leaves_a_car_no_reflection']),
     'restart_chattering': (_no_chatter_check, [
         f'{NONLINEAR}::test_a_node_that_chatters_is_refused_at_its_first_sign']),
     'throttled_levels': (_throttled_from_one_line, [

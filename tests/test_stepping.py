@@ -222,6 +222,19 @@ def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
     assert np.abs(short.w - long.w).max() < 1e-6 * np.abs(long.w).max()
 
 
+def test_the_sponge_leaves_a_car_no_reflection(monkeypatch):
+    """The car (dx 0.1 m, 2000 Hz, hat load, 4 steps a sample), the extension 15 m or 50 m:
+    the same frames to 1.5e-5 of max|w| (measured 9.2e-6; its waves reach the ends ten times
+    stronger than the single axle's). With the sponge off (SPONGE_GAIN = 0): 2.1e-3."""
+    params = load_params(CAR, MEASURED + ['numerics.load=hat', 'numerics.method=stepping',
+                                          'numerics.substeps=4'])
+    short = Stepping(params).run()
+    monkeypatch.setattr(stepping, 'EXTENSION', 50.0)
+    monkeypatch.setattr(stepping, 'SPONGE', 40.0)
+    long = Stepping(params).run()
+    assert np.abs(short.w - long.w).max() < 1.5e-5 * np.abs(long.w).max()
+
+
 def test_second_passage_agrees_with_the_superposition_solver(fig8, kept):
     """A second load over the deformed foundation (corrections from t = 0), both methods:
     A_pl 2.6e-4 apart."""
