@@ -4,7 +4,7 @@
 # zeta 0.20 (-0.35 %) and at 1.05 c_min (-0.08 %), and within 0.14 % of 16 steps (the batch
 # default) in each (docs/convergence.md). Its solver streams every passage at 2.5-4 times real
 # time; the node, fed at real time with its recordings, keeps every frame, latency max
-# 18-23 ms on a 2-core machine (docs/ros.md). -p domain.dx:=0.1 is faster still,
+# 18-41 ms on a 2-core machine (docs/ros.md). -p domain.dx:=0.1 is faster still,
 # with A_pl -0.36 % off in Fig. 8 but -3.5 % at zeta 0.20. Frames every 5th output sample:
 # 1.13 kHz.
 # The /** section is the case, read by every node (the train simulator takes c_min, the
