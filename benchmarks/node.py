@@ -3,7 +3,7 @@
 Run with ``make bench`` (its last table) or on its own::
 
     python benchmarks/node.py [--time-scale 1.0] [--passages 2] [--rate HZ] \
-        [--train config/train_car.yaml] [--record [mcap] [rerun]]
+        [--train config/train_car.yaml] [--set NAME=VALUE ...] [--record [mcap] [rerun]]
 
 It starts ``track_response`` and ``train_simulator`` as two processes over DDS on the
 shipped config (config/track_response.yaml, as scripts/demo.sh does), listens to
@@ -13,7 +13,8 @@ largest lag behind the odometry stamps seen in a status message while the train 
 domain, the latency from an odometry message to its last frame going out, and the frames
 published and skipped (both counted from the node's start). ``--train`` adds a preset's
 case and train at the node's own resolution (its dx 0.04 m and its numerics: 4 steps a
-sample): the presets' are finer.
+sample): the presets' are finer. ``--set NAME=VALUE`` passes ``-p NAME:=VALUE`` to both
+nodes after the preset, e.g. ``--set numerics.substeps=2``.
 """
 import argparse
 import json
@@ -38,11 +39,13 @@ BIN = Path(sys.executable).parent
 
 
 def measure(time_scale: float, passages: int, train: str | None,
-            rate: float | None = None, record: tuple = ('mcap', 'rerun')) -> list[dict]:
+            rate: float | None = None, record: tuple = ('mcap', 'rerun'),
+            overrides: tuple = ()) -> list[dict]:
     """Run both nodes until the track node has finished every passage; its last statuses.
 
     ``rate`` [Hz] replaces the simulator's odometry rate (config/train_simulator.yaml);
-    ``record`` names the recordings the node makes.
+    ``record`` names the recordings the node makes; ``overrides`` ('NAME=VALUE', ...) go to
+    both nodes last.
     """
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.randrange(100, 200)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -57,6 +60,7 @@ def measure(time_scale: float, passages: int, train: str | None,
                  if g != 'numerics' and f'{g}.{n}' != 'domain.dx'}
         case += [arg for name, value in to_flat(load_params(ROOT / train)).items()
                  if name in named for arg in ('-p', f'{name}:={json.dumps(value)}')]
+    case += [arg for item in overrides for arg in ('-p', ':='.join(item.split('=', 1)))]
     paths = {name: str(out / file) if name in record else "''"          # '': not recorded
              for name, file in (('mcap', 'run.mcap'), ('rerun', 'run.rrd'))}
     node = subprocess.Popen([BIN / 'track_response', '--ros-args', *case, '-p',
@@ -106,10 +110,16 @@ def main():
     ap.add_argument('--rate', type=float, help='odometry rate [Hz] (default: the simulator\'s)')
     ap.add_argument('--record', nargs='*', choices=('mcap', 'rerun'), default=['mcap', 'rerun'],
                     help='the recordings the node makes (default: both; none: --record)')
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    help='a parameter for both nodes, after the preset (repeatable)')
     args = ap.parse_args()
-    reports = measure(args.time_scale, args.passages, args.train, args.rate, args.record)
+    if any('=' not in item for item in args.set):
+        ap.error('--set takes NAME=VALUE')
+    reports = measure(args.time_scale, args.passages, args.train, args.rate, args.record,
+                      args.set)
     print(f'\ntrack node at time_scale {args.time_scale:g}'
           f'{", " + args.train if args.train else ""}'
+          f'{"".join(", " + item for item in args.set)}'
           f'{f", odometry at {args.rate:g} Hz" if args.rate else ""}'
           f', recording {" and ".join(args.record) or "nothing"}:\n')
     print('| passage | real-time factor | capacity | max lag [s] | latency p95 / max [ms] '

@@ -606,6 +606,32 @@ def test_bad_input_is_refused_and_the_node_keeps_running(ros, tmp_path):
     assert doctor(tmp_path / 'bad.mcap')['messages'] == total
 
 
+def test_a_node_behind_the_stamps_publishes_the_newest_frames_and_says_what_helps(ros):
+    """Odometry far ahead of the solver: each slice's newest frame only, counted and logged.
+
+    A burst of a whole passage's stamps arrives in a fraction of its time, so that the
+    worker solves many slices for one sample; with max_lag 1 ms each slice but the last is
+    behind it.
+    """
+    node = ros.start_track_node({'max_lag': 1e-3, 'status_period': 0.1,
+                                 'odometry_reliability': 'reliable'})
+    publisher = ros.odometry_publisher()
+    v = 200.0
+    burst = [odometry(1e-3 * k, -1.0 + v * 1e-3 * k, v) for k in range(200)]
+    for msg in burst:
+        publisher.publish(msg)
+    wait_until(lambda: ros.status().get('passages_done') == 1, 60, 'the passage')
+    status = ros.status()
+    wait_until(lambda: len(ros.messages('track/deflection')) == status['frames_published'], 30,
+               'every published frame')
+    assert status['frames_skipped'] > status['frames_published'] > 0, status
+    code, log = stop(node)
+    assert code == 0, log
+    lines = [line for line in log.splitlines() if 'behind the odometry stamps' in line]
+    assert 0 < len(lines) < status['frames_skipped'], log       # throttled
+    assert 'numerics.substeps' in lines[0]
+
+
 @pytest.mark.parametrize('module, settings, name', [
     ('track_response', {'domain': {'L': 20.0, 'dx': -0.1}}, 'domain.dx'),
     ('track_response', {'beam': {'EJ': 1.0}}, 'beam.EJ'),

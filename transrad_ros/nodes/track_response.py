@@ -246,7 +246,8 @@ class TrackResponse(Node):
         lag = self._last.t - batch.t[-1]
         if chosen.size > 1 and lag > s['max_lag']:
             self._throttled('warning', 'lag', f'{lag:.4f} s behind the odometry stamps: '
-                            'publishing only the newest frame of each slice')
+                            'publishing only the newest frame of each slice (fewer steps a '
+                            'sample keep up: numerics.substeps, docs/trains.md)')
             chosen = chosen[-1:]
         self.stats.frames(skipped=batch.t.size - chosen.size)
         self.out.publish(batch, chosen, self._follower.w_pl, self._follower.branch,
