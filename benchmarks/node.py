@@ -101,7 +101,8 @@ def measure(time_scale: float, passages: int, train: str | None,
     return reports
 
 
-def main():
+def main(argv=None):
+    """Measure as the command line ``argv`` (default: sys.argv's) says; print the table."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--time-scale', type=float, default=1.0)
     ap.add_argument('--passages', type=int, default=2)
@@ -112,7 +113,7 @@ def main():
                     help='the recordings the node makes (default: both; none: --record)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='a parameter for both nodes, after the preset (repeatable)')
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if any('=' not in item for item in args.set):
         ap.error('--set takes NAME=VALUE')
     reports = measure(args.time_scale, args.passages, args.train, args.rate, args.record,

@@ -7,7 +7,7 @@ in one run; the second streams the superposition solver and the stepping solver 
 slices as the node does; the third times numba's compilation; then the sequential method on
 more cases, profiled by the parts of the cost model (docs/performance.md); the train table
 and the car over several passages (benchmarks/trains.py); last the node fed in real time
-(benchmarks/node.py).
+(benchmarks/node.py): the single axle, then the car at 4 and at 2 steps a sample.
 """
 import cProfile
 import os
@@ -285,7 +285,10 @@ def main():
     print('\n## Trains (the stepping solver; trains.md)')
     trains()
     print('\n## The node fed in real time')
-    node()
+    node([])
+    for steps in (4, 2):         # the car at the node's 4 steps a sample, and at 2 (trains.md)
+        node(['--passages', '3', '--train', 'config/train_car.yaml',
+              '--set', f'numerics.substeps={steps}'])
 
 
 def profile(name, params):
