@@ -254,7 +254,8 @@ KNOCKOUTS = {
     'newmark_foundation': (_newmark_forgets_the_foundation, [
         f'{STEPPING}::test_a_second_passage_matches_newmark']),
     'stepping_event_location': (_stepping_events_at_step_ends, [
-        f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls']),
+        f'{STEPPING}::test_a_pl_converges_at_second_order_as_the_step_falls',
+        f'{STEPPING}::test_a_long_transition_at_a_supercritical_speed_matches_newmark']),
     'stepping_sponge': (_stepping_without_sponge, [
         f'{STEPPING}::test_the_sponge_leaves_no_reflection',
         f'{STEPPING}::test_the_sponge_leaves_a_car_no_reflection']),

@@ -306,6 +306,22 @@ def test_a_car_a_pl_matches_newmark():
 
 
 @pytest.mark.slow
+def test_a_long_transition_at_a_supercritical_speed_matches_newmark():
+    """l_t 4 m at 1.05 c_min (nobody tuned for it), hat load, dx 0.04 m, 1000 Hz, 16 steps a
+    sample, against Newmark on the same grid at dt 5e-6 s: measured -6.75678e-5 against
+    -6.75436e-5 m^2, 3.6e-4 apart (Newmark at 1e-5 s: -6.75232e-5). The superposition
+    solver, at its own step h = dt, gives -6.70892e-5: 6.7e-3 off (docs/studies.md); with the
+    steps not settled (knockout stepping_event_location) 9.6e-4 off."""
+    params = load_params(CASE, ['transition.l_t=4.0', 'load.speed=1.05', 'domain.dx=0.04',
+                                'numerics.f_max=1000.0', 'numerics.load=hat',
+                                'numerics.method=stepping', 'numerics.substeps=16'])
+    sim = Stepping(params)
+    sim.run()
+    reference = newmark.plastic_area(params, 5e-6)
+    assert abs(plastic_area(sim) / reference - 1) < 5e-4
+
+
+@pytest.mark.slow
 def test_the_car_preset_is_converged_in_dx():
     """config/train_car.yaml ships at dx 0.005 m: its A_pl within 0.3 % of dx 0.004 m's
     (measured -7.37747e-4 against -7.36267e-4 m^2, 0.2 %; -7.36150e-4 at 0.003125 m). Between

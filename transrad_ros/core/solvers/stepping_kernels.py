@@ -335,7 +335,7 @@ def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale,
     (u0, ud0) and (u1, ud1) (``work``'s; w_A, v_A at the step's end), and solves the step
     from ``saved`` into ``state`` again on the branches it led to, until they reproduce
     themselves (at most ``tries`` solves; with none, the nodes switch at the step's end and
-    the step stands as solved).
+    the step stands as solved, or at rest where w_c was at rest and not solved).
     ``solved``: ``state`` holds the step solved from ``saved``, so that a new solve is
     that of its change (:func:`_resolve`). Writes the changes (node, from, to) into
     ``changes``; ``state`` ends solved on the branches it ends on. ``moved``: the step was
@@ -387,6 +387,10 @@ def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale,
             break
         moved = True
         if attempt == tries:
+            if not solved:                  # w_c at rest, not stepped: it stands at rest
+                state.w[:] = saved.w
+                state.v[:] = saved.v
+                state.a[:] = saved.a
             break
         if not (solved and _resolve(saved, state, matrix, branches, work, n_touched, w_A,
                                     v_A, rho, h, matrix.reach, SMALL)):
