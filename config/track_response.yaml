@@ -6,7 +6,7 @@
 # time; the node, fed at real time with its recordings, keeps every frame, latency max
 # 18-41 ms on a 2-core machine (docs/ros.md). -p domain.dx:=0.1 is faster still,
 # with A_pl -0.36 % off in Fig. 8 but -3.5 % at zeta 0.20. Frames every 5th output sample:
-# 1.13 kHz. A train streams at -p numerics.substeps:=2: the car with latency max 19-25 ms,
+# 1.13 kHz. A train streams at -p numerics.substeps:=2: the car with latency max 18-25 ms,
 # the passenger train with every frame (docs/trains.md, The node).
 # The /** section is the case, read by every node (the train simulator takes c_min, the
 # domain and the speed from it); the /**/track_response section holds the node's own
