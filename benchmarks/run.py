@@ -7,7 +7,8 @@ in one run; the second streams the superposition solver and the stepping solver 
 slices as the node does; the third times numba's compilation; then the sequential method on
 more cases, profiled by the parts of the cost model (docs/performance.md); the train table
 and the car over several passages (benchmarks/trains.py); last the node fed in real time
-(benchmarks/node.py): the single axle, then the car at 4 and at 2 steps a sample.
+(benchmarks/node.py): the single axle, then the car at 4 and at 2 steps a sample, then the
+passenger train at 2 steps with both recordings and with none.
 """
 import cProfile
 import os
@@ -289,6 +290,9 @@ def main():
     for steps in (4, 2):         # the car at the node's 4 steps a sample, and at 2 (trains.md)
         node(['--passages', '3', '--train', 'config/train_car.yaml',
               '--set', f'numerics.substeps={steps}'])
+    for record in (['mcap', 'rerun'], []):      # the passenger train at 2, without recordings
+        node(['--passages', '1', '--train', 'config/train_passenger.yaml',
+              '--set', 'numerics.substeps=2', '--record', *record])
 
 
 def profile(name, params):
