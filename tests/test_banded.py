@@ -95,3 +95,30 @@ def test_a_solve_near_a_few_rows_is_the_whole_solve_there(n):
             banded.solve_near(factor.bottom, x, n - 1 - last)
             x = x[::-1]
         assert np.abs(x - ref[first:last + 1]).max() < 1e-13 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize('n', [2001, 2002])
+def test_a_solve_across_the_middle_is_the_whole_solve_on_its_rows(n):
+    """A right-hand side on rows about the middle ones (on one side, on both), solved on
+    rows reaching across them (banded.solve_across, as the stepping solver's re-solve
+    does): the whole matrix's solution on those rows (LAPACK's), to 1e-13 of its peak, on
+    200 rows about it and on rows ending 2 rows past it, where the solution has not decayed
+    at all: the substitutions run from zero at the rows' ends towards the middle, so they
+    are exact, not truncated."""
+    rng = np.random.default_rng(n + 1)
+    d4, diagonal = step_matrix(n, rng)
+    factor = banded.factor(diagonal, d4)
+    m = factor.top.shape[1] - banded.BAND
+    for rows in ([m - 40, m - 39, m - 38], [m - 3, m + 1, m + 6], [m + 20, m + 21]):
+        b = np.zeros(n)
+        b[rows] = rng.standard_normal(len(rows))
+        ref = lapack(d4, diagonal, b)
+        for first, last in ((min(rows) - 100, max(rows) + 100),
+                            (min(min(rows) - 2, m - banded.BAND),
+                             max(max(rows) + 2, m + 2 * banded.BAND - 1))):
+            x = b.copy()
+            banded.solve_across(factor, d4, x, first, last)
+            error = np.abs(x[first:last + 1] - ref[first:last + 1]).max()
+            assert error < 1e-13 * np.abs(ref).max(), (rows, first, last, error)
+            assert np.array_equal(x[:first], b[:first])
+            assert np.array_equal(x[last + 1:], b[last + 1:])

@@ -157,18 +157,22 @@ def test_a_step_solved_again_on_a_few_rows_is_the_whole_grids_solve(fig8, kept):
     the same (w, v, a) as a solve of the whole grid, to 1e-14, 1e-12 and 1e-10 of each
     (measured 6e-16, 4e-14, 3e-12: a solve's round-off, which v and a take through 2 / h
     and 4 / h^2; the change is 3 % of max abs w). From a reach of 1 row it widens until the
-    change has decayed at its ends; without that test (small = inf) it is far off."""
+    change has decayed at its ends; without that test (small = inf) it is far off. The same
+    about the middle rows of the twisted factor (banded.solve_across)."""
     params = load_params(CASE, MEASURED + ['numerics.load=hat', 'numerics.substeps=2',
                                            'numerics.method=stepping'])
     sim = Stepping(params, track=fig8, kept=kept)
     sim.advance(0.75 * sim.track.duration)      # past the transition: w_c acts
     assert sim._active and sim.events
-    nodes = np.array(sim.events[-1].nodes[:3])
-    for reach, small, holds in ((48, 1e-16, True), (1, 1e-16, True), (1, np.inf, False)):
-        local, whole = _solved_again(sim, nodes, reach, small)
-        apart = [np.abs(a - b).max() / np.abs(b).max() for a, b in zip(local, whole)]
-        assert all(d < tol for d, tol in zip(apart, (1e-14, 1e-12, 1e-10))) == holds, \
-            (reach, small, apart)
+    from transrad_ros.core.linear import banded
+    middle = sim._matrix.factor.top.shape[1] - banded.BAND - sim._matrix.start   # a node
+    for nodes in (np.array(sim.events[-1].nodes[:3]),   # the bottom half's rows
+                  middle + np.array([-3, 1, 6])):      # about the middle rows
+        for reach, small, holds in ((48, 1e-16, True), (1, 1e-16, True), (1, np.inf, False)):
+            local, whole = _solved_again(sim, nodes, reach, small)
+            apart = [np.abs(a - b).max() / np.abs(b).max() for a, b in zip(local, whole)]
+            assert all(d < tol for d, tol in zip(apart, (1e-14, 1e-12, 1e-10))) == holds, \
+                (nodes, reach, small, apart)
 
 
 def test_frames_stepped_in_pieces_are_the_frames_stepped_at_once(fig8, kept):

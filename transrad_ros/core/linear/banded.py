@@ -339,26 +339,43 @@ def solve_near(half: np.ndarray, x: np.ndarray, base: int) -> None:  # pragma: n
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_alone(diagonal: np.ndarray, off: np.ndarray, F: np.ndarray,
-                x: np.ndarray) -> None:  # pragma: no cover (compiled)
-    """Solve in place, in ``x``, with the matrix of these rows alone (zero outside them).
+def solve_across(F: Factor, off: np.ndarray, x: np.ndarray, first: int,
+                 last: int) -> None:  # pragma: no cover (compiled)
+    """Solve in place, in ``x`` (N,), for a right-hand side on rows first..last alone.
 
-    Factors the rows' matrix (``diagonal`` (n,), ``off`` as :func:`factor`) into the work
-    array ``F`` (at least (BAND + 2, n + BAND)) as one L D L^T and substitutes once. For a
-    few rows of a larger matrix whose right-hand side is zero near their ends: the solution
-    then decays towards them as the whole matrix's Green's function does.
+    The rows reach across the middle ones: first <= m - BAND and last >= m + 2 BAND - 1
+    (m as :class:`Factor`). Each half's forward substitution runs from its end of the rows
+    to the middle, where the right-hand side is zero beyond them, so L^-1 of it is zero
+    there; the middle rows are solved, and the back substitutions run from the middle out
+    to first and last. The rows first..last so come out as the whole matrix's solve, with
+    no factorisation and no truncation; the rows outside are not written (the solution
+    there is that of the Green's function, which the caller has seen decay).
     """
+    top, bottom = F.top, F.bottom
     n = x.size
-    F[:, :n + BAND] = 0.0
-    _ldl(diagonal, off, F, 0, n - 1)
-    T0, T1, T2, T3, T4 = F[0], F[1], F[2], F[3], F[4]
+    m, nB = top.shape[1] - BAND, bottom.shape[1] - BAND
+    T0, T1, T2, T3, T4 = top[0], top[1], top[2], top[3], top[4]
+    B0, B1, B2, B3, B4 = bottom[0], bottom[1], bottom[2], bottom[3], bottom[4]
     t1 = t2 = t3 = t4 = 0.0
-    for i in range(n):
+    for i in range(first, m):                   # L^-1, then D^-1, as solve_into
         y = x[i] - T4[i] * t4 - T3[i] * t3 - T2[i] * t2 - T1[i] * t1
         x[i] = y * T0[i]
         t4, t3, t2, t1 = t3, t2, t1, y
+    s1 = s2 = s3 = s4 = 0.0
+    for i in range(n - 1 - last, nB):           # the bottom's rows in its order
+        k = n - 1 - i
+        z = x[k] - B4[i] * s4 - B3[i] * s3 - B2[i] * s2 - B1[i] * s1
+        x[k] = z * B0[i]
+        s4, s3, s2, s1 = s3, s2, s1, z
+    _middle(F, off, x, x)
     t1 = t2 = t3 = t4 = 0.0
-    for i in range(n - 1, -1, -1):
+    for i in range(m - 1, first - 1, -1):       # L^-T
         y = x[i] - T4[i + 4] * t4 - T3[i + 3] * t3 - T2[i + 2] * t2 - T1[i + 1] * t1
         x[i] = y
         t4, t3, t2, t1 = t3, t2, t1, y
+    s1 = s2 = s3 = s4 = 0.0
+    for i in range(nB - 1, n - 2 - last, -1):
+        k = n - 1 - i
+        z = x[k] - B4[i + 4] * s4 - B3[i + 3] * s3 - B2[i + 2] * s2 - B1[i + 1] * s1
+        x[k] = z
+        s4, s3, s2, s1 = s3, s2, s1, z

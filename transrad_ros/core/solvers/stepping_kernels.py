@@ -78,7 +78,7 @@ class Workspace(NamedTuple):
     settlement; ``spare``: the :class:`Correction` a step writes into. For :func:`_settle`:
     the nodes it switches (``touched``, ``seen``: all False between calls, ``nodes``), their
     starting state and bounds, their coefficients before a try (``old_*``), and for a
-    re-solve of a few rows (banded.solve_alone) ``factor`` (BAND + 2, N + BAND), ``rhs``.
+    re-solve of a few rows ``rhs`` (N,), by row.
     """
 
     w_A0: np.ndarray
@@ -101,7 +101,6 @@ class Workspace(NamedTuple):
     old_dk: np.ndarray
     old_dc: np.ndarray
     old_R_h: np.ndarray
-    factor: np.ndarray
     rhs: np.ndarray
 
 
@@ -112,8 +111,7 @@ def workspace(M: int, N: int, branch_dtype) -> Workspace:
     return Workspace(*(empty() for _ in range(8)),
                      Correction(np.empty(N), np.empty(N), np.empty(N)),
                      empty(np.int64), np.zeros(M, dtype=np.bool_), empty(np.int64),
-                     empty(branch_dtype), *(empty() for _ in range(7)),
-                     np.zeros((banded.BAND + 2, N + banded.BAND)), np.empty(N))
+                     empty(branch_dtype), *(empty() for _ in range(7)), np.empty(N))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -263,10 +261,11 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
     factor's 30 rows to round-off, banded.refactor): it is solved on the rows within
     ``reach`` of them alone, twice as far while it has not fallen below ``small`` of itself
     at the ends, and on the whole grid once that is over half of it (returns False: nothing
-    done). The new state and (u1, ud1) follow in those rows. Rows within one half of the
-    twisted factor are solved with that factor, already updated for the new coefficients
-    (banded.solve_near: two substitutions, no factorisation of the rows, which took some 75
-    cycles a row); rows about the middle ones with their own (banded.solve_alone).
+    done). The new state and (u1, ud1) follow in those rows. They are solved with the
+    twisted factor, already updated for the new coefficients, and no factorisation of
+    their own (which took some 75 cycles a row): rows within one half by its two
+    substitutions (banded.solve_near), rows about the middle ones by both halves' from
+    their ends to the middle and back (banded.solve_across, widened to the middle rows).
     """
     n, start = state.w.size, matrix.start
     top, bottom = matrix.factor.top, matrix.factor.bottom
@@ -284,7 +283,10 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
         first, last = max(0, lo - reach), min(n - 1, hi + reach)
         if 2 * (last + 1 - first) > n:
             return False
-        r = work.rhs[:last + 1 - first]
+        across = last >= m and first < n - nB
+        if across:                          # with the middle and both halves' last rows
+            first, last = min(first, m - banded.BAND), max(last, n - nB + banded.BAND - 1)
+        r = work.rhs[first:last + 1]
         r[:] = 0.0
         for a in range(n_touched):
             j = work.touched[a]
@@ -295,12 +297,12 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
             r[i - first] = (d_k * w_A[j] + d_c * v_A[j] + branches.R_h[j] - work.old_R_h[j]
                             - d_c * (g1 * saved.w[i] + saved.v[i])
                             + (d_k + g1 * d_c) * state.w[i])
-        if last < m:                        # the top half's rows
+        if across:
+            banded.solve_across(matrix.factor, matrix.d4, work.rhs, first, last)
+        elif last < m:                      # the top half's rows
             banded.solve_near(top, r, first)
-        elif first >= n - nB:               # the bottom half's, in its order
+        else:                               # the bottom half's, in its order
             banded.solve_near(bottom, r[::-1], n - 1 - last)
-        else:
-            banded.solve_alone(matrix.diagonal[first:last + 1], matrix.d4, work.factor, r)
         big = np.abs(r).max()
         ends = 0.0
         if first > 0:
