@@ -10,6 +10,7 @@ import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
+import psutil
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
@@ -320,30 +321,57 @@ def test_write_failure_stops_the_recording_without_raising_in_write():
     bag.close()
 
 
-def test_sigkill_loses_at_most_the_flush_period(tmp_path):
-    """An idle recorder has every message on disk within FLUSH_PERIOD; SIGKILL then loses none,
-    its metadata.yaml says so, and after transrad-recover rosbags and pymcap-cli read it."""
+IDLE_AFTER_2000 = textwrap.dedent("""
+    import sys
+
+    from std_msgs.msg import Float64MultiArray
+
+    from transrad_ros.io.mcap_sink import McapRecorder
+
+    bag = McapRecorder(sys.argv[1])
+    bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
+    for k in range(2000):
+        bag.write_message('track/displacement', Float64MultiArray(data=[float(k)] * 1000), k)
+    print('recording', flush=True)
+    sys.stdin.read()   # alive and idle until killed
+""")
+
+
+def _recording_idle(tmp_path, path):
+    """Start IDLE_AFTER_2000 in a process group of its own; return it once it has written."""
+    process = subprocess.Popen([sys.executable, '-c', IDLE_AFTER_2000, str(path)],
+                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                               env=os.environ.copy(), cwd=tmp_path, start_new_session=True)
+    assert process.stdout.readline().strip() == 'recording'
+    return process
+
+
+def _killed(process):
+    os.killpg(process.pid, signal.SIGKILL)     # the recording process's whole group
+    process.wait()
+    process.stdin.close()
+    process.stdout.close()
+
+
+def test_sigkill_of_the_recording_process_group_loses_nothing(tmp_path):
+    """The writer process, in a session of its own, finishes the file when its input ends."""
+    path = tmp_path / 'killed.mcap'
+    process = _recording_idle(tmp_path, path)
+    (writer,) = psutil.Process(process.pid).children()
+    _killed(process)
+    writer.wait(timeout=30)
+    assert [msg.data[0] for _, msg in read_run(path)['/track/displacement']] == list(range(2000))
+    assert doctor(path)['complete']
+
+
+def test_sigkill_of_the_writer_loses_at_most_the_flush_period(tmp_path):
+    """An idle recorder has every message on disk within FLUSH_PERIOD; SIGKILL of the writer
+    then loses none, its metadata.yaml says so, and after transrad-recover rosbags and
+    pymcap-cli read it."""
     from transrad_ros.cli import recover
     from transrad_ros.io.mcap_replay import TruncatedRecording
 
     path = tmp_path / 'killed.mcap'
-    script = textwrap.dedent("""
-        import sys
-
-        from std_msgs.msg import Float64MultiArray
-
-        from transrad_ros.io.mcap_sink import McapRecorder
-
-        bag = McapRecorder(sys.argv[1])
-        bag.add_topic('track/displacement', 'std_msgs/msg/Float64MultiArray')
-        for k in range(2000):
-            bag.write_message('track/displacement', Float64MultiArray(data=[float(k)] * 1000), k)
-        print('recording', flush=True)
-        sys.stdin.read()   # alive and idle until killed
-    """)
-    process = subprocess.Popen([sys.executable, '-c', script, str(path)], stdin=subprocess.PIPE,
-                               stdout=subprocess.PIPE, text=True, env=os.environ.copy(),
-                               cwd=tmp_path)
 
     def salvaged():
         try:
@@ -353,23 +381,22 @@ def test_sigkill_loses_at_most_the_flush_period(tmp_path):
         except ValueError:
             return []
 
+    process = _recording_idle(tmp_path, path)
     try:
-        assert process.stdout.readline().strip() == 'recording'
         deadline = time.monotonic() + 30
         while len(salvaged()) < 2000:
             assert time.monotonic() < deadline, f'{len(salvaged())} of 2000 messages on disk'
             time.sleep(0.05)
+        for writer in psutil.Process(process.pid).children():
+            writer.kill()
+            writer.wait(timeout=30)
     finally:
-        process.kill()
-        process.wait()
-        process.stdin.close()
-        process.stdout.close()
+        _killed(process)
     with pytest.raises(TruncatedRecording):
         read_run(path)
     assert [msg.data[0] for _, msg in salvaged()] == list(range(2000))
     # metadata.yaml was written at the start and refreshed at the flushes: the killed bag's
     # folder says what its complete chunks hold (there was none before close)
-    import yaml
     info = yaml.safe_load((tmp_path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['message_count'] == 2000 and info['relative_file_paths'] == ['killed.mcap']
     # standard tools refuse it as killed; transrad-recover rewrites it whole
