@@ -926,8 +926,10 @@ def test_the_launch_file_starts_both_nodes_with_the_shipped_configs(ros):
     assert log.count('process has finished cleanly') == 2 and 'escalating' not in log, log
 
 
-def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path, capsys):
-    """Idle for the flush period, then SIGKILL: every frame is in the complete chunks."""
+def test_a_node_killed_with_sigkill_leaves_a_finished_recording(ros, tmp_path, capsys):
+    """SIGKILL of the node: its writer process sees its input end and finishes the file."""
+    import psutil
+
     from transrad_ros.io.mcap_replay import read_run, TruncatedRecording
 
     mcap = tmp_path / 'killed' / 'run.mcap'
@@ -950,12 +952,16 @@ def test_a_node_killed_with_sigkill_leaves_a_salvageable_recording(ros, tmp_path
         return len(run.get('/track/displacement', [])), len(run.get('/train/odometry', []))
 
     wait_until(lambda: on_disk() == (frames, received), 30, 'the frames and odometry on disk')
+    (writer,) = [child for child in psutil.Process(node.pid).children()
+                 if 'transrad_ros.io.mcap_writer' in child.cmdline()]
     node.kill()
     node.wait(timeout=30)
-    assert replay.main([str(mcap.parent), '-o', str(tmp_path / 'replay')]) == 2
-    assert 'truncated' in capsys.readouterr().err
+    writer.wait(timeout=30)
+    assert replay.main([str(mcap.parent), '-o', str(tmp_path / 'replay')]) == 0
+    assert 'truncated' not in capsys.readouterr().err
     summary = json.loads((tmp_path / 'replay' / 'killed_summary.json').read_text())
     assert summary['frames'] == frames and summary['odometry_messages'] == received
+    doctor(mcap)
 
 
 def test_the_train_comes_from_the_parameters_and_is_published(ros, tmp_path):

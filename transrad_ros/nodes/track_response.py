@@ -295,10 +295,11 @@ def _spin(node, executor):
 def main(args=None):
     """Run the node until SIGINT or SIGTERM; exit status 1 on invalid parameters.
 
-    The input, the solver's thread and the recorders share the GIL; a switch interval of
-    0.2 ms (Python's default: 5 ms) bounds how long the input waits for it while the solver
-    runs. BLAS runs on one thread for the node's life, set-up included: its threads would
-    spin for the cores the solver, the input and the recorders need.
+    The input, the solver's thread, Rerun's sink and the MCAP recorder's feeder share the GIL
+    (the MCAP file's writer is a process of its own); a switch interval of 0.2 ms (Python's
+    default: 5 ms) bounds how long the input waits for it while the solver runs. BLAS runs
+    on one thread for the node's life, set-up included: its threads would spin for the cores
+    the solver, the input and the recorders need.
     """
     if wants_help(args):
         print(usage('track_response', __doc__.split('\n', 1)[0], SETTINGS))
