@@ -17,6 +17,7 @@ recorder closes or its process dies, SIGKILL included. Killed itself, it leaves 
 file whose complete chunks :func:`transrad_ros.io.mcap_replay.read_run` salvages.
 """
 import atexit
+import fcntl
 import json
 import os
 from pathlib import Path
@@ -83,7 +84,6 @@ class McapRecorder:
                 bufsize=PIPE_BUFFER, pass_fds=(stream.fileno(),), start_new_session=True,
                 env=env)
         try:
-            import fcntl
             fcntl.fcntl(self._writer.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BUFFER)
         except OSError:   # over /proc/sys/fs/pipe-max-size: the default 64 KiB then
             pass
