@@ -346,6 +346,25 @@ def _recording_idle(tmp_path, path):
     return process
 
 
+def _salvaged(path):
+    """The displacement messages in the complete chunks of ``path``, whole or truncated."""
+    from transrad_ros.io.mcap_replay import TruncatedRecording
+
+    try:
+        return read_run(path)['/track/displacement']
+    except TruncatedRecording as error:
+        return error.run.get('/track/displacement', [])
+    except ValueError:
+        return []
+
+
+def _wait_on_disk(path, count):
+    deadline = time.monotonic() + 30
+    while len(_salvaged(path)) < count:
+        assert time.monotonic() < deadline, f'{len(_salvaged(path))} of {count} messages on disk'
+        time.sleep(0.05)
+
+
 def _killed(process):
     os.killpg(process.pid, signal.SIGKILL)     # the recording process's whole group
     process.wait()
@@ -353,12 +372,15 @@ def _killed(process):
     process.stdout.close()
 
 
-def test_sigkill_of_the_recording_process_group_loses_nothing(tmp_path):
+def test_sigkill_of_the_recording_process_group_leaves_a_whole_file(tmp_path):
     """The writer process, in a session of its own, finishes the file when its input ends."""
     path = tmp_path / 'killed.mcap'
     process = _recording_idle(tmp_path, path)
-    (writer,) = psutil.Process(process.pid).children()
-    _killed(process)
+    try:
+        _wait_on_disk(path, 2000)      # in the writer: the node has sent them
+        (writer,) = psutil.Process(process.pid).children()
+    finally:
+        _killed(process)
     writer.wait(timeout=30)
     assert [msg.data[0] for _, msg in read_run(path)['/track/displacement']] == list(range(2000))
     assert doctor(path)['complete']
@@ -372,21 +394,9 @@ def test_sigkill_of_the_writer_loses_at_most_the_flush_period(tmp_path):
     from transrad_ros.io.mcap_replay import TruncatedRecording
 
     path = tmp_path / 'killed.mcap'
-
-    def salvaged():
-        try:
-            return read_run(path)['/track/displacement']
-        except TruncatedRecording as error:
-            return error.run.get('/track/displacement', [])
-        except ValueError:
-            return []
-
     process = _recording_idle(tmp_path, path)
     try:
-        deadline = time.monotonic() + 30
-        while len(salvaged()) < 2000:
-            assert time.monotonic() < deadline, f'{len(salvaged())} of 2000 messages on disk'
-            time.sleep(0.05)
+        _wait_on_disk(path, 2000)
         for writer in psutil.Process(process.pid).children():
             writer.kill()
             writer.wait(timeout=30)
@@ -394,7 +404,7 @@ def test_sigkill_of_the_writer_loses_at_most_the_flush_period(tmp_path):
         _killed(process)
     with pytest.raises(TruncatedRecording):
         read_run(path)
-    assert [msg.data[0] for _, msg in salvaged()] == list(range(2000))
+    assert [msg.data[0] for _, msg in _salvaged(path)] == list(range(2000))
     # metadata.yaml was written at the start and refreshed at the flushes: the killed bag's
     # folder says what its complete chunks hold (there was none before close)
     info = yaml.safe_load((tmp_path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
@@ -410,6 +420,33 @@ def test_sigkill_of_the_writer_loses_at_most_the_flush_period(tmp_path):
     assert data == list(range(2000))
     assert (tmp_path / 'killed.mcap.truncated').stat().st_size > 0     # as killed, kept
     assert recover.main([str(tmp_path)]) == 0                          # whole: left as it is
+
+
+def test_a_partial_writev_is_carried_on_where_it_stopped(monkeypatch):
+    """The feeder's writes survive writev writing less than asked (a signal, a full pipe)."""
+    from transrad_ros.io import mcap_sink
+
+    calls = []
+
+    def partial(fd, views):        # at most 1000 bytes a call, cut anywhere
+        calls.append(len(views))
+        assert len(calls) <= 10, 'no progress'
+        return os.write(fd, b''.join(bytes(view) for view in views)[:1000])
+
+    monkeypatch.setattr(os, 'writev', partial)
+    buffers = [bytes([k]) * size for k, size in enumerate((0, 7, 1500, 3, 999, 2001))]
+    read, write = os.pipe()
+    try:
+        mcap_sink._write_all(write, buffers)
+        os.close(write)
+        with os.fdopen(read, 'rb') as pipe:
+            assert pipe.read() == b''.join(buffers)
+    finally:
+        for fd in (read, write):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
 
 
 def test_recover_refuses_what_it_cannot_recover_in_one_line(tmp_path, capsys):

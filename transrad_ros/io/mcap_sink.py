@@ -7,7 +7,8 @@ rosbags, Foxglove and Rerun expect: profile ``ros2``, ``ros2msg`` schemas in ros
 metadata indexes, and a ``rosbag2`` metadata record.
 
 A writer process (:mod:`transrad_ros.io.mcap_writer`) writes the file, fed through a pipe, so
-that recording costs the recording process a copy and a write a message, off its GIL. It
+that recording costs the recording process a queued reference a message and a writev a
+batch, whose copies leave the GIL. It
 writes ``metadata.yaml`` next to the file when the recording opens, rewrites it at every
 flush with what the file's complete chunks hold, and at close, so that its folder is the bag
 folder ``ros2 bag info`` and rosbags expect (give each recording a folder of its own). Unlike
@@ -36,6 +37,20 @@ from transrad_ros.io.rosbag2_layout import (fully_qualified, message_definition,
 PIPE_BUFFER = 1 << 20
 #: [s] The feeder's pause before it sends what came while it waited.
 FEED_PERIOD = 0.005
+#: The most buffers a writev takes.
+IOV_MAX = os.sysconf('SC_IOV_MAX')
+
+
+def _write_all(fd, buffers):
+    """Write ``buffers`` to ``fd`` in order, whole, in as few writev calls as it takes."""
+    views, first = [memoryview(buffer) for buffer in buffers if len(buffer)], 0
+    while first < len(views):
+        written = os.writev(fd, views[first:first + IOV_MAX])
+        while first < len(views) and written >= len(views[first]):
+            written -= len(views[first])
+            first += 1
+        if written:
+            views[first] = views[first][written:]
 
 
 class McapRecorder:
@@ -81,7 +96,7 @@ class McapRecorder:
             self._writer = subprocess.Popen(
                 [sys.executable, '-m', 'transrad_ros.io.mcap_writer', str(stream.fileno()),
                  str(self.path)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                bufsize=PIPE_BUFFER, pass_fds=(stream.fileno(),), start_new_session=True,
+                bufsize=0, pass_fds=(stream.fileno(),), start_new_session=True,
                 env=env)
         try:
             fcntl.fcntl(self._writer.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BUFFER)
@@ -151,7 +166,7 @@ class McapRecorder:
                  'hash': type_hash(full_type)}
         self._topics[topic] = {'number': len(self._topics), 'type': full_type}
         payload = json.dumps(entry).encode('utf-8')
-        self._queue.put(HEADER.pack(b'T', 0, 0, 0, len(payload)) + payload)
+        self._queue.put((HEADER.pack(b'T', 0, 0, 0, len(payload)), payload))
 
     def write(self, topic, cdr_bytes, log_time_ns=None, publish_time_ns=None):
         """Queue one CDR-serialised message for writing; never raises for a write error.
@@ -160,8 +175,9 @@ class McapRecorder:
         ----------
         topic : str
             An added topic.
-        cdr_bytes : bytes
-            The message as ``serialize_message`` or a raw subscription gives it.
+        cdr_bytes : bytes or bytes-like
+            The message as ``serialize_message`` or a raw subscription gives it; queued as
+            it is (a mutable buffer is copied first).
         log_time_ns : int, optional
             Receive time [ns]; readers order and index by it. Default: now, on the system
             clock, as ``ros2 bag record`` logs. Log times are written non-decreasing: one
@@ -171,10 +187,12 @@ class McapRecorder:
         """
         self._check()
         number = self._topic(topic)['number']
+        if not isinstance(cdr_bytes, bytes):
+            cdr_bytes = bytes(cdr_bytes)
         log_time_ns = time.time_ns() if log_time_ns is None else int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
-        self._queue.put(HEADER.pack(b'M', number, log_time_ns, publish_time_ns, len(cdr_bytes))
-                        + cdr_bytes)
+        self._queue.put((HEADER.pack(b'M', number, log_time_ns, publish_time_ns,
+                                     len(cdr_bytes)), cdr_bytes))
 
     def write_message(self, topic, ros_msg, time_ns):
         """Serialise a ROS message with rclpy and queue it.
@@ -215,33 +233,34 @@ class McapRecorder:
             raise RuntimeError(f'{self.path}: recording failed') from self._error
 
     def _feed(self):
-        # The feeder thread: the only code that writes to the pipe, whose writes leave the GIL.
-        # It flushes whenever the queue runs empty; once the writer is gone, it counts.
-        pipe, broken = self._writer.stdin, False
-        while True:
+        # The feeder thread: the only code that writes to the pipe. Woken by a record, it
+        # pauses FEED_PERIOD (a wake-up for each costs more than its bytes), then writes what
+        # came in writev calls, which copy the messages' bytes off the GIL. Once the writer
+        # is gone, it counts what it could not send.
+        fd, broken, done = self._writer.stdin.fileno(), False, False
+        while not done:
             try:
-                record = self._queue.get_nowait()
+                batch = [self._queue.get_nowait()]
             except queue.Empty:
-                broken = broken or not self._send(pipe.flush)
-                record = self._queue.get()
-                time.sleep(FEED_PERIOD)   # let a batch come: a wake-up for each costs more
-            if record is None:
-                break
-            broken = broken or not self._send(pipe.write, record)
-            if broken and record[:1] == b'M':
-                self._unsent += 1
-        try:
-            pipe.close()
-        except OSError:
-            pass
-
-    def _send(self, call, *args):
-        try:
-            call(*args)
-            return True
-        except OSError as error:   # the writer is gone
-            self._fail(RuntimeError(f'the MCAP writer ended ({error})'))
-            return False
+                batch = [self._queue.get()]
+                time.sleep(FEED_PERIOD)
+            while len(batch) < IOV_MAX // 2 and batch[-1] is not None:
+                try:
+                    batch.append(self._queue.get_nowait())
+                except queue.Empty:
+                    break
+            if batch[-1] is None:
+                batch.pop()
+                done = True
+            try:
+                if not broken:
+                    _write_all(fd, [part for record in batch for part in record])
+            except OSError as error:   # the writer is gone
+                broken = True
+                self._fail(RuntimeError(f'the MCAP writer ended ({error})'))
+            if broken:
+                self._unsent += sum(header[:1] == b'M' for header, _ in batch)
+        self._writer.stdin.close()
 
     def _listen(self):
         # The listener thread: the writer's answers, until it ends.

@@ -14,9 +14,9 @@ A record on standard input is a `HEADER` (kind, topic number, log and publish ti
 payload size) and its payload: kind ``T`` registers the next topic number, its payload the
 JSON of the topic's name, type, ``ros2msg`` definition, offered QoS and type hash; kind
 ``M`` is one message of a registered topic, its payload the CDR bytes. On standard output
-the writer answers JSON lines: ``{"error": ...}`` once, when writing fails (later messages are
-counted and dropped, and the file ends at its last complete chunk), and ``{"dropped": n}``
-when it ends.
+the writer answers JSON lines: ``{"error": ..., "dropped": n}`` once, when writing fails
+(later messages are counted and dropped, and the file ends at its last complete chunk), then
+``{"dropped": n}`` while the count grows and when it ends.
 """
 import json
 import os
@@ -221,20 +221,27 @@ def _answer(**fields):
 
 
 def main(argv=None):
-    """Write the file open on descriptor ``argv[0]``, named ``argv[1]``, from standard input."""
+    """Write the file open on descriptor ``argv[0]``, named ``argv[1]``, from standard input.
+
+    After a write error the count of dropped messages is answered at least every
+    `FLUSH_PERIOD` while it grows, and at the end.
+    """
     fd, path = argv if argv is not None else sys.argv[1:]
-    bag, error, dropped = None, None, 0
+    bag, error, dropped, told = None, None, 0, (0, time.monotonic())
     try:
         bag = BagWriter(os.fdopen(int(fd), 'wb'), Path(path))
     except Exception as failure:   # noqa: B902 - any of them stops the recording
         error = failure
-        _answer(error=describe(error))
+        _answer(error=describe(error), dropped=dropped)
     for record in _records(sys.stdin.fileno(), FLUSH_PERIOD):
         if record is not None and record[0] == b'T':
             if bag is not None:
                 bag.add_topic(json.loads(record[4]))
         elif error is not None:
             dropped += record is not None
+            if dropped > told[0] and time.monotonic() - told[1] >= FLUSH_PERIOD:
+                _answer(dropped=dropped)
+                told = dropped, time.monotonic()
         else:
             try:
                 if record is not None:
@@ -243,7 +250,8 @@ def main(argv=None):
             except Exception as failure:   # noqa: B902 - any of them stops the recording
                 dropped += record is not None
                 error = failure
-                _answer(error=describe(error))
+                _answer(error=describe(error), dropped=dropped)
+                told = dropped, time.monotonic()
     if bag is not None and error is None:
         try:
             bag.finish()
