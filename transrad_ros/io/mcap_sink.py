@@ -87,7 +87,7 @@ class McapRecorder:
         self._error = None
         self._error_raised = False
         self._closed = False
-        self._unsent = 0          # messages the writer never got (feeder thread only)
+        self._unsent = 0          # messages in batches the writer never got whole (feeder)
         self._unwritten = 0       # messages it dropped after a write error (its last answer)
         package_root = str(Path(transrad_ros.__file__).resolve().parent.parent)
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(
@@ -265,7 +265,10 @@ class McapRecorder:
     def _listen(self):
         # The listener thread: the writer's answers, until it ends.
         for line in self._writer.stdout:
-            answer = json.loads(line)
+            try:
+                answer = json.loads(line)
+            except ValueError:      # not the writer's (a library's print): not an answer
+                continue
             if 'error' in answer:
                 self._fail(error_from(answer['error']))
             if 'dropped' in answer:
