@@ -56,7 +56,7 @@ def error_from(description):
 class BagWriter:
     """Write messages to an open stream as rosbag2's MCAP storage plugin lays them out.
 
-    Chunks are small and flushed at least every `flush_period` seconds (`tick`), and
+    Chunks of `CHUNK_SIZE` are flushed at least every `FLUSH_PERIOD` (`tick`), and
     ``metadata.yaml`` is rewritten at every flush with what the complete chunks hold, so a
     writer killed with SIGKILL leaves a truncated file whose complete chunks
     :func:`transrad_ros.io.mcap_replay.read_run` salvages, in a folder rosbag2's tools read.
@@ -67,15 +67,10 @@ class BagWriter:
         The .mcap file, open for writing.
     path : pathlib.Path
         Its name; ``metadata.yaml`` goes beside it when it is a regular file.
-    chunk_size : int
-        [bytes] Uncompressed chunk size.
-    flush_period : float
-        [s] Longest time a message stays in an unwritten chunk, > 0.
     """
 
-    def __init__(self, stream, path, chunk_size=CHUNK_SIZE, flush_period=FLUSH_PERIOD):
+    def __init__(self, stream, path):
         self.stream, self.path = stream, path
-        self.chunk_size, self.flush_period = chunk_size, flush_period
         self.topics = []            # by topic number: dicts as McapRecorder.add_topic makes
         self._writer = None
         self._schemas = {}
@@ -89,7 +84,7 @@ class BagWriter:
         # empty chunk-index, schema or channel groups, which MCAP checkers reject.
         if self._writer is None:
             self._writer = Writer(
-                self.stream, chunk_size=self.chunk_size, compression=CompressionType.NONE,
+                self.stream, chunk_size=CHUNK_SIZE, compression=CompressionType.NONE,
                 index_types=(IndexType.CHUNK | IndexType.MESSAGE if messages else IndexType.NONE)
                 | IndexType.METADATA, repeat_schemas=messages, repeat_channels=messages)
             self._writer.start(profile='ros2',
@@ -124,8 +119,8 @@ class BagWriter:
         self._end_ns = log_time_ns
 
     def tick(self):
-        """Flush the open chunk and metadata.yaml if `flush_period` has passed since the last."""
-        if self._writer is not None and time.monotonic() - self._flushed >= self.flush_period:
+        """Flush the open chunk and metadata.yaml if `FLUSH_PERIOD` has passed since the last."""
+        if self._writer is not None and time.monotonic() - self._flushed >= FLUSH_PERIOD:
             self._writer.flush()
             self.write_bag_metadata()
             self._flushed = time.monotonic()
