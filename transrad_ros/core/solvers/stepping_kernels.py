@@ -102,6 +102,7 @@ class Workspace(NamedTuple):
     old_dc: np.ndarray
     old_R_h: np.ndarray
     rhs: np.ndarray
+    crossing: np.ndarray
 
 
 def workspace(M: int, N: int, branch_dtype) -> Workspace:
@@ -111,7 +112,8 @@ def workspace(M: int, N: int, branch_dtype) -> Workspace:
     return Workspace(*(empty() for _ in range(8)),
                      Correction(np.empty(N), np.empty(N), np.empty(N)),
                      empty(np.int64), np.zeros(M, dtype=np.bool_), empty(np.int64),
-                     empty(branch_dtype), *(empty() for _ in range(7)), np.empty(N))
+                     empty(branch_dtype), *(empty() for _ in range(7)), np.empty(N),
+                     np.zeros(M, dtype=np.bool_))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -303,7 +305,9 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
             banded.solve_near(top, r, first)
         else:                               # the bottom half's, in its order
             banded.solve_near(bottom, r[::-1], n - 1 - last)
-        big = np.abs(r).max()
+        big = 0.0
+        for q in range(r.size):
+            big = max(big, abs(r[q]))
         ends = 0.0
         if first > 0:
             ends = max(ends, np.abs(r[:banded.BAND]).max())
@@ -312,17 +316,19 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
         if ends <= small * big:
             break
         reach *= 2
-    w, v, a_ = saved
-    for i in range(first, last + 1):
-        x = state.w[i] + r[i - first]
-        a_new = b1 * (x - w[i]) - b2 * v[i] - a_[i]
-        state.v[i] = v[i] + 0.5 * h * (a_[i] + a_new)
-        state.a[i] = a_new
-        state.w[i] = x
-    for i in range(max(first, start), min(last + 1, start + w_A.size)):
-        j = i - start
-        work.u1[j] = -(w_A[j] + state.w[i])
-        work.ud1[j] = -(v_A[j] + state.v[i])
+    w, v, a_ = saved.w[first:last + 1], saved.v[first:last + 1], saved.a[first:last + 1]
+    w_new, v_new, a_new = state.w[first:last + 1], state.v[first:last + 1], \
+        state.a[first:last + 1]
+    for q in range(r.size):                     # of few arrays each: they vectorise
+        w_new[q] += r[q]
+    for q in range(r.size):
+        a = b1 * (w_new[q] - w[q]) - b2 * v[q] - a_[q]
+        v_new[q] = v[q] + 0.5 * h * (a_[q] + a)
+        a_new[q] = a
+    lo, hi = max(first, start), min(last + 1, start + w_A.size)
+    _settlement(Correction(state.w[lo:hi], state.v[lo:hi], state.a[lo:hi]), 0,
+                w_A[lo - start:hi - start], v_A[lo - start:hi - start],
+                work.u1[lo - start:hi - start], work.ud1[lo - start:hi - start])
     return True
 
 
@@ -353,19 +359,28 @@ def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale,
             j = touched[a]
             zone.branch[j], zone.u_m[j], zone.R_m[j] = work.start_branch[j], \
                 work.start_u_m[j], work.start_R_m[j]
+        crossing, branch = work.crossing, zone.branch
+        b_lower, b_upper = branches.lower, branches.upper
+        for j in range(M):                  # without a branch in the loop, it vectorises
+            crossing[j] = ((u1[j] > b_upper[j]) | (u1[j] < b_lower[j])
+                           | ((branch[j] == law.B) & (ud1[j] < 0.0)))
+        for a in range(n_touched):          # the touched nodes against their starting bounds
+            j = touched[a]
+            crossing[j] = ((u1[j] > upper[j]) | (u1[j] < lower[j])
+                           | ((branch[j] == law.B) & (ud1[j] < 0.0)))
         n = 0
         for j in range(M):
-            lo, up = (lower[j], upper[j]) if seen[j] else (branches.lower[j], branches.upper[j])
-            if u1[j] > up or u1[j] < lo or (zone.branch[j] == law.B and ud1[j] < 0.0):
-                work.nodes[n] = j
-                n += 1
-                if not seen[j]:
-                    seen[j] = True
-                    touched[n_touched] = j
-                    n_touched += 1
-                    work.start_branch[j], work.start_u_m[j], work.start_R_m[j] = \
-                        zone.branch[j], zone.u_m[j], zone.R_m[j]
-                    lower[j], upper[j] = branches.lower[j], branches.upper[j]
+            if not crossing[j]:
+                continue
+            work.nodes[n] = j
+            n += 1
+            if not seen[j]:
+                seen[j] = True
+                touched[n_touched] = j
+                n_touched += 1
+                work.start_branch[j], work.start_u_m[j], work.start_R_m[j] = \
+                    zone.branch[j], zone.u_m[j], zone.R_m[j]
+                lower[j], upper[j] = branches.lower[j], branches.upper[j]
         nodes = work.nodes[:n]
         count = 0
         if n:
