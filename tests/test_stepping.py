@@ -215,8 +215,8 @@ def test_look_ahead_loads_the_kernel_the_frames_then_call(fig8, kept):
 
 
 def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
-    """The grid's extension, 15 m or 50 m past each end: the same frames to 1e-6 of max|w|
-    (measured 8.3e-7).
+    """The grid's extension, 10 m or 50 m past each end: the same frames to 1e-6 of max|w|
+    (measured 8.4e-7; with the 15 m extension and its quadratic sponge before, 8.3e-7).
 
     With the sponge off (SPONGE_GAIN = 0) the ends of the grid reflect w_c back."""
     _, short = stepped(fig8, kept=kept)
@@ -227,16 +227,17 @@ def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
 
 
 def test_the_sponge_leaves_a_car_no_reflection(monkeypatch):
-    """The car (dx 0.1 m, 2000 Hz, hat load, 4 steps a sample), the extension 15 m or 50 m:
-    the same frames to 1.5e-5 of max|w| (measured 9.2e-6; its waves reach the ends ten times
-    stronger than the single axle's). With the sponge off (SPONGE_GAIN = 0): 2.1e-3."""
+    """The car (dx 0.1 m, 2000 Hz, hat load, 4 steps a sample), the extension 10 m or 50 m:
+    the same frames to 6e-6 of max|w| (measured 4.4e-6; its waves reach the ends ten times
+    stronger than the single axle's; 9.2e-6 with the 15 m extension and its quadratic sponge
+    before). With the sponge off (SPONGE_GAIN = 0): 2.1e-3."""
     params = load_params(CAR, MEASURED + ['numerics.load=hat', 'numerics.method=stepping',
                                           'numerics.substeps=4'])
     short = Stepping(params).run()
     monkeypatch.setattr(stepping, 'EXTENSION', 50.0)
     monkeypatch.setattr(stepping, 'SPONGE', 40.0)
     long = Stepping(params).run()
-    assert np.abs(short.w - long.w).max() < 1.5e-5 * np.abs(long.w).max()
+    assert np.abs(short.w - long.w).max() < 6e-6 * np.abs(long.w).max()
 
 
 def test_second_passage_agrees_with_the_superposition_solver(fig8, kept):

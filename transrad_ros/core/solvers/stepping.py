@@ -18,12 +18,12 @@ solver settles its steps), a peak on B located on the cubic Hermite interpolant 
 Each step's end state then belongs to its branches, and A_pl converges at second order in h;
 no candidate set is chosen, none can be missed. Outside [0, L] the grid goes on
 ``EXTENSION`` metres with the end nodes' foundation, the outer ``SPONGE`` metres of it damped
-up to ``SPONGE_GAIN`` times the track's so that w_c leaves without reflection. A step costs
-one banded solve of the extended grid; a change of branch refactors only the rows it
-reaches (banded.refactor) and solves the step again for the change on the rows near it,
-whatever the train: memory and time per simulated second are linear in the domain's length
-and independent of the axles. The steps of the frames an advance covers run compiled, in
-one call (stepping_kernels.frames).
+up to ``SPONGE_GAIN`` times the track's, rising as the fourth power of the depth into it, so
+that w_c leaves without reflection. A step costs one banded solve of the extended grid; a
+change of branch refactors only the rows it reaches (banded.refactor) and solves the step
+again for the change on the rows near it, whatever the train: memory and time per simulated
+second are linear in the domain's length and independent of the axles. The steps of the
+frames an advance covers run compiled, in one call (stepping_kernels.frames).
 """
 from __future__ import annotations
 
@@ -43,8 +43,8 @@ from .kept import Kept, kept_for
 from .zone import TOLERANCE
 from .zone_kernels import ITERATIONS, ZoneFoundation, coefficients
 
-EXTENSION, SPONGE = 15.0, 12.0      # [m] of grid past each end; the absorbing part of it
-SPONGE_GAIN = 50.0                  # damping at the outer end over the track's
+EXTENSION, SPONGE = 10.0, 9.0       # [m] of grid past each end; the absorbing part of it
+SPONGE_GAIN = 100.0                 # damping at the outer end over the track's
 SUBSTEPS = 16                       # steps per output step unless numerics.substeps says
 TRIES = ITERATIONS                  # solves of a step while its branches settle, at most
 BATCH = 64                          # frames of events (one a step) the kernel's log holds
@@ -82,7 +82,7 @@ class Stepping(Solver):
         def extended(a):
             return np.r_[np.full(n, a[0]), a, np.full(n, a[-1])]
         k_A = extended(tr.k['A'])
-        c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 2)
+        c_A = extended(tr.c) * (1.0 + SPONGE_GAIN * outer ** 4)
         # the compiled frame works on the foundation's arrays in place
         self._zone = ZoneFoundation(fd.branch, fd.u_m, fd.R_m, *(fd.k[b] for b in 'ABCD'),
                                     fd.c, float(fd.c_S), float(fd.u_el),
