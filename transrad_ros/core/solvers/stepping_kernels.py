@@ -77,8 +77,10 @@ class Workspace(NamedTuple):
     (w_A0, v_A0), (w_A, v_A): w_A at a step's start and end; (u0, ud0), (u1, ud1): the
     settlement; ``spare``: the :class:`Correction` a step writes into. For :func:`_settle`:
     the nodes it switches (``touched``, ``seen``: all False between calls, ``nodes``), their
-    starting state and bounds, their coefficients before a try (``old_*``), and for a
-    re-solve of a few rows ``rhs`` (N,), by row.
+    starting state and bounds, their coefficients before a try (``old_*``), for a re-solve
+    of a few rows ``rhs`` (N,), by row, and for a try the nodes off their bounds
+    (``crossing``) and the state of those it switches, gathered for law._switch
+    (``picked_branch``, ``picked`` (9, M): u_m, R_m, u, u_dot, k_A..k_D, the peak).
     """
 
     w_A0: np.ndarray
@@ -103,6 +105,8 @@ class Workspace(NamedTuple):
     old_R_h: np.ndarray
     rhs: np.ndarray
     crossing: np.ndarray
+    picked_branch: np.ndarray
+    picked: np.ndarray
 
 
 def workspace(M: int, N: int, branch_dtype) -> Workspace:
@@ -113,7 +117,7 @@ def workspace(M: int, N: int, branch_dtype) -> Workspace:
                      Correction(np.empty(N), np.empty(N), np.empty(N)),
                      empty(np.int64), np.zeros(M, dtype=np.bool_), empty(np.int64),
                      empty(branch_dtype), *(empty() for _ in range(7)), np.empty(N),
-                     np.zeros(M, dtype=np.bool_))
+                     np.zeros(M, dtype=np.bool_), empty(branch_dtype), np.empty((9, M)))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -384,16 +388,21 @@ def _settle(saved, state, solved, matrix, branches, zone, work, w_A, v_A, scale,
         nodes = work.nodes[:n]
         count = 0
         if n:
-            peaks = u1[nodes]
+            b, g = work.picked_branch[:n], work.picked[:, :n]   # the nodes' own, gathered
             for a in range(n):
                 j = nodes[a]
+                b[a], g[0, a], g[1, a], g[2, a], g[3, a] = zone.branch[j], zone.u_m[j], \
+                    zone.R_m[j], u1[j], ud1[j]
+                g[4, a], g[5, a], g[6, a], g[7, a] = zone.k_A[j], zone.k_B[j], zone.k_C[j], \
+                    zone.k_D[j]
+                g[8, a] = u1[j]                 # the peak, located if it is inside the step
                 if zone.branch[j] == law.B and ud1[j] < 0.0 and ud0[j] >= 0.0:
-                    peaks[a] = hermite_peak(u0[j], u1[j], ud0[j], ud1[j], h)
-            b, um, Rm = zone.branch[nodes], zone.u_m[nodes], zone.R_m[nodes]
-            count = law._switch(b, um, Rm, zone.k_A[nodes], zone.k_B[nodes], zone.k_C[nodes],
-                                zone.k_D[nodes], zone.u_el, zone.switch_ratio, u1[nodes],
-                                ud1[nodes], peaks, changes)
-            zone.branch[nodes], zone.u_m[nodes], zone.R_m[nodes] = b, um, Rm
+                    g[8, a] = hermite_peak(u0[j], u1[j], ud0[j], ud1[j], h)
+            count = law._switch(b, g[0], g[1], g[4], g[5], g[6], g[7], zone.u_el,
+                                zone.switch_ratio, g[2], g[3], g[8], changes)
+            for a in range(n):
+                j = nodes[a]
+                zone.branch[j], zone.u_m[j], zone.R_m[j] = b[a], g[0, a], g[1, a]
             for r in range(count):
                 changes[r, 0] = nodes[changes[r, 0]]
         for a in range(n_touched):
