@@ -8,7 +8,7 @@ slices as the node does; the third times numba's compilation; then the sequentia
 more cases, profiled by the parts of the cost model (docs/performance.md); the train table
 and the car over several passages (benchmarks/trains.py); last the node fed in real time
 (benchmarks/node.py): the single axle, then the car at 4 and at 2 steps a sample, then the
-passenger train at 2 steps with both recordings and with none.
+passenger train at 4 and at 2 steps with both recordings, and at 2 with none.
 """
 import cProfile
 import os
@@ -290,9 +290,10 @@ def main():
     for steps in (4, 2):         # the car at the node's 4 steps a sample, and at 2 (trains.md)
         node(['--passages', '3', '--train', 'config/train_car.yaml',
               '--set', f'numerics.substeps={steps}'])
-    for record in (['mcap', 'rerun'], []):      # the passenger train at 2, without recordings
+    # the passenger train at the node's 4 steps and at 2, and at 2 without recordings
+    for steps, record in ((4, ['mcap', 'rerun']), (2, ['mcap', 'rerun']), (2, [])):
         node(['--passages', '1', '--train', 'config/train_passenger.yaml',
-              '--set', 'numerics.substeps=2', '--record', *record])
+              '--set', f'numerics.substeps={steps}', '--record', *record])
 
 
 def profile(name, params):
