@@ -216,9 +216,9 @@ def test_look_ahead_loads_the_kernel_the_frames_then_call(fig8, kept):
 
 def test_the_sponge_leaves_no_reflection(fig8, kept, monkeypatch):
     """The grid's extension, 10 m or 50 m past each end: the same frames to 1e-6 of max|w|
-    (measured 8.4e-7; with the 15 m extension and its quadratic sponge before, 8.3e-7).
+    (measured 8.4e-7, as with the 15 m extension and its quadratic sponge before).
 
-    With the sponge off (SPONGE_GAIN = 0) the ends of the grid reflect w_c back."""
+    With the sponge off (SPONGE_GAIN = 0) the ends of the grid reflect w_c back: 5.9e-4."""
     _, short = stepped(fig8, kept=kept)
     monkeypatch.setattr(stepping, 'EXTENSION', 50.0)
     monkeypatch.setattr(stepping, 'SPONGE', 40.0)
@@ -230,7 +230,7 @@ def test_the_sponge_leaves_a_car_no_reflection(monkeypatch):
     """The car (dx 0.1 m, 2000 Hz, hat load, 4 steps a sample), the extension 10 m or 50 m:
     the same frames to 6e-6 of max|w| (measured 4.4e-6; its waves reach the ends ten times
     stronger than the single axle's; 9.2e-6 with the 15 m extension and its quadratic sponge
-    before). With the sponge off (SPONGE_GAIN = 0): 2.1e-3."""
+    before). With the sponge off (SPONGE_GAIN = 0): 7.2e-3."""
     params = load_params(CAR, MEASURED + ['numerics.load=hat', 'numerics.method=stepping',
                                           'numerics.substeps=4'])
     short = Stepping(params).run()

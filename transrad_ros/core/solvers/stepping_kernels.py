@@ -326,9 +326,10 @@ def _resolve(saved, state, matrix, branches, work, n_touched, w_A, v_A, rho, h, 
     for q in range(r.size):                     # of few arrays each: they vectorise
         w_new[q] += r[q]
     for q in range(r.size):
-        a = b1 * (w_new[q] - w[q]) - b2 * v[q] - a_[q]
-        v_new[q] = v[q] + 0.5 * h * (a_[q] + a)
-        a_new[q] = a
+        acc = b1 * (w_new[q] - w[q]) - b2 * v[q] - a_[q]
+        v_new[q] = v[q] + 0.5 * h * (a_[q] + acc)
+        a_new[q] = acc
+    # the track's rows among them (some: the changed rows are the track's)
     lo, hi = max(first, start), min(last + 1, start + w_A.size)
     _settlement(Correction(state.w[lo:hi], state.v[lo:hi], state.a[lo:hi]), 0,
                 w_A[lo - start:hi - start], v_A[lo - start:hi - start],
