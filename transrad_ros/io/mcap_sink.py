@@ -8,14 +8,13 @@ metadata indexes, and a ``rosbag2`` metadata record.
 
 A writer process (:mod:`transrad_ros.io.mcap_writer`) writes the file, fed through a pipe, so
 that recording costs the recording process a queued reference a message and a writev a
-batch, whose copies leave the GIL. It
-writes ``metadata.yaml`` next to the file when the recording opens, rewrites it at every
-flush with what the file's complete chunks hold, and at close, so that its folder is the bag
-folder ``ros2 bag info`` and rosbags expect (give each recording a folder of its own). Unlike
-rosbag2, chunks are small and flushed at least every
-:data:`~transrad_ros.io.mcap_writer.FLUSH_PERIOD`; the writer finishes the file when its
-recorder closes or its process dies, SIGKILL included. Killed itself, it leaves a truncated
-file whose complete chunks :func:`transrad_ros.io.mcap_replay.read_run` salvages.
+batch, whose copies leave the GIL. It writes ``metadata.yaml`` next to the file when the
+recording opens, rewrites it at every flush with what the file's complete chunks hold, and
+at close, so that its folder is the bag folder ``ros2 bag info`` and rosbags expect (give
+each recording a folder of its own). Unlike rosbag2, chunks are small and flushed at least
+every :data:`~transrad_ros.io.mcap_writer.FLUSH_PERIOD`; the writer finishes the file when
+its recorder closes or its process dies, SIGKILL included. Killed itself, it leaves a
+truncated file whose complete chunks :func:`transrad_ros.io.mcap_replay.read_run` salvages.
 """
 import atexit
 import fcntl
